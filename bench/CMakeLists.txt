@@ -1,0 +1,11 @@
+find_package(benchmark REQUIRED)
+
+# cml_add_benchmark(name SOURCES ... LIBS ...)
+function(cml_add_benchmark name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)
+  cml_set_options(${name})
+endfunction()
+
+cml_add_benchmark(bench_fit SOURCES fit_bench.cc LIBS cml::cml)

@@ -1,0 +1,42 @@
+// Choosing one model on the lasso path by an information criterion. For a lasso fit the
+// degrees of freedom are the number of nonzero coefficients (Zou, Hastie, Tibshirani,
+// "On the degrees of freedom of the lasso", Annals of Statistics 35(5), 2007), and any
+// criterion f(RSS) + c * df is minimized at a knot, so evaluating the knots is exact.
+#pragma once
+
+#include <Eigen/Dense>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "cml/lars.h"
+
+namespace cml {
+
+enum class Criterion {
+  kBic,               // the paper's: N log(RSS_k / N) + df_k log N (each model's own ML variance)
+  kBicFixedVariance,  // scikit-learn >= 1.1: N log(2 pi s2) + RSS_k / s2 + df_k log N
+  kAic,               // N log(RSS_k / N) + 2 df_k
+  kAicFixedVariance,  // N log(2 pi s2) + RSS_k / s2 + 2 df_k
+  kOls,               // no selection: least squares on all features
+};
+
+// "bic", "bic-fixed-variance", "aic", "aic-fixed-variance", "ols".
+const char* ToString(Criterion c);
+// Throws cml::Error naming the accepted values.
+Criterion ParseCriterion(std::string_view name);
+
+struct Selection {
+  int knot = 0;                // chosen knot (first minimum: the larger alpha on ties)
+  std::vector<double> values;  // criterion at every knot (+inf where undefined)
+  double noise_variance = 0.0; // s2 used by the fixed-variance criteria (0 otherwise)
+};
+
+// Evaluate the criterion at every knot of path and pick the minimum. ols_rss is the
+// residual sum of squares of the full least-squares fit on rank features (for s2 =
+// ols_rss / (N - rank - 1)). Guards: RSS floored at a tiny fraction of yty (exact fits);
+// knots with df >= N - 1 get +inf. Not for kOls.
+Selection SelectKnot(const LarsPath& path, Criterion criterion, long num_samples, double yty,
+                     double ols_rss, int rank);
+
+}  // namespace cml

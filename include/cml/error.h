@@ -1,0 +1,18 @@
+// Errors raised on bad input. The library never exits or prints: it throws cml::Error
+// for input a caller can fix (a file, an argument, a field), with what is wrong and where.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace cml {
+
+class Error : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// "file:line:column: what" (line and column 1-based; 0 leaves them out).
+std::string Where(const std::string& file, long line = 0, long column = 0);
+
+}  // namespace cml

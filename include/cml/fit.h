@@ -1,0 +1,71 @@
+// Fitting a ForwardModel from data streamed through a ModelBuilder: features psi(z),
+// one shared Gram, the LARS-lasso path per output, one knot chosen per output by an
+// information criterion, the noise covariance from the chosen models' residuals.
+#pragma once
+
+#include <Eigen/Dense>
+#include <string>
+#include <vector>
+
+#include "cml/criterion.h"
+#include "cml/forward_model.h"
+#include "cml/lars.h"
+#include "cml/statistics.h"
+
+namespace cml {
+
+struct FitOptions {
+  int degree = 2;
+  Criterion criterion = Criterion::kBic;
+  bool standardize = true;                 // standardize feature columns (as R lars, glmnet)
+  TargetMode target_mode = TargetMode::kNext;
+  // An input is constant when (max - min) <= constant_tolerance * max(|min|, |max|).
+  double constant_tolerance = 1e-9;
+  LarsOptions lars;
+
+  void Validate() const;  // throws cml::Error
+};
+
+// The path of one output in original units, for `cml path` and the Python module.
+struct OutputPath {
+  std::string target;
+  std::vector<std::string> features;
+  LarsPath path;  // coefficients in original units
+  std::vector<double> intercepts;  // per knot, original units
+};
+
+// Streams (z, y) rows into sufficient statistics, then fits.
+// z = [s; a] (n_z) are the model inputs, y (n_y) the next values of the targets
+// (in delta mode the builder subtracts the matching state inputs itself).
+class ModelBuilder {
+ public:
+  // Throws cml::Error on bad names (empty, duplicates) or delta-mode targets that are not
+  // state inputs.
+  ModelBuilder(std::vector<std::string> state, std::vector<std::string> action,
+               std::vector<std::string> targets, const FitOptions& options);
+
+  int num_inputs() const;
+  int num_targets() const;
+
+  // Add one row / a block of rows: Z (rows x n_z), Y (rows x n_y). Non-finite values throw.
+  void Add(const Eigen::Ref<const Eigen::VectorXd>& z, const Eigen::Ref<const Eigen::VectorXd>& y);
+  void AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z, const Eigen::Ref<const Eigen::MatrixXd>& Y);
+
+  long count() const;
+
+  // Drop constant inputs, fit every output. Throws cml::Error when there are too few rows
+  // (the message says how many are needed) or every input is constant.
+  ForwardModel Fit() const;
+
+  // The whole path of one target (by index), in original units.
+  OutputPath Path(int target) const;
+
+ private:
+  struct Impl;
+  // Implementation details in fit.cc.
+  std::vector<std::string> state_, action_, targets_;
+  FitOptions options_;
+  // ...
+};
+
+}  // namespace cml

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Install the Debian 12 packages cml needs, only those that are missing.
+#   scripts/install-deps.sh build   compilers, libraries, test and benchmark frameworks
+#   scripts/install-deps.sh demo    build + what the reproduction uses (plots, video)
+set -euo pipefail
+
+build_packages=(
+  cmake g++ make
+  libeigen3-dev nlohmann-json3-dev libcli11-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libmujoco-dev libqhull-dev libgl1-mesa-dev libglvnd-dev
+  libegl-dev libegl-mesa0 libgl1-mesa-dri
+  python3 python3-dev pybind11-dev python3-numpy python3-pytest
+)
+demo_packages=(python3-matplotlib ffmpeg)
+
+packages=("${build_packages[@]}")
+[[ "${1:-build}" == demo ]] && packages+=("${demo_packages[@]}")
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+((${#missing[@]})) || exit 0
+
+echo "cml: installing missing Debian packages: ${missing[*]}"
+if [[ $(id -u) -eq 0 ]]; then
+  sudo=()
+elif command -v sudo >/dev/null; then
+  sudo=(sudo)
+else
+  echo "cml: run as root: apt-get install ${missing[*]}" >&2
+  exit 1
+fi
+"${sudo[@]}" apt-get update -qq
+DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -1,0 +1,16 @@
+# cml::cml, the learning and control core. Depends on Eigen only.
+add_library(cml
+  basis.cc
+  statistics.cc
+  lars.cc
+  criterion.cc
+  fit.cc
+  forward_model.cc
+)
+add_library(cml::cml ALIAS cml)
+target_include_directories(cml PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(cml PUBLIC Eigen3::Eigen)
+set_target_properties(cml PROPERTIES EXPORT_NAME cml OUTPUT_NAME cml)
+cml_set_options(cml)

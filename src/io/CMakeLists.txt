@@ -1,0 +1,11 @@
+# cml::io, files: CSV logs, model and path JSON, atomic writes.
+find_package(nlohmann_json 3.10 REQUIRED)
+add_library(cml_io
+  atomic_file.cc
+  csv_log.cc
+  model_json.cc
+)
+add_library(cml::io ALIAS cml_io)
+target_link_libraries(cml_io PUBLIC cml::cml PRIVATE nlohmann_json::nlohmann_json)
+set_target_properties(cml_io PROPERTIES EXPORT_NAME io)
+cml_set_options(cml_io)

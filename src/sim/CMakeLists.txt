@@ -1,0 +1,1 @@
+# cml::sim: the MuJoCo robot
