@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace cml {
@@ -43,9 +44,12 @@ class PolynomialBasis {
   std::vector<std::string> input_names_;
   int degree_;
   Eigen::MatrixXi powers_;
-  // Feature m (degree >= 2) is feature parent_[m] times input factor_[m]; -1 for degree 1.
+  // Feature m (degree >= 2) is feature parent_[m] times input factor_[m]; parent -1 for degree 1.
   std::vector<int> parent_;
   std::vector<int> factor_;
+  // Nonzero exponents of feature m: (input, power) pairs term_[term_begin_[m] .. term_begin_[m+1]).
+  std::vector<int> term_begin_;
+  std::vector<std::pair<int, int>> term_;
 };
 
 }  // namespace cml
