@@ -34,38 +34,43 @@ struct OutputPath {
   std::vector<double> intercepts;  // per knot, original units
 };
 
-// Streams (z, y) rows into sufficient statistics, then fits.
-// z = [s; a] (n_z) are the model inputs, y (n_y) the next values of the targets
-// (in delta mode the builder subtracts the matching state inputs itself).
+// Streams (z, y) rows into sufficient statistics, then fits. z = [s; a] (n_z) are the
+// model inputs, y (n_y) the next values of the targets; in delta mode the builder
+// subtracts the matching state inputs itself. Memory does not depend on the row count.
 class ModelBuilder {
  public:
-  // Throws cml::Error on bad names (empty, duplicates) or delta-mode targets that are not
-  // state inputs.
+  // Throws cml::Error on bad names (empty, duplicates), invalid options, or delta-mode
+  // targets that are not state inputs.
   ModelBuilder(std::vector<std::string> state, std::vector<std::string> action,
-               std::vector<std::string> targets, const FitOptions& options);
+               std::vector<std::string> targets, const FitOptions& options = {});
 
-  int num_inputs() const;
-  int num_targets() const;
+  int num_inputs() const { return basis_.num_inputs(); }
+  int num_targets() const { return static_cast<int>(targets_.size()); }
+  long count() const { return static_cast<long>(stats_.count()); }
+  const FitOptions& options() const { return options_; }
 
-  // Add one row / a block of rows: Z (rows x n_z), Y (rows x n_y). Non-finite values throw.
-  void Add(const Eigen::Ref<const Eigen::VectorXd>& z, const Eigen::Ref<const Eigen::VectorXd>& y);
+  // Add a block of rows: Z (rows x n_z), Y (rows x n_y). Throws on non-finite values.
   void AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z, const Eigen::Ref<const Eigen::MatrixXd>& Y);
 
-  long count() const;
-
-  // Drop constant inputs, fit every output. Throws cml::Error when there are too few rows
-  // (the message says how many are needed) or every input is constant.
+  // Drop constant inputs (and the targets that are their next values), then fit every
+  // output. Throws cml::Error when there are fewer rows than needed (the message says how
+  // many) or every input is constant.
   ForwardModel Fit() const;
 
-  // The whole path of one target (by index), in original units.
+  // The whole path of one target (index into the constructor's targets), original units.
   OutputPath Path(int target) const;
 
  private:
-  struct Impl;
-  // Implementation details in fit.cc.
+  struct Problem;  // the (standardized) regression over the kept inputs, in fit.cc
+  Problem Prepare() const;
+
   std::vector<std::string> state_, action_, targets_;
   FitOptions options_;
-  // ...
+  PolynomialBasis basis_;          // over all inputs
+  SufficientStatistics stats_;     // of psi(z) and y over all rows
+  Eigen::VectorXd input_min_, input_max_;  // (n_z)
+  std::vector<int> delta_index_;   // per target: its state input in delta mode, else -1
+  FitTiming timing_;               // features and gram, accumulated by AddRows
 };
 
 }  // namespace cml

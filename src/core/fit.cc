@@ -1,0 +1,304 @@
+#include "cml/fit.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <set>
+
+#include "cml/error.h"
+
+namespace cml {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+std::vector<std::string> Concat(const std::vector<std::string>& a, const std::vector<std::string>& b) {
+  std::vector<std::string> c = a;
+  c.insert(c.end(), b.begin(), b.end());
+  return c;
+}
+
+// A value is constant when its spread is negligible relative to its magnitude; an exact
+// zero spread always is. Relative, so that a change of units never changes the answer.
+bool IsConstant(double spread, double magnitude, double tolerance) {
+  return spread <= tolerance * magnitude;
+}
+
+}  // namespace
+
+void FitOptions::Validate() const {
+  if (degree < 1) throw Error("fit: expected degree >= 1, got " + std::to_string(degree));
+  if (!(constant_tolerance >= 0.0 && constant_tolerance < 1.0)) {
+    throw Error("fit: expected 0 <= constant tolerance < 1, got " + std::to_string(constant_tolerance));
+  }
+  lars.Validate();
+}
+
+ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::string> action,
+                           std::vector<std::string> targets, const FitOptions& options)
+    : state_(std::move(state)),
+      action_(std::move(action)),
+      targets_(std::move(targets)),
+      options_((options.Validate(), options)),
+      basis_(Concat(state_, action_), options.degree),
+      stats_(basis_.num_features(), static_cast<int>(targets_.size())),
+      input_min_(Eigen::VectorXd::Constant(basis_.num_inputs(), std::numeric_limits<double>::infinity())),
+      input_max_(Eigen::VectorXd::Constant(basis_.num_inputs(), -std::numeric_limits<double>::infinity())) {
+  if (state_.empty()) throw Error("fit: expected at least one state input, got none");
+  if (targets_.empty()) throw Error("fit: expected at least one target, got none");
+  std::set<std::string> seen;
+  for (const auto& t : targets_) {
+    if (t.empty()) throw Error("fit: a target name is empty");
+    if (!seen.insert(t).second) throw Error("fit: target '" + t + "' appears twice");
+  }
+  // Delta mode predicts s_{t+1} - s_t: each target must be a state input.
+  delta_index_.assign(targets_.size(), -1);
+  if (options_.target_mode == TargetMode::kDelta) {
+    for (size_t i = 0; i < targets_.size(); ++i) {
+      for (size_t j = 0; j < state_.size(); ++j) {
+        if (state_[j] == targets_[i]) delta_index_[i] = static_cast<int>(j);
+      }
+      if (delta_index_[i] < 0) {
+        throw Error("fit: target '" + targets_[i] +
+                    "' is not a state input, so it cannot be fitted in delta mode (use --target-mode next)");
+      }
+    }
+  }
+}
+
+void ModelBuilder::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
+                           const Eigen::Ref<const Eigen::MatrixXd>& Y) {
+  if (Z.cols() != num_inputs() || Y.cols() != num_targets() || Z.rows() != Y.rows()) {
+    throw Error("fit: expected rows of " + std::to_string(num_inputs()) + " inputs and " +
+                std::to_string(num_targets()) + " targets, got " + std::to_string(Z.cols()) +
+                " and " + std::to_string(Y.cols()));
+  }
+  if (!Z.allFinite() || !Y.allFinite()) throw Error("fit: inputs and targets must be finite");
+  if (Z.rows() == 0) return;
+
+  // Features of the block, and the training domain of the inputs.
+  const auto start = Clock::now();
+  Eigen::MatrixXd psi(Z.rows(), basis_.num_features());
+  basis_.EvaluateRows(Z, psi);
+  input_min_ = input_min_.cwiseMin(Z.colwise().minCoeff().transpose());
+  input_max_ = input_max_.cwiseMax(Z.colwise().maxCoeff().transpose());
+  Eigen::MatrixXd y = Y;
+  for (int i = 0; i < num_targets(); ++i) {
+    if (delta_index_[i] >= 0) y.col(i) -= Z.col(delta_index_[i]);
+  }
+  const auto gram_start = Clock::now();
+  timing_.features += std::chrono::duration<double>(gram_start - start).count();
+
+  // The shared Gram, cross products and target moments.
+  stats_.AddRows(psi, y);
+  timing_.gram += SecondsSince(gram_start);
+}
+
+// The regression over the kept inputs: features standardized (or not), centred moments.
+struct ModelBuilder::Problem {
+  std::vector<DroppedInput> dropped;
+  std::vector<int> kept_inputs;          // indices into z
+  std::vector<std::string> state, action;
+  std::optional<PolynomialBasis> basis;  // over the kept inputs
+  std::vector<int> kept_targets;         // indices into the builder's targets
+  long n = 0;
+  Eigen::VectorXd mean_x, scale;         // (k) feature means and column scales
+  Eigen::VectorXd mean_y;                // (n_y)
+  Eigen::MatrixXd gram;                  // (k x k) of the scaled centred features
+  Eigen::MatrixXd xty;                   // (k x n_y)
+  Eigen::MatrixXd syy;                   // (n_y x n_y)
+  int usable_features = 0;               // features that are not constant
+
+  // Coefficients in original units and the intercept from scaled coefficients beta.
+  Eigen::VectorXd Unscale(const Eigen::VectorXd& beta) const { return beta.cwiseQuotient(scale); }
+  double Intercept(int output, const Eigen::VectorXd& w) const { return mean_y[output] - w.dot(mean_x); }
+};
+
+ModelBuilder::Problem ModelBuilder::Prepare() const {
+  Problem p;
+  p.n = count();
+  if (p.n == 0) throw Error("fit: no data rows");
+
+  // Set aside constant inputs, as the paper ignores state variables that remain constant.
+  const int n_s = static_cast<int>(state_.size());
+  for (int j = 0; j < num_inputs(); ++j) {
+    const double spread = input_max_[j] - input_min_[j];
+    const double magnitude = std::max(std::abs(input_min_[j]), std::abs(input_max_[j]));
+    const std::string& name = basis_.input_names()[j];
+    if (IsConstant(spread, magnitude, options_.constant_tolerance)) {
+      p.dropped.push_back({name, "constant"});
+    } else {
+      p.kept_inputs.push_back(j);
+      (j < n_s ? p.state : p.action).push_back(name);
+    }
+  }
+  if (p.state.empty()) {
+    throw Error("fit: every state input is constant (" + std::to_string(p.dropped.size()) +
+                " inputs set aside): nothing to learn from");
+  }
+  // Targets that are the next values of a dropped state input go too.
+  std::set<std::string> dropped_names;
+  for (const auto& d : p.dropped) dropped_names.insert(d.name);
+  for (int i = 0; i < num_targets(); ++i) {
+    const bool is_dropped_state =
+        dropped_names.count(targets_[i]) &&
+        std::find(state_.begin(), state_.end(), targets_[i]) != state_.end();
+    if (!is_dropped_state) p.kept_targets.push_back(i);
+  }
+  if (p.kept_targets.empty()) throw Error("fit: every target is a constant state variable");
+
+  // The kept features are those over kept inputs: a subsequence of the full basis.
+  p.basis.emplace(Concat(p.state, p.action), options_.degree);
+  const int k = p.basis->num_features();
+  std::vector<int> full_index(k);
+  Eigen::VectorXi exponents = Eigen::VectorXi::Zero(num_inputs());
+  for (int m = 0; m < k; ++m) {
+    exponents.setZero();
+    for (size_t j = 0; j < p.kept_inputs.size(); ++j) exponents[p.kept_inputs[j]] = p.basis->powers()(m, j);
+    full_index[m] = basis_.FindFeature(exponents);
+  }
+  if (p.n < k + 1) {
+    throw Error("fit: " + std::to_string(p.n) + " samples are too few for " + std::to_string(k) +
+                " features: at least " + std::to_string(k + 1) + " are needed (a longer log, or a lower degree)");
+  }
+
+  // Moments of the kept features and targets.
+  const int n_y = static_cast<int>(p.kept_targets.size());
+  p.mean_x.resize(k);
+  p.gram.resize(k, k);
+  p.xty.resize(k, n_y);
+  p.mean_y.resize(n_y);
+  p.syy.resize(n_y, n_y);
+  for (int a = 0; a < k; ++a) {
+    p.mean_x[a] = stats_.mean_x()[full_index[a]];
+    for (int b = 0; b < k; ++b) p.gram(a, b) = stats_.sxx()(full_index[a], full_index[b]);
+    for (int i = 0; i < n_y; ++i) p.xty(a, i) = stats_.sxy()(full_index[a], p.kept_targets[i]);
+  }
+  for (int i = 0; i < n_y; ++i) {
+    p.mean_y[i] = stats_.mean_y()[p.kept_targets[i]];
+    for (int j = 0; j < n_y; ++j) p.syy(i, j) = stats_.syy()(p.kept_targets[i], p.kept_targets[j]);
+  }
+
+  // Constant features (x^2 of a +-1 input, say) are zeroed: LARS sets them aside.
+  // Standardize the others to unit variance, so that units do not decide what enters.
+  p.scale = Eigen::VectorXd::Ones(k);
+  for (int a = 0; a < k; ++a) {
+    const double sd = std::sqrt(std::max(p.gram(a, a), 0.0) / static_cast<double>(p.n));
+    if (sd == 0.0 || IsConstant(sd, std::abs(p.mean_x[a]), options_.constant_tolerance)) {
+      p.gram.row(a).setZero();
+      p.gram.col(a).setZero();
+      p.xty.row(a).setZero();
+      continue;
+    }
+    ++p.usable_features;
+    if (options_.standardize) p.scale[a] = sd;
+  }
+  const Eigen::VectorXd inv = p.scale.cwiseInverse();
+  p.gram = inv.asDiagonal() * p.gram * inv.asDiagonal();
+  p.xty = inv.asDiagonal() * p.xty;
+  return p;
+}
+
+ForwardModel ModelBuilder::Fit() const {
+  const auto start = Clock::now();
+  const Problem p = Prepare();
+  const int k = p.basis->num_features();
+  const int n_y = static_cast<int>(p.kept_targets.size());
+  const double n = static_cast<double>(p.n);
+
+  // The full least-squares fit of every output from one factorization of the shared Gram:
+  // the "ols" criterion's answer and the noise variance of the fixed-variance criteria.
+  const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(p.gram);
+  const Eigen::MatrixXd beta_ols = cod.solve(p.xty);
+
+  ForwardModelData data;
+  data.state = p.state;
+  data.action = p.action;
+  data.dropped = p.dropped;
+  data.target_mode = options_.target_mode;
+  data.degree = options_.degree;
+  data.standardize = options_.standardize;
+  data.criterion = options_.criterion;
+  data.samples = p.n;
+  Eigen::MatrixXd beta_chosen(k, n_y);
+  for (int i = 0; i < n_y; ++i) {
+    const double yty = p.syy(i, i);
+    const double ols_rss = std::max(yty - beta_ols.col(i).dot(p.xty.col(i)), 0.0);
+    OutputModel out;
+    out.target = targets_[p.kept_targets[i]];
+    if (options_.criterion == Criterion::kOls) {
+      // No selection: every usable feature, and the paper's BIC of that model for reference.
+      beta_chosen.col(i) = beta_ols.col(i);
+      out.rss = ols_rss;
+      const int df = static_cast<int>((beta_ols.col(i).array() != 0.0).count());
+      out.criterion_value = n * std::log(std::max(ols_rss, 1e-300) / n) + df * std::log(n);
+      out.knots = 1;
+    } else {
+      // The lasso path, and the knot the criterion prefers.
+      const LarsPath path = LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars);
+      const Selection sel = SelectKnot(path, options_.criterion, p.n, yty, ols_rss, p.usable_features);
+      const LarsKnot& knot = path.knots[sel.knot];
+      beta_chosen.col(i) = knot.coefficients;
+      out.rss = knot.rss;
+      out.alpha = knot.alpha;
+      out.criterion_value = sel.values[sel.knot];
+      out.knots = static_cast<int>(path.knots.size());
+    }
+    out.coefficients = p.Unscale(beta_chosen.col(i));
+    out.intercept = p.Intercept(i, out.coefficients);
+    out.r2 = yty > 0.0 ? 1.0 - out.rss / yty : 1.0;
+    data.outputs.push_back(std::move(out));
+  }
+
+  // Noise covariance of the chosen models' residuals, from the moments alone:
+  // Sigma = (Syy - B^T C - C^T B + B^T G B) / N.
+  const Eigen::MatrixXd cross = beta_chosen.transpose() * p.xty;
+  Eigen::MatrixXd sigma = (p.syy - cross - cross.transpose() +
+                           beta_chosen.transpose() * p.gram * beta_chosen) / n;
+  sigma = 0.5 * (sigma + sigma.transpose());
+  sigma.diagonal() = sigma.diagonal().cwiseMax(0.0);
+  data.noise_covariance = sigma;
+
+  // Training domain of the kept inputs.
+  data.input_min.resize(p.kept_inputs.size());
+  data.input_max.resize(p.kept_inputs.size());
+  for (size_t j = 0; j < p.kept_inputs.size(); ++j) {
+    data.input_min[j] = input_min_[p.kept_inputs[j]];
+    data.input_max[j] = input_max_[p.kept_inputs[j]];
+  }
+  data.timing = timing_;
+  data.timing.paths = SecondsSince(start);
+  data.timing.total = data.timing.features + data.timing.gram + data.timing.paths;
+  return ForwardModel(std::move(data));
+}
+
+OutputPath ModelBuilder::Path(int target) const {
+  if (target < 0 || target >= num_targets()) {
+    throw Error("path: target index " + std::to_string(target) + " out of range");
+  }
+  const Problem p = Prepare();
+  const auto it = std::find(p.kept_targets.begin(), p.kept_targets.end(), target);
+  if (it == p.kept_targets.end()) {
+    throw Error("path: target '" + targets_[target] + "' is a constant state variable");
+  }
+  const int i = static_cast<int>(it - p.kept_targets.begin());
+
+  // The path in the scaled problem, then every knot back in original units.
+  OutputPath out;
+  out.target = targets_[target];
+  out.features = p.basis->feature_names();
+  out.path = LassoPath(p.gram, p.xty.col(i), p.syy(i, i), p.n, options_.lars);
+  for (LarsKnot& knot : out.path.knots) {
+    knot.coefficients = p.Unscale(knot.coefficients);
+    out.intercepts.push_back(p.Intercept(i, knot.coefficients));
+  }
+  return out;
+}
+
+}  // namespace cml

@@ -1,0 +1,191 @@
+#include "cml/fit.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "cml/error.h"
+#include "test_util.h"
+
+namespace cml {
+namespace {
+
+using ::cml::testing::MatrixNear;
+
+// A planted sparse quadratic system: states x0..x3, action u, two outputs.
+//   y0 = 0.5 + 1.5 x0 - 2 x1 x2 + 0.8 u^2 + e,   y1 = -1 + 3 x3 + 0.9 x0 u + e,   e ~ N(0, sd^2).
+struct Planted {
+  Eigen::MatrixXd Z, Y;
+  double noise_sd;
+};
+
+Planted MakePlanted(int rows, double noise_sd, unsigned seed = 1) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal;
+  Planted p{Eigen::MatrixXd::NullaryExpr(rows, 5, [&] { return normal(rng); }), Eigen::MatrixXd(rows, 2),
+            noise_sd};
+  for (int r = 0; r < rows; ++r) {
+    const auto z = p.Z.row(r);
+    p.Y(r, 0) = 0.5 + 1.5 * z[0] - 2 * z[1] * z[2] + 0.8 * z[4] * z[4] + noise_sd * normal(rng);
+    p.Y(r, 1) = -1 + 3 * z[3] + 0.9 * z[0] * z[4] + noise_sd * normal(rng);
+  }
+  return p;
+}
+
+ModelBuilder Builder(const FitOptions& options = {}) {
+  return ModelBuilder({"x0", "x1", "x2", "x3"}, {"u"}, {"y0", "y1"}, options);
+}
+
+std::vector<std::string> SelectedNames(const ForwardModel& model, int output) {
+  const auto names = model.basis().feature_names();
+  std::vector<std::string> selected;
+  for (int m : model.data().outputs[output].selected) selected.push_back(names[m]);
+  return selected;
+}
+
+TEST(Fit, RecoversPlantedSparseModel) {
+  const Planted p = MakePlanted(4000, 0.05);
+  ModelBuilder builder = Builder();
+  builder.AddRows(p.Z, p.Y);
+  const ForwardModel model = builder.Fit();
+  ASSERT_EQ(model.num_features(), 20);
+  EXPECT_EQ(SelectedNames(model, 0), (std::vector<std::string>{"x0", "x1*x2", "u^2"}));
+  EXPECT_EQ(SelectedNames(model, 1), (std::vector<std::string>{"x3", "x0*u"}));
+  // Lasso coefficients at the chosen knot are shrunk by about N alpha / ||x||^2; with this
+  // noise level the shrinkage and the estimation error both stay well below 0.02.
+  const auto& w0 = model.data().outputs[0].coefficients;
+  EXPECT_NEAR(w0[0], 1.5, 0.02);
+  EXPECT_NEAR(w0[model.basis().FindFeature(Eigen::Vector<int, 5>(0, 1, 1, 0, 0))], -2.0, 0.02);
+  EXPECT_NEAR(model.data().outputs[1].intercept, -1.0, 0.02);
+  // The noise covariance is close to sd^2 I.
+  EXPECT_TRUE(MatrixNear(model.data().noise_covariance, 0.0025 * Eigen::Matrix2d::Identity(), 5e-4));
+  EXPECT_GT(model.data().outputs[0].r2, 0.99);
+}
+
+TEST(Fit, BlocksAndOneBlockGiveTheSameModel) {
+  const Planted p = MakePlanted(3000, 0.1, 4);
+  ModelBuilder whole = Builder(), blocks = Builder();
+  whole.AddRows(p.Z, p.Y);
+  for (int r = 0; r < 3000; r += 256) {
+    const int rows = std::min(256, 3000 - r);
+    blocks.AddRows(p.Z.middleRows(r, rows), p.Y.middleRows(r, rows));
+  }
+  const ForwardModel a = whole.Fit(), b = blocks.Fit();
+  EXPECT_EQ(a.data().outputs[0].selected, b.data().outputs[0].selected);
+  EXPECT_TRUE(MatrixNear(a.W(), b.W(), 1e-9));
+}
+
+TEST(Fit, OlsMatchesDirectLeastSquares) {
+  const Planted p = MakePlanted(500, 0.3, 9);
+  FitOptions options;
+  options.criterion = Criterion::kOls;
+  ModelBuilder builder = Builder(options);
+  builder.AddRows(p.Z, p.Y);
+  const ForwardModel model = builder.Fit();
+  // Direct least squares on [1, Psi] by QR.
+  Eigen::MatrixXd design(500, 21);
+  design.col(0).setOnes();
+  model.basis().EvaluateRows(p.Z, design.rightCols(20));
+  const Eigen::MatrixXd coef = design.colPivHouseholderQr().solve(p.Y);
+  EXPECT_TRUE(MatrixNear(model.W(), coef.bottomRows(20).transpose(), 1e-9));
+  EXPECT_TRUE(MatrixNear(model.b(), coef.row(0).transpose(), 1e-9));
+  // The noise covariance equals the residuals' (1/N) R^T R.
+  const Eigen::MatrixXd residual = p.Y - design * coef;
+  EXPECT_TRUE(MatrixNear(model.data().noise_covariance, residual.transpose() * residual / 500.0, 1e-10));
+}
+
+TEST(Fit, ChangeOfUnitsScalesCoefficientsOnly) {
+  const Planted p = MakePlanted(2000, 0.1, 6);
+  ModelBuilder base = Builder(), scaled = Builder();
+  base.AddRows(p.Z, p.Y);
+  Eigen::MatrixXd Z = p.Z;
+  Z.col(1) *= 1000.0;  // x1 in other units
+  scaled.AddRows(Z, p.Y);
+  const ForwardModel a = base.Fit(), b = scaled.Fit();
+  for (int i = 0; i < 2; ++i) EXPECT_EQ(a.data().outputs[i].selected, b.data().outputs[i].selected);
+  const int x1x2 = a.basis().FindFeature(Eigen::Vector<int, 5>(0, 1, 1, 0, 0));
+  EXPECT_NEAR(b.W()(0, x1x2) * 1000.0, a.W()(0, x1x2), 1e-9);
+}
+
+TEST(Fit, ConstantInputsAreSetAside) {
+  Planted p = MakePlanted(1000, 0.1, 8);
+  p.Z.col(2).setConstant(4.25);  // x2 never moves
+  ModelBuilder builder({"x0", "x1", "x2", "x3"}, {"u"}, {"y0", "x2"}, {});
+  Eigen::MatrixXd Y(1000, 2);
+  Y << p.Y.col(0), p.Z.col(2);
+  builder.AddRows(p.Z, Y);
+  const ForwardModel model = builder.Fit();
+  ASSERT_EQ(model.data().dropped.size(), 1u);
+  EXPECT_EQ(model.data().dropped[0].name, "x2");
+  EXPECT_EQ(model.data().state, (std::vector<std::string>{"x0", "x1", "x3"}));
+  EXPECT_EQ(model.num_features(), 14);
+  // x2 is a constant state, so its next value is not modelled either.
+  EXPECT_EQ(model.output_names(), std::vector<std::string>{"y0"});
+}
+
+TEST(Fit, TooFewSamplesSaysHowManyAreNeeded) {
+  const Planted p = MakePlanted(15, 0.1);
+  ModelBuilder builder = Builder();
+  builder.AddRows(p.Z, p.Y);
+  try {
+    builder.Fit();
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("at least 21"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Fit, AllStatesConstantIsAnError) {
+  Planted p = MakePlanted(100, 0.1);
+  p.Z.leftCols(4).setZero();
+  ModelBuilder builder = Builder();
+  builder.AddRows(p.Z, p.Y);
+  EXPECT_THROW(builder.Fit(), Error);
+}
+
+TEST(Fit, NonFiniteRowsAreRejected) {
+  Planted p = MakePlanted(10, 0.1);
+  p.Z(3, 1) = std::nan("");
+  ModelBuilder builder = Builder();
+  EXPECT_THROW(builder.AddRows(p.Z, p.Y), Error);
+}
+
+TEST(Fit, DeltaModeFitsTheChange) {
+  // s_{t+1} = s_t + 0.1 u: the delta model is 0.1 u alone, the next model s + 0.1 u.
+  std::mt19937 rng(12);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd Z = Eigen::MatrixXd::NullaryExpr(800, 2, [&] { return normal(rng); });
+  Eigen::MatrixXd Y = Z.col(0) + 0.1 * Z.col(1) + 0.001 * Eigen::VectorXd::NullaryExpr(800, [&] { return normal(rng); });
+  FitOptions options;
+  options.target_mode = TargetMode::kDelta;
+  ModelBuilder builder({"s"}, {"u"}, {"s"}, options);
+  builder.AddRows(Z, Y);
+  const ForwardModel model = builder.Fit();
+  EXPECT_EQ(model.data().outputs[0].selected, std::vector<int>{1});
+  auto ws = model.MakeWorkspace();
+  Eigen::VectorXd y(1);
+  model.Predict(Eigen::VectorXd::Constant(1, 2.0), Eigen::VectorXd::Constant(1, 1.0), y, ws);
+  EXPECT_NEAR(y[0], 2.1, 0.01);
+  EXPECT_THROW(ModelBuilder({"s"}, {"u"}, {"other"}, options), Error);
+}
+
+TEST(Fit, PathEndsAtLeastSquaresInOriginalUnits) {
+  const Planted p = MakePlanted(600, 0.2, 10);
+  ModelBuilder builder = Builder();
+  builder.AddRows(p.Z, p.Y);
+  const OutputPath path = builder.Path(0);
+  ASSERT_GE(path.path.knots.size(), 2u);
+  EXPECT_EQ(path.features.size(), 20u);
+  EXPECT_EQ(path.path.knots.front().df, 0);
+  FitOptions ols;
+  ols.criterion = Criterion::kOls;
+  ModelBuilder reference = Builder(ols);
+  reference.AddRows(p.Z, p.Y);
+  const ForwardModel full = reference.Fit();
+  ASSERT_EQ(path.path.termination, LarsTermination::kAllEntered);
+  EXPECT_TRUE(MatrixNear(path.path.knots.back().coefficients, full.W().row(0).transpose(), 1e-8));
+  EXPECT_NEAR(path.intercepts.back(), full.b()[0], 1e-8);
+}
+
+}  // namespace
+}  // namespace cml
