@@ -7,6 +7,8 @@ add_library(cml
   criterion.cc
   fit.cc
   forward_model.cc
+  objective.cc
+  controller.cc
 )
 add_library(cml::cml ALIAS cml)
 target_include_directories(cml PUBLIC

@@ -1,0 +1,414 @@
+#include "cml/controller.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "cml/error.h"
+
+namespace cml {
+namespace {
+
+std::string JoinNames(const std::vector<std::string>& names) {
+  std::string out;
+  for (size_t i = 0; i < names.size(); ++i) out += (i ? ", " : "") + names[i];
+  return out;
+}
+
+int IndexOf(const std::vector<std::string>& names, std::string_view name) {
+  for (size_t i = 0; i < names.size(); ++i) {
+    if (names[i] == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+// Checks that an optional per-action vector is empty or has one finite entry per action.
+void CheckActionVector(const Eigen::VectorXd& v, int num_action, const char* field) {
+  if (v.size() != 0 && v.size() != num_action) {
+    throw Error(std::string("controller options.") + field + ": expected " +
+                std::to_string(num_action) + " values (one per model action) or none, got " +
+                std::to_string(v.size()));
+  }
+}
+
+// Eigenvalues of the symmetric matrix a, overwritten, by cyclic Jacobi rotations (Golub &
+// Van Loan, "Matrix Computations", section 8.5); on return the diagonal holds them. For
+// the few-by-few Gram matrices of a control step: exact to rounding, allocates nothing.
+void JacobiEigenvaluesInPlace(Eigen::Ref<Eigen::MatrixXd> a) {
+  constexpr int kMaxSweeps = 30;  // quadratic convergence: a few sweeps suffice
+  const Eigen::Index n = a.rows();
+  const double scale = a.cwiseAbs().maxCoeff();
+  if (n < 2 || scale == 0.0) return;
+  for (int sweep = 0; sweep < kMaxSweeps; ++sweep) {
+    // Stop once the off-diagonal part is rounding noise relative to the largest entry
+    double off = 0.0;
+    for (Eigen::Index p = 0; p < n; ++p) {
+      for (Eigen::Index q = p + 1; q < n; ++q) off = std::max(off, std::abs(a(p, q)));
+    }
+    if (off <= std::numeric_limits<double>::epsilon() * scale) return;
+    // One rotation per off-diagonal pair zeroes a(p, q)
+    for (Eigen::Index p = 0; p < n; ++p) {
+      for (Eigen::Index q = p + 1; q < n; ++q) {
+        if (a(p, q) == 0.0) continue;
+        const double theta = (a(q, q) - a(p, p)) / (2.0 * a(p, q));
+        const double t = (theta >= 0.0 ? 1.0 : -1.0) /
+                         (std::abs(theta) + std::sqrt(theta * theta + 1.0));
+        const double c = 1.0 / std::sqrt(t * t + 1.0);
+        const double s = t * c;
+        for (Eigen::Index k = 0; k < n; ++k) {
+          const double akp = a(k, p), akq = a(k, q);
+          a(k, p) = c * akp - s * akq;
+          a(k, q) = s * akp + c * akq;
+        }
+        for (Eigen::Index k = 0; k < n; ++k) {
+          const double apk = a(p, k), aqk = a(q, k);
+          a(p, k) = c * apk - s * aqk;
+          a(q, k) = s * apk + c * aqk;
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+
+const char* ToString(ControlStatus status) {
+  switch (status) {
+    case ControlStatus::kOk:
+      return "ok";
+    case ControlStatus::kSaturated:
+      return "saturated";
+    case ControlStatus::kNearSingular:
+      return "near_singular";
+    case ControlStatus::kOutsideDomain:
+      return "outside_domain";
+    case ControlStatus::kNonFiniteInput:
+      return "non_finite_input";
+  }
+  return "unknown";
+}
+
+const char* ToString(ActionScheme scheme) {
+  return scheme == ActionScheme::kProportional ? "proportional" : "incremental";
+}
+
+ActionScheme ParseActionScheme(std::string_view name) {
+  if (name == "proportional") return ActionScheme::kProportional;
+  if (name == "incremental") return ActionScheme::kIncremental;
+  throw Error("action scheme: expected 'proportional' or 'incremental', got '" +
+              std::string(name) + "'");
+}
+
+const char* ToString(ObjectivePoint point) {
+  return point == ObjectivePoint::kPredicted ? "predicted" : "current";
+}
+
+ObjectivePoint ParseObjectivePoint(std::string_view name) {
+  if (name == "predicted") return ObjectivePoint::kPredicted;
+  if (name == "current") return ObjectivePoint::kCurrent;
+  throw Error("objective point: expected 'predicted' or 'current', got '" + std::string(name) +
+              "'");
+}
+
+void ControllerOptions::Validate() const {
+  // Scalars: finite and in range
+  if (!std::isfinite(gain) || gain <= 0.0) {
+    throw Error("controller options.gain: expected a finite eta > 0, got " + std::to_string(gain));
+  }
+  if (!std::isfinite(damping) || damping <= 0.0) {
+    throw Error("controller options.damping: expected a finite value > 0 (lambda_0 / sigma_max), got " +
+                std::to_string(damping));
+  }
+  if (!std::isfinite(singular_ratio) || singular_ratio <= 0.0 || singular_ratio >= 1.0) {
+    throw Error("controller options.singular_ratio: expected a value in (0, 1), got " +
+                std::to_string(singular_ratio));
+  }
+  if (horizon < 1) {
+    throw Error("controller options.horizon: expected >= 1 steps, got " + std::to_string(horizon));
+  }
+  if (!std::isfinite(domain_margin) || domain_margin < 0.0) {
+    throw Error("controller options.domain_margin: expected a finite value >= 0, got " +
+                std::to_string(domain_margin));
+  }
+  // Limit vectors: consistent with each other
+  if (action_min.size() != 0 && action_max.size() != 0) {
+    if (action_min.size() != action_max.size()) {
+      throw Error("controller options.action_min/action_max: expected equal sizes, got " +
+                  std::to_string(action_min.size()) + " and " + std::to_string(action_max.size()));
+    }
+    for (Eigen::Index j = 0; j < action_min.size(); ++j) {
+      if (!(action_min[j] <= action_max[j])) {
+        throw Error("controller options.action_min[" + std::to_string(j) +
+                    "]: expected <= action_max[" + std::to_string(j) + "]");
+      }
+    }
+  }
+  if (action_min.hasNaN() || action_max.hasNaN()) {
+    throw Error("controller options.action_min/action_max: expected numbers, got NaN");
+  }
+  if (max_rate.size() != 0 && (max_rate.hasNaN() || (max_rate.array() < 0.0).any())) {
+    throw Error("controller options.max_rate: expected values >= 0 (per step)");
+  }
+  if (!safe_action.allFinite()) {
+    throw Error("controller options.safe_action: expected finite values");
+  }
+  for (Eigen::Index j = 0; j < safe_action.size(); ++j) {
+    const bool below = action_min.size() == safe_action.size() && safe_action[j] < action_min[j];
+    const bool above = action_max.size() == safe_action.size() && safe_action[j] > action_max[j];
+    if (below || above) {
+      throw Error("controller options.safe_action[" + std::to_string(j) +
+                  "]: expected a value within [action_min, action_max]");
+    }
+  }
+}
+
+VariableMap::VariableMap(const std::vector<std::string>& from, const std::vector<std::string>& to,
+                         std::string_view what)
+    : from_size_(static_cast<int>(from.size())) {
+  // Resolve every wanted name, collecting the missing ones for one message
+  std::vector<std::string> missing;
+  for (const std::string& name : to) {
+    const int j = IndexOf(from, name);
+    if (j < 0) missing.push_back(name);
+    index_.push_back(j);
+  }
+  if (!missing.empty()) {
+    throw Error(std::string(what) + ": the model's variable(s) " + JoinNames(missing) +
+                " are not in the given names; known: " + JoinNames(from));
+  }
+}
+
+void VariableMap::Gather(const Eigen::Ref<const Eigen::VectorXd>& from_values,
+                         Eigen::Ref<Eigen::VectorXd> to_values) const {
+  if (from_values.size() != from_size_ || to_values.size() != size()) {
+    throw Error("variable map: expected vectors of " + std::to_string(from_size_) + " and " +
+                std::to_string(size()) + " values");
+  }
+  for (int i = 0; i < size(); ++i) to_values[i] = from_values[index_[i]];
+}
+
+void VariableMap::Scatter(const Eigen::Ref<const Eigen::VectorXd>& to_values,
+                          Eigen::Ref<Eigen::VectorXd> from_values) const {
+  if (from_values.size() != from_size_ || to_values.size() != size()) {
+    throw Error("variable map: expected vectors of " + std::to_string(from_size_) + " and " +
+                std::to_string(size()) + " values");
+  }
+  for (int i = 0; i < size(); ++i) from_values[index_[i]] = to_values[i];
+}
+
+Controller::Controller(const ForwardModel& model, const ObjectiveSpec& objective,
+                       ControllerOptions options)
+    : Controller(model, Objective(objective, model.output_names()), std::move(options)) {}
+
+Controller::Controller(const ForwardModel& model, Objective objective, ControllerOptions options)
+    : model_(&model), objective_(std::move(objective)), options_(std::move(options)) {
+  const int n_s = model.num_state();
+  const int n_a = model.num_action();
+  const int n_y = model.num_outputs();
+  if (n_a == 0) throw Error("controller: the model has no action inputs to control with");
+  if (objective_.variables() != model.output_names()) {
+    throw Error("controller: the objective must be resolved against the model's outputs (" +
+                JoinNames(model.output_names()) + ")");
+  }
+
+  // Per-action vectors: sizes against the model, defaults filled in
+  CheckActionVector(options_.action_min, n_a, "action_min");
+  CheckActionVector(options_.action_max, n_a, "action_max");
+  CheckActionVector(options_.max_rate, n_a, "max_rate");
+  CheckActionVector(options_.safe_action, n_a, "safe_action");
+  if (options_.safe_action.size() == 0) options_.safe_action = Eigen::VectorXd::Zero(n_a);
+  options_.Validate();
+
+  // Usable effectors by name, in the model's action order
+  if (options_.effectors.empty()) {
+    for (int j = 0; j < n_a; ++j) active_.push_back(j);
+  } else {
+    std::vector<bool> used(n_a, false);
+    for (const std::string& name : options_.effectors) {
+      const int j = model.ActionIndex(name);
+      if (j < 0) {
+        throw Error("controller options.effectors: unknown action '" + name +
+                    "'; the model's actions: " + JoinNames(model.data().action));
+      }
+      if (used[j]) throw Error("controller options.effectors: '" + name + "' is listed twice");
+      used[j] = true;
+    }
+    for (int j = 0; j < n_a; ++j) {
+      if (used[j]) active_.push_back(j);
+    }
+  }
+
+  // Outputs that are states (for the measured-state objective), states that are outputs
+  // (for the rollout)
+  for (const std::string& name : model.output_names()) output_state_.push_back(model.StateIndex(name));
+  for (const std::string& name : model.data().state) state_output_.push_back(model.OutputIndex(name));
+  if (options_.evaluate_at == ObjectivePoint::kCurrent) {
+    for (int i = 0; i < objective_.num_terms(); ++i) {
+      if (output_state_[objective_.term_index(i)] < 0) {
+        throw Error("controller: objective variable '" + objective_.spec().terms[i].variable +
+                    "' is not a state input, so it cannot be evaluated at the current state; "
+                    "use evaluate_at = predicted");
+      }
+    }
+  }
+  if (options_.horizon > 1) {
+    std::vector<std::string> unpredicted;
+    for (int j = 0; j < n_s; ++j) {
+      if (state_output_[j] < 0) unpredicted.push_back(model.data().state[j]);
+    }
+    if (!unpredicted.empty()) {
+      throw Error("controller options.horizon: a rollout of " + std::to_string(options_.horizon) +
+                  " steps needs every state predicted, but no output predicts " +
+                  JoinNames(unpredicted) + "; use horizon = 1");
+    }
+  }
+
+  // Every buffer Step uses, at its final size
+  const int m = static_cast<int>(active_.size());
+  small_action_system_ = m <= n_y;
+  const int p = std::min(m, n_y);
+  ws_ = model.MakeWorkspace();
+  y_ = Eigen::VectorXd::Zero(n_y);
+  grad_ = Eigen::VectorXd::Zero(n_y);
+  s_roll_ = Eigen::VectorXd::Zero(n_s);
+  J_full_ = Eigen::MatrixXd::Zero(n_y, n_a);
+  J_step_ = Eigen::MatrixXd::Zero(n_y, n_a);
+  Js_ = Eigen::MatrixXd::Zero(n_y, n_s);
+  ds_da_ = Eigen::MatrixXd::Zero(n_s, n_a);
+  J_ = Eigen::MatrixXd::Zero(n_y, m);
+  gram_ = Eigen::MatrixXd::Zero(p, p);
+  rhs_ = Eigen::VectorXd::Zero(p);
+  dir_ = Eigen::VectorXd::Zero(m);
+  llt_ = Eigen::LLT<Eigen::MatrixXd>(p);
+  gram_eig_ = Eigen::MatrixXd::Zero(p, p);
+  out_.action = options_.safe_action;
+  out_.step = Eigen::VectorXd::Zero(n_a);
+}
+
+const ControlOutput& Controller::SafeStep(ControlStatus status) {
+  out_.action = options_.safe_action;
+  out_.step.setZero();
+  out_.status = status;
+  return out_;
+}
+
+void Controller::PredictWithJacobian(const Eigen::Ref<const Eigen::VectorXd>& s,
+                                     const Eigen::Ref<const Eigen::VectorXd>& a) {
+  const ForwardModel& model = *model_;
+  // One step: y = f(s, a), J = d f / d a
+  model.Predict(s, a, y_, ws_);
+  model.JacobianAction(s, a, J_full_, ws_);
+  // Further steps with a held: s_{k+1} = f(s_k, a), d s_{k+1}/da = f_s ds_k/da + f_a
+  for (int k = 1; k < options_.horizon; ++k) {
+    for (int j = 0; j < model.num_state(); ++j) {
+      s_roll_[j] = y_[state_output_[j]];
+      ds_da_.row(j) = J_full_.row(state_output_[j]);
+    }
+    model.Predict(s_roll_, a, y_, ws_);
+    model.JacobianAction(s_roll_, a, J_step_, ws_);
+    model.JacobianState(s_roll_, a, Js_, ws_);
+    J_full_.noalias() = Js_.lazyProduct(ds_da_);
+    J_full_ += J_step_;
+  }
+}
+
+const ControlOutput& Controller::Step(const Eigen::Ref<const Eigen::VectorXd>& s,
+                                      const Eigen::Ref<const Eigen::VectorXd>& a) {
+  const ForwardModel& model = *model_;
+  if (s.size() != model.num_state() || a.size() != model.num_action()) {
+    throw Error("controller step: expected " + std::to_string(model.num_state()) +
+                " state values and " + std::to_string(model.num_action()) + " action values, got " +
+                std::to_string(s.size()) + " and " + std::to_string(a.size()));
+  }
+  out_.saturated = false;
+  out_.near_singular = false;
+  out_.objective = std::numeric_limits<double>::quiet_NaN();
+  out_.sigma_min = out_.sigma_max = out_.lambda = 0.0;
+
+  // Untrustworthy input: the safe action
+  if (!s.allFinite() || !a.allFinite()) return SafeStep(ControlStatus::kNonFiniteInput);
+  if (options_.check_domain && !model.InTrainingDomain(s, a, options_.domain_margin)) {
+    return SafeStep(ControlStatus::kOutsideDomain);
+  }
+
+  // Objective gradient at the prediction (or the measured state) and J over usable effectors
+  PredictWithJacobian(s, a);
+  if (options_.evaluate_at == ObjectivePoint::kCurrent) {
+    for (int i = 0; i < model.num_outputs(); ++i) {
+      if (output_state_[i] >= 0) y_[i] = s[output_state_[i]];
+    }
+  }
+  out_.objective = objective_.ValueAndGradient(y_, grad_);
+  for (size_t k = 0; k < active_.size(); ++k) J_.col(k) = J_full_.col(active_[k]);
+  if (!std::isfinite(out_.objective) || !grad_.allFinite() || !J_.allFinite()) {
+    return SafeStep(ControlStatus::kNonFiniteInput);
+  }
+
+  // Extreme singular values of J from the eigenvalues of the smaller Gram
+  if (small_action_system_) {
+    gram_.noalias() = J_.transpose().lazyProduct(J_);
+  } else {
+    gram_.noalias() = J_.lazyProduct(J_.transpose());
+  }
+  gram_eig_ = gram_;
+  JacobiEigenvaluesInPlace(gram_eig_);
+  out_.sigma_max = std::sqrt(std::max(gram_eig_.diagonal().maxCoeff(), 0.0));
+  out_.sigma_min = std::sqrt(std::max(gram_eig_.diagonal().minCoeff(), 0.0));
+
+  // Damped least squares: lambda grows from 0 as sigma_min / sigma_max falls below the ratio
+  dir_.setZero();
+  if (out_.sigma_max > 0.0) {
+    const double ratio = out_.sigma_min / out_.sigma_max;
+    out_.near_singular = ratio < options_.singular_ratio;
+    if (out_.near_singular) {
+      const double q = ratio / options_.singular_ratio;
+      out_.lambda = options_.damping * out_.sigma_max * std::sqrt(1.0 - q * q);
+    }
+    gram_.diagonal().array() += out_.lambda * out_.lambda;
+    llt_.compute(gram_);
+    // J^# g through the factorization of the smaller system
+    if (small_action_system_) {
+      rhs_.noalias() = J_.transpose() * grad_;
+      llt_.solveInPlace(rhs_);
+      dir_ = rhs_;
+    } else {
+      rhs_ = grad_;
+      llt_.solveInPlace(rhs_);
+      dir_.noalias() = J_.transpose() * rhs_;
+    }
+    if (llt_.info() != Eigen::Success || !dir_.allFinite()) dir_.setZero();
+  } else {
+    out_.near_singular = true;
+  }
+
+  // The step, and the candidate action by the scheme (held effectors at their safe values)
+  out_.step.setZero();
+  out_.action = options_.safe_action;
+  for (size_t k = 0; k < active_.size(); ++k) {
+    const int j = active_[k];
+    out_.step[j] = -options_.gain * dir_[k];
+    const double base = options_.scheme == ActionScheme::kIncremental ? a[j] : 0.0;
+    out_.action[j] = base + out_.step[j];
+  }
+
+  // Rate limits around the applied action, then the action limits (which win)
+  for (int j = 0; j < model.num_action(); ++j) {
+    double value = out_.action[j];
+    if (options_.max_rate.size() != 0) {
+      value = std::clamp(value, a[j] - options_.max_rate[j], a[j] + options_.max_rate[j]);
+    }
+    if (options_.action_min.size() != 0) value = std::max(value, options_.action_min[j]);
+    if (options_.action_max.size() != 0) value = std::min(value, options_.action_max[j]);
+    if (value != out_.action[j]) out_.saturated = true;
+    out_.action[j] = value;
+  }
+  if (!out_.action.allFinite()) return SafeStep(ControlStatus::kNonFiniteInput);
+
+  out_.status = out_.near_singular ? ControlStatus::kNearSingular
+                : out_.saturated   ? ControlStatus::kSaturated
+                                   : ControlStatus::kOk;
+  return out_;
+}
+
+}  // namespace cml
