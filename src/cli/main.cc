@@ -19,7 +19,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // CLI11 prints the message; its own codes (100 and up) become 2, --help stays 0.
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const cml::Error& e) {
     std::cerr << "cml: error: " << e.what() << "\n";
     return 1;

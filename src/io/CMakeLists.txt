@@ -3,7 +3,9 @@ find_package(nlohmann_json 3.10 REQUIRED)
 add_library(cml_io
   atomic_file.cc
   csv_log.cc
+  transitions.cc
   model_json.cc
+  path_json.cc
 )
 add_library(cml::io ALIAS cml_io)
 target_link_libraries(cml_io PUBLIC cml::cml PRIVATE nlohmann_json::nlohmann_json)

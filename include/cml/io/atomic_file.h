@@ -1,0 +1,48 @@
+// Writing output files so that a reader never sees a partial file: the content goes to a
+// temporary file in the destination's folder, is flushed to disk, and replaces the
+// destination by rename() only when complete. An earlier file at the destination is left
+// intact by any failure.
+#pragma once
+
+#include <string>
+#include <string_view>
+
+namespace cml::io {
+
+// Throws cml::Error when path cannot be written: empty, a directory, in a folder that does
+// not exist or is not writable. Commands call it before any work.
+void CheckOutputPath(const std::string& path);
+
+// A file written in pieces and published by Commit(). Destroyed without Commit(), it
+// removes its temporary file and leaves the destination as it was. Not copyable.
+class AtomicFile {
+ public:
+  // Creates the temporary file "<folder>/.<name>.tmp-XXXXXX". Throws cml::Error.
+  explicit AtomicFile(std::string path);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+
+  // Appends data (buffered). Throws cml::Error on a write error (disk full, file size limit).
+  void Write(std::string_view data);
+  // Flushes, fsyncs, closes and renames over the destination. Throws cml::Error.
+  void Commit();
+
+  const std::string& path() const { return path_; }
+  const std::string& temp_path() const { return temp_path_; }
+
+ private:
+  void Flush();
+  void Discard();
+
+  std::string path_;
+  std::string temp_path_;
+  std::string buffer_;
+  int fd_ = -1;
+  bool committed_ = false;
+};
+
+// Writes content to path atomically. Throws cml::Error.
+void WriteFileAtomically(const std::string& path, std::string_view content);
+
+}  // namespace cml::io

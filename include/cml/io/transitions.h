@@ -1,0 +1,55 @@
+// Turning a log into training pairs (z, y) for a ModelBuilder, in one streaming pass.
+//
+// Inputs z = [state; action] of row t. Targets y:
+//  - with explicit targets (a table that already pairs inputs with outputs): those columns
+//    of the same row;
+//  - otherwise the next values of the state variables: the column "<name>_next" of row t
+//    where the log has one, else <name> in the next row of the same episode (the column
+//    "episode"; without it the whole file is one episode). The last row of an episode then
+//    has no transition.
+#pragma once
+
+#include <Eigen/Dense>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "cml/fit.h"
+
+namespace cml::io {
+
+struct TransitionSpec {
+  std::vector<std::string> state;    // n_s, at least one
+  std::vector<std::string> action;   // n_a, may be empty
+  std::vector<std::string> targets;  // empty: the next values of the state variables
+
+  // Names of the outputs: targets, or the state names in next-state mode.
+  std::vector<std::string> TargetNames() const;
+};
+
+struct TransitionStats {
+  long rows = 0;         // data rows read
+  long transitions = 0;  // (z, y) pairs produced
+  long episodes = 0;     // episodes seen when targets come from the next row, else 0
+  std::vector<std::string> next_columns;  // "<name>_next" columns used, if any
+};
+
+// Receives a block of transitions: Z (rows x n_z), Y (rows x n_y).
+using TransitionSink = std::function<void(const Eigen::Ref<const Eigen::MatrixXd>& Z,
+                                          const Eigen::Ref<const Eigen::MatrixXd>& Y)>;
+// Called after every block with the bytes read so far and the file size.
+using ProgressCallback = std::function<void(std::uint64_t bytes_read, std::uint64_t file_size)>;
+
+// Reads the log at path and passes its transitions to sink in blocks of at most block_rows.
+// Throws cml::Error on bad input (the CSV errors, unknown columns, a column used twice,
+// a header without data rows, a log without any transition).
+TransitionStats ReadTransitions(const std::string& path, const TransitionSpec& spec,
+                                const TransitionSink& sink, const ProgressCallback& progress = {},
+                                int block_rows = 1024);
+
+// The same, feeding builder.AddRows(). The builder's inputs and targets must match spec.
+TransitionStats AddTransitions(const std::string& path, const TransitionSpec& spec,
+                               ModelBuilder& builder, const ProgressCallback& progress = {});
+
+}  // namespace cml::io

@@ -1,0 +1,123 @@
+// cml fit: learn a sparse forward model from a log and write it as JSON.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cli_util.h"
+#include "cml/error.h"
+#include "cml/fit.h"
+#include "cml/io/atomic_file.h"
+#include "cml/io/model_json.h"
+#include "cml/io/transitions.h"
+#include "commands.h"
+
+namespace cml::cli {
+namespace {
+
+struct FitCommandOptions {
+  std::string data;
+  std::string out;
+  io::TransitionSpec spec;
+  int degree = 2;
+  std::string criterion = "bic";
+  bool no_standardize = false;
+  std::string target_mode = "next";
+  bool quiet = false;
+};
+
+void PrintSummary(const FitCommandOptions& o, const io::TransitionStats& stats,
+                  const ForwardModel& model) {
+  const ForwardModelData& d = model.data();
+  std::printf("cml fit: %s: %ld rows, %ld transitions", o.data.c_str(), stats.rows,
+              stats.transitions);
+  if (stats.episodes > 0) std::printf(" in %ld episodes", stats.episodes);
+  std::printf("\n");
+  std::printf("inputs: %d state, %d action; degree %d: %d features; criterion %s%s; target %s\n",
+              model.num_state(), model.num_action(), d.degree, model.num_features(),
+              ToString(d.criterion), d.standardize ? "" : " (not standardized)",
+              ToString(d.target_mode));
+  std::vector<std::string> dropped;
+  for (const auto& in : d.dropped) dropped.push_back(in.name + " (" + in.reason + ")");
+  std::printf("dropped inputs: %s\n", JoinOrNone(dropped).c_str());
+
+  // One line per output: selected features, criterion at the chosen knot, R^2.
+  std::printf("%-24s %12s %18s %12s\n", "output", "selected", "criterion", "R^2");
+  for (const auto& out : d.outputs) {
+    const std::string selected =
+        std::to_string(out.selected.size()) + " / " + std::to_string(model.num_features());
+    std::printf("%-24s %12s %18.6g %12.6f\n", out.target.c_str(), selected.c_str(),
+                out.criterion_value, out.r2);
+  }
+  std::printf("timing (s): read %.4f, features %.4f, gram %.4f, paths %.4f, total %.4f\n",
+              d.timing.read, d.timing.features, d.timing.gram, d.timing.paths, d.timing.total);
+  std::printf("wrote %s\n", o.out.c_str());
+}
+
+void RunFit(const FitCommandOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  // Fail on an unwritable output before reading anything.
+  io::CheckOutputPath(o.out);
+  FitOptions options;
+  options.degree = o.degree;
+  options.criterion = ParseCriterion(o.criterion);
+  options.standardize = !o.no_standardize;
+  options.target_mode = ParseTargetMode(o.target_mode);
+  options.Validate();
+
+  // Stream the log into the builder's sufficient statistics.
+  ModelBuilder builder(o.spec.state, o.spec.action, o.spec.TargetNames(), options);
+  ReadProgress progress(o.data, !o.quiet);
+  const io::TransitionStats stats =
+      io::AddTransitions(o.data, o.spec, builder, [&](std::uint64_t bytes, std::uint64_t total) {
+        progress.Update(bytes, total);
+      });
+  progress.Finish();
+  const double read_and_stats = SecondsSince(start);
+
+  // Fit; reading time is the pass over the file less the builder's own work in it.
+  const ForwardModel fitted = builder.Fit();
+  ForwardModelData data = fitted.data();
+  data.timing.read = std::max(0.0, read_and_stats - data.timing.features - data.timing.gram);
+  data.timing.total = SecondsSince(start);
+  const ForwardModel model(std::move(data));
+  io::SaveModel(model, o.out);
+  if (!o.quiet) PrintSummary(o, stats, model);
+}
+
+}  // namespace
+
+void AddFitCommand(CLI::App& app) {
+  auto o = std::make_shared<FitCommandOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "fit", "Learn a sparse forward model s_{t+1} = W psi(s_t, a_t) + b from a CSV log");
+  cmd->add_option("--data", o->data, "Log CSV file (header of column names)")->required();
+  cmd->add_option("--state", o->spec.state, "State columns, comma separated")
+      ->required()
+      ->delimiter(',');
+  cmd->add_option("--action", o->spec.action, "Action columns, comma separated")->delimiter(',');
+  cmd->add_option("--targets", o->spec.targets,
+                  "Output columns of the same row (default: the next values of the state, "
+                  "from <name>_next columns or the next row of the episode)")
+      ->delimiter(',');
+  cmd->add_option("--degree", o->degree, "Polynomial degree of the features")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--criterion", o->criterion, "Model selection criterion")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"bic", "bic-fixed-variance", "aic", "aic-fixed-variance", "ols"}));
+  cmd->add_flag("--no-standardize", o->no_standardize,
+                "Do not standardize the feature columns before LARS");
+  cmd->add_option("--target-mode", o->target_mode,
+                  "next: predict s_{t+1}; delta: predict s_{t+1} - s_t")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"next", "delta"}));
+  cmd->add_option("--out", o->out, "Model JSON file to write")->required();
+  cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");
+  cmd->callback([o] { RunFit(*o); });
+}
+
+}  // namespace cml::cli

@@ -1,0 +1,64 @@
+// cml inspect: a readable summary of a model file.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cli_util.h"
+#include "cml/forward_model.h"
+#include "cml/io/model_json.h"
+#include "commands.h"
+
+namespace cml::cli {
+namespace {
+
+void RunInspect(const std::string& file) {
+  const ForwardModel model = io::LoadModel(file);
+  const ForwardModelData& d = model.data();
+  const std::vector<std::string> features = model.basis().feature_names();
+
+  // What the model maps from and to.
+  std::printf("%s: cml forward model, format version %d\n", file.c_str(), io::kModelVersion);
+  std::printf("state (%d): %s\n", model.num_state(), JoinOrNone(d.state).c_str());
+  std::printf("action (%d): %s\n", model.num_action(), JoinOrNone(d.action).c_str());
+  std::vector<std::string> dropped;
+  for (const auto& in : d.dropped) dropped.push_back(in.name + " (" + in.reason + ")");
+  std::printf("dropped inputs: %s\n", JoinOrNone(dropped).c_str());
+  std::printf("basis: polynomial of degree %d, %d features; %s; criterion %s; target mode %s\n",
+              d.degree, model.num_features(), d.standardize ? "standardized" : "not standardized",
+              ToString(d.criterion), ToString(d.target_mode));
+
+  // Training set and domain of every input.
+  std::printf("training: %ld samples\n", d.samples);
+  const std::vector<std::string>& inputs = model.basis().input_names();
+  for (std::size_t j = 0; j < inputs.size(); ++j) {
+    std::printf("  %-24s [%.6g, %.6g]\n", inputs[j].c_str(), d.input_min[static_cast<Eigen::Index>(j)],
+                d.input_max[static_cast<Eigen::Index>(j)]);
+  }
+
+  // Per output: fit quality, noise, then the selected terms.
+  for (int i = 0; i < model.num_outputs(); ++i) {
+    const OutputModel& out = d.outputs[i];
+    const double noise_sd = std::sqrt(std::max(d.noise_covariance(i, i), 0.0));
+    std::printf("\noutput %s%s: %zu of %d features, criterion %.6g, R^2 %.6f, noise sd %.6g\n",
+                out.target.c_str(), d.target_mode == TargetMode::kDelta ? " (delta)" : "",
+                out.selected.size(), model.num_features(), out.criterion_value, out.r2, noise_sd);
+    std::printf("  %-32s % .10g\n", "(intercept)", out.intercept);
+    for (int m : out.selected) {
+      std::printf("  %-32s % .10g\n", features[m].c_str(), out.coefficients[m]);
+    }
+  }
+}
+
+}  // namespace
+
+void AddInspectCommand(CLI::App& app) {
+  auto file = std::make_shared<std::string>();
+  CLI::App* cmd = app.add_subcommand("inspect", "Print a readable summary of a model file");
+  cmd->add_option("model", *file, "Model JSON file written by cml fit")->required();
+  cmd->callback([file] { RunInspect(*file); });
+}
+
+}  // namespace cml::cli

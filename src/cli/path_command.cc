@@ -1,0 +1,97 @@
+// cml path: the whole LARS-lasso path of one output, written as JSON.
+#include <algorithm>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cli_util.h"
+#include "cml/error.h"
+#include "cml/fit.h"
+#include "cml/io/atomic_file.h"
+#include "cml/io/path_json.h"
+#include "cml/io/transitions.h"
+#include "commands.h"
+
+namespace cml::cli {
+namespace {
+
+struct PathCommandOptions {
+  std::string data;
+  std::string out;
+  std::vector<std::string> features;
+  std::string target;
+  int degree = 2;
+  bool no_standardize = false;
+  bool quiet = false;
+};
+
+void RunPath(const PathCommandOptions& o) {
+  // Fail on an unwritable output before reading anything.
+  io::CheckOutputPath(o.out);
+  FitOptions options;
+  options.degree = o.degree;
+  options.standardize = !o.no_standardize;
+  options.Validate();
+
+  // The raw feature columns are the inputs; the target is a column of the same row.
+  io::TransitionSpec spec;
+  spec.state = o.features;
+  spec.targets = {o.target};
+  ModelBuilder builder(spec.state, {}, spec.targets, options);
+  ReadProgress progress(o.data, !o.quiet);
+  const io::TransitionStats stats = io::AddTransitions(
+      o.data, spec, builder,
+      [&](std::uint64_t bytes, std::uint64_t total) { progress.Update(bytes, total); });
+  progress.Finish();
+  const OutputPath path = builder.Path(0);
+
+  // Inputs missing from the path's degree-1 features were set aside as constant.
+  std::vector<DroppedInput> dropped;
+  for (const auto& name : o.features) {
+    if (std::find(path.features.begin(), path.features.end(), name) == path.features.end()) {
+      dropped.push_back({name, "constant"});
+    }
+  }
+  io::SavePath(path, o.out, dropped);
+  if (o.quiet) return;
+
+  // Summary: size of the path, how it ended, the set-aside inputs and features.
+  std::printf("cml path: %s: %ld rows; target %s; degree %d: %zu features\n", o.data.c_str(),
+              stats.rows, o.target.c_str(), o.degree, path.features.size());
+  std::vector<std::string> names;
+  for (const auto& in : dropped) names.push_back(in.name + " (" + in.reason + ")");
+  std::printf("dropped inputs: %s\n", JoinOrNone(names).c_str());
+  names.clear();
+  for (const auto& s : path.path.set_aside) names.push_back(path.features[s.feature] + " (" + s.reason + ")");
+  std::printf("set-aside features: %s\n", JoinOrNone(names).c_str());
+  const LarsKnot& last = path.path.knots.back();
+  std::printf("%zu knots, %zu events, ended: %s; last knot: alpha %.6g, %d nonzero, rss %.6g\n",
+              path.path.knots.size(), path.path.events.size(), ToString(path.path.termination),
+              last.alpha, last.df, last.rss);
+  std::printf("wrote %s\n", o.out.c_str());
+}
+
+}  // namespace
+
+void AddPathCommand(CLI::App& app) {
+  auto o = std::make_shared<PathCommandOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "path", "Write the whole LARS-lasso path of one target column regressed on features");
+  cmd->add_option("--data", o->data, "CSV file (header of column names)")->required();
+  cmd->add_option("--features", o->features,
+                  "Input columns, comma separated; expanded by the polynomial basis of --degree")
+      ->required()
+      ->delimiter(',');
+  cmd->add_option("--target", o->target, "Target column (same row)")->required();
+  cmd->add_option("--degree", o->degree, "Polynomial degree (1: the columns themselves)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("--no-standardize", o->no_standardize,
+                "Do not standardize the feature columns before LARS");
+  cmd->add_option("--out", o->out, "Path JSON file to write")->required();
+  cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");
+  cmd->callback([o] { RunPath(*o); });
+}
+
+}  // namespace cml::cli

@@ -1,0 +1,369 @@
+#include "cml/io/model_json.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+
+#include "cml/error.h"
+#include "cml/io/atomic_file.h"
+
+namespace cml::io {
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+Json ToJson(const Eigen::VectorXd& v) {
+  Json a = Json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  return a;
+}
+
+// Reads fields of a parsed document, naming the JSON path of anything wrong.
+class FieldReader {
+ public:
+  explicit FieldReader(const std::string& source) : source_(source) {}
+
+  [[noreturn]] void Fail(const std::string& path, const std::string& what) const {
+    throw Error(Where(source_) + ": " + path + ": " + what);
+  }
+
+  const Json& Field(const Json& object, const std::string& path, const char* key) const {
+    const std::string child = path.empty() ? key : path + "." + key;
+    if (!object.is_object()) Fail(path.empty() ? "(top level)" : path, "expected an object");
+    const auto it = object.find(key);
+    if (it == object.end()) Fail(child, "missing field");
+    return *it;
+  }
+
+  static std::string Child(const std::string& path, const char* key) {
+    return path.empty() ? key : path + "." + key;
+  }
+  static std::string Item(const std::string& path, std::size_t i) {
+    return path + "[" + std::to_string(i) + "]";
+  }
+
+  static const char* TypeName(const Json& j) {
+    if (j.is_null()) return "null";
+    if (j.is_boolean()) return "a boolean";
+    if (j.is_number_integer()) return "an integer";
+    if (j.is_number()) return "a number";
+    if (j.is_string()) return "a string";
+    if (j.is_array()) return "an array";
+    return "an object";
+  }
+
+  double Number(const Json& j, const std::string& path) const {
+    if (!j.is_number()) Fail(path, std::string("expected a number, got ") + TypeName(j));
+    const double v = j.get<double>();
+    if (!std::isfinite(v)) Fail(path, "expected a finite number");
+    return v;
+  }
+
+  long Integer(const Json& j, const std::string& path, long min_value) const {
+    if (!j.is_number_integer()) Fail(path, std::string("expected an integer, got ") + TypeName(j));
+    const long v = j.get<long>();
+    if (v < min_value) {
+      Fail(path, "expected an integer >= " + std::to_string(min_value) + ", got " + std::to_string(v));
+    }
+    return v;
+  }
+
+  bool Boolean(const Json& j, const std::string& path) const {
+    if (!j.is_boolean()) Fail(path, std::string("expected true or false, got ") + TypeName(j));
+    return j.get<bool>();
+  }
+
+  std::string String(const Json& j, const std::string& path) const {
+    if (!j.is_string()) Fail(path, std::string("expected a string, got ") + TypeName(j));
+    return j.get<std::string>();
+  }
+
+  const Json& Array(const Json& j, const std::string& path, long expected_size = -1) const {
+    if (!j.is_array()) Fail(path, std::string("expected an array, got ") + TypeName(j));
+    if (expected_size >= 0 && static_cast<long>(j.size()) != expected_size) {
+      Fail(path, "expected " + std::to_string(expected_size) + " entries, got " +
+                     std::to_string(j.size()));
+    }
+    return j;
+  }
+
+  std::vector<std::string> Strings(const Json& j, const std::string& path) const {
+    std::vector<std::string> out;
+    for (std::size_t i = 0; i < Array(j, path).size(); ++i) out.push_back(String(j[i], Item(path, i)));
+    return out;
+  }
+
+  Eigen::VectorXd Numbers(const Json& j, const std::string& path, long expected_size) const {
+    Array(j, path, expected_size);
+    Eigen::VectorXd v(static_cast<Eigen::Index>(j.size()));
+    for (std::size_t i = 0; i < j.size(); ++i) v[i] = Number(j[i], Item(path, i));
+    return v;
+  }
+
+ private:
+  const std::string& source_;
+};
+
+// Line and column (1-based) of a byte offset in text.
+std::pair<long, long> LineColumn(std::string_view text, std::size_t offset) {
+  long line = 1, column = 1;
+  for (std::size_t i = 0; i < offset && i < text.size(); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+  }
+  return {line, column};
+}
+
+}  // namespace
+
+std::string ReadTextFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(Where(path) + ": cannot open: " + std::strerror(errno));
+  std::ostringstream content;
+  content << in.rdbuf();
+  if (in.bad()) throw Error(Where(path) + ": read error");
+  return content.str();
+}
+
+std::string ModelToJson(const ForwardModel& model) {
+  const ForwardModelData& d = model.data();
+  const PolynomialBasis& basis = model.basis();
+  Json j;
+  j["format"] = kModelFormat;
+  j["version"] = kModelVersion;
+  j["state"] = d.state;
+  j["action"] = d.action;
+  Json dropped = Json::array();
+  for (const auto& in : d.dropped) dropped.push_back({{"name", in.name}, {"reason", in.reason}});
+  j["dropped"] = dropped;
+  j["target_mode"] = ToString(d.target_mode);
+
+  // Basis: names and exponents (one row of n_z integers per feature).
+  Json powers = Json::array();
+  for (Eigen::Index m = 0; m < basis.powers().rows(); ++m) {
+    Json row = Json::array();
+    for (Eigen::Index c = 0; c < basis.powers().cols(); ++c) row.push_back(basis.powers()(m, c));
+    powers.push_back(row);
+  }
+  j["basis"] = {{"kind", "polynomial"},
+                {"degree", basis.degree()},
+                {"features", basis.feature_names()},
+                {"powers", powers}};
+  j["standardize"] = d.standardize;
+  j["criterion"] = ToString(d.criterion);
+
+  // One entry per output; a criterion value that does not apply is written as null.
+  Json outputs = Json::array();
+  for (const auto& o : d.outputs) {
+    Json out;
+    out["target"] = o.target;
+    out["intercept"] = o.intercept;
+    out["coefficients"] = ToJson(o.coefficients);
+    out["selected"] = o.selected;
+    out["criterion_value"] = std::isfinite(o.criterion_value) ? Json(o.criterion_value) : Json();
+    out["alpha"] = o.alpha;
+    out["rss"] = o.rss;
+    out["r2"] = o.r2;
+    out["knots"] = o.knots;
+    outputs.push_back(out);
+  }
+  j["outputs"] = outputs;
+  Json sigma = Json::array();
+  for (Eigen::Index r = 0; r < d.noise_covariance.rows(); ++r) {
+    sigma.push_back(ToJson(d.noise_covariance.row(r).transpose()));
+  }
+  j["noise_covariance"] = sigma;
+
+  // Training domain, keyed by input name in z = [state; action] order.
+  Json min = Json::object(), max = Json::object();
+  const std::vector<std::string>& inputs = basis.input_names();
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
+    min[inputs[i]] = d.input_min[static_cast<Eigen::Index>(i)];
+    max[inputs[i]] = d.input_max[static_cast<Eigen::Index>(i)];
+  }
+  j["training"] = {{"samples", d.samples}, {"min", min}, {"max", max}};
+  j["timing_s"] = {{"read", d.timing.read},
+                   {"features", d.timing.features},
+                   {"gram", d.timing.gram},
+                   {"paths", d.timing.paths},
+                   {"total", d.timing.total}};
+  return j.dump(2) + "\n";
+}
+
+ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
+  // Parse, turning byte offsets of syntax errors into line:column.
+  Json j;
+  try {
+    j = Json::parse(text.begin(), text.end());
+  } catch (const Json::parse_error& e) {
+    const auto [line, column] = LineColumn(text, e.byte > 0 ? e.byte - 1 : 0);
+    std::string what = e.what();
+    const std::size_t reason = what.find(": ", what.find("column"));
+    what = reason == std::string::npos ? what : what.substr(reason + 2);
+    throw Error(Where(source, line, column) + ": not valid JSON (" + what +
+                "); the model file is truncated or damaged: fit it again");
+  }
+  const FieldReader r(source);
+
+  // Format and version first: anything else may differ between versions.
+  if (!j.is_object()) r.Fail("(top level)", "expected a JSON object");
+  const std::string format = r.String(r.Field(j, "", "format"), "format");
+  if (format != kModelFormat) {
+    r.Fail("format", "expected \"" + std::string(kModelFormat) + "\", got \"" + format +
+                         "\": this is not a cml model file");
+  }
+  const long version = r.Integer(r.Field(j, "", "version"), "version", 0);
+  if (version != kModelVersion) {
+    r.Fail("version", "model file version " + std::to_string(version) +
+                          " is not supported; this cml reads version " +
+                          std::to_string(kModelVersion));
+  }
+
+  // Inputs, dropped inputs, mode.
+  ForwardModelData d;
+  d.state = r.Strings(r.Field(j, "", "state"), "state");
+  d.action = r.Strings(r.Field(j, "", "action"), "action");
+  const Json& dropped = r.Array(r.Field(j, "", "dropped"), "dropped");
+  for (std::size_t i = 0; i < dropped.size(); ++i) {
+    const std::string p = FieldReader::Item("dropped", i);
+    d.dropped.push_back({r.String(r.Field(dropped[i], p, "name"), p + ".name"),
+                         r.String(r.Field(dropped[i], p, "reason"), p + ".reason")});
+  }
+  const std::string mode = r.String(r.Field(j, "", "target_mode"), "target_mode");
+  try {
+    d.target_mode = ParseTargetMode(mode);
+  } catch (const Error& e) {
+    r.Fail("target_mode", e.what());
+  }
+
+  // Basis: rebuild it from the inputs and the degree, and check the stored description.
+  const Json& basis_json = r.Field(j, "", "basis");
+  const std::string kind = r.String(r.Field(basis_json, "basis", "kind"), "basis.kind");
+  if (kind != "polynomial") r.Fail("basis.kind", "expected \"polynomial\", got \"" + kind + "\"");
+  d.degree = static_cast<int>(r.Integer(r.Field(basis_json, "basis", "degree"), "basis.degree", 1));
+  std::vector<std::string> inputs = d.state;
+  inputs.insert(inputs.end(), d.action.begin(), d.action.end());
+  std::optional<PolynomialBasis> basis;
+  try {
+    basis.emplace(inputs, d.degree);
+  } catch (const Error& e) {
+    r.Fail("state", std::string("inputs do not form a basis: ") + e.what());
+  }
+  const long k = basis->num_features();
+  const long n_z = basis->num_inputs();
+  const std::vector<std::string> names =
+      r.Strings(r.Array(r.Field(basis_json, "basis", "features"), "basis.features", k),
+                "basis.features");
+  const std::vector<std::string> expected_names = basis->feature_names();
+  for (long m = 0; m < k; ++m) {
+    if (names[m] != expected_names[m]) {
+      r.Fail(FieldReader::Item("basis.features", m),
+             "expected \"" + expected_names[m] + "\", got \"" + names[m] + "\"");
+    }
+  }
+  const Json& powers = r.Array(r.Field(basis_json, "basis", "powers"), "basis.powers", k);
+  for (long m = 0; m < k; ++m) {
+    const std::string p = FieldReader::Item("basis.powers", m);
+    r.Array(powers[m], p, n_z);
+    for (long c = 0; c < n_z; ++c) {
+      const long e = r.Integer(powers[m][c], FieldReader::Item(p, c), 0);
+      if (e != basis->powers()(m, c)) {
+        r.Fail(FieldReader::Item(p, c),
+               "exponent " + std::to_string(e) + " does not match the degree-" +
+                   std::to_string(d.degree) + " basis over state and action (expected " +
+                   std::to_string(basis->powers()(m, c)) + ")");
+      }
+    }
+  }
+  d.standardize = r.Boolean(r.Field(j, "", "standardize"), "standardize");
+  const std::string criterion = r.String(r.Field(j, "", "criterion"), "criterion");
+  try {
+    d.criterion = ParseCriterion(criterion);
+  } catch (const Error& e) {
+    r.Fail("criterion", e.what());
+  }
+
+  // Outputs.
+  const Json& outputs = r.Array(r.Field(j, "", "outputs"), "outputs");
+  if (outputs.empty()) r.Fail("outputs", "expected at least one output");
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    const std::string p = FieldReader::Item("outputs", i);
+    const Json& o = outputs[i];
+    OutputModel out;
+    out.target = r.String(r.Field(o, p, "target"), p + ".target");
+    out.intercept = r.Number(r.Field(o, p, "intercept"), p + ".intercept");
+    out.coefficients = r.Numbers(r.Field(o, p, "coefficients"), p + ".coefficients", k);
+    const Json& selected = r.Array(r.Field(o, p, "selected"), p + ".selected");
+    for (std::size_t s = 0; s < selected.size(); ++s) {
+      const std::string ps = FieldReader::Item(p + ".selected", s);
+      const long m = r.Integer(selected[s], ps, 0);
+      if (m >= k) r.Fail(ps, "feature index " + std::to_string(m) + " >= " + std::to_string(k));
+      if (s > 0 && m <= out.selected.back()) r.Fail(ps, "indices must be strictly ascending");
+      out.selected.push_back(static_cast<int>(m));
+    }
+    const Json& cv = r.Field(o, p, "criterion_value");
+    out.criterion_value = cv.is_null() ? std::numeric_limits<double>::quiet_NaN()
+                                       : r.Number(cv, p + ".criterion_value");
+    out.alpha = r.Number(r.Field(o, p, "alpha"), p + ".alpha");
+    out.rss = r.Number(r.Field(o, p, "rss"), p + ".rss");
+    out.r2 = r.Number(r.Field(o, p, "r2"), p + ".r2");
+    out.knots = static_cast<int>(r.Integer(r.Field(o, p, "knots"), p + ".knots", 0));
+    d.outputs.push_back(std::move(out));
+  }
+
+  // Noise covariance (n_y x n_y).
+  const long n_y = static_cast<long>(outputs.size());
+  const Json& sigma = r.Array(r.Field(j, "", "noise_covariance"), "noise_covariance", n_y);
+  d.noise_covariance.resize(n_y, n_y);
+  for (long row = 0; row < n_y; ++row) {
+    d.noise_covariance.row(row) =
+        r.Numbers(sigma[row], FieldReader::Item("noise_covariance", row), n_y).transpose();
+  }
+
+  // Training samples and domain, one entry per input.
+  const Json& training = r.Field(j, "", "training");
+  d.samples = r.Integer(r.Field(training, "training", "samples"), "training.samples", 0);
+  d.input_min.resize(n_z);
+  d.input_max.resize(n_z);
+  for (const char* bound : {"min", "max"}) {
+    const std::string p = std::string("training.") + bound;
+    const Json& values = r.Field(training, "training", bound);
+    if (!values.is_object()) r.Fail(p, std::string("expected an object, got ") + FieldReader::TypeName(values));
+    Eigen::VectorXd& target = bound[1] == 'i' ? d.input_min : d.input_max;
+    for (long i = 0; i < n_z; ++i) {
+      target[i] = r.Number(r.Field(values, p, inputs[i].c_str()), p + "." + inputs[i]);
+    }
+  }
+
+  // Timing.
+  const Json& timing = r.Field(j, "", "timing_s");
+  d.timing.read = r.Number(r.Field(timing, "timing_s", "read"), "timing_s.read");
+  d.timing.features = r.Number(r.Field(timing, "timing_s", "features"), "timing_s.features");
+  d.timing.gram = r.Number(r.Field(timing, "timing_s", "gram"), "timing_s.gram");
+  d.timing.paths = r.Number(r.Field(timing, "timing_s", "paths"), "timing_s.paths");
+  d.timing.total = r.Number(r.Field(timing, "timing_s", "total"), "timing_s.total");
+
+  // The model checks the consistency of the parts (names, sizes, modes).
+  try {
+    return ForwardModel(std::move(d));
+  } catch (const Error& e) {
+    throw Error(Where(source) + ": inconsistent model: " + e.what());
+  }
+}
+
+void SaveModel(const ForwardModel& model, const std::string& path) {
+  WriteFileAtomically(path, ModelToJson(model));
+}
+
+ForwardModel LoadModel(const std::string& path) { return ModelFromJson(ReadTextFile(path), path); }
+
+}  // namespace cml::io
