@@ -16,25 +16,37 @@
 namespace cml {
 
 struct LarsOptions {
-  // Upper bound on the number of LARS steps (adds plus drops); 0 means 8 * k.
+  // Upper bound on the number of LARS steps (segments between knots); 0 means 8 * k.
   int max_steps = 0;
   // A feature is set aside as collinear when the squared norm of its component
   // orthogonal to the active features falls below this, relative to its own G_jj.
   double collinearity_tolerance = 1e-10;
+  // A feature is set aside as constant when its G_jj is at most this times the
+  // largest diagonal entry of the Gram (or when every diagonal entry is 0).
+  double constant_tolerance = 1e-20;
   // Correlations within this of the maximum, relative to the initial maximum,
-  // count as tied (they enter together, one per step, without stalling the path).
+  // count as tied: they enter together at the same knot, without a zero-length step.
   double tie_tolerance = 1e-12;
+  // The path ends with kZeroCorrelation once max_j |c_j| falls to this times the
+  // rounding scale of the correlations, max(C_0, max_j sum_l |G_jl b_l|).
+  double zero_correlation_tolerance = 1e-11;
 
   // Throws cml::Error when an option is out of range.
   void Validate() const;
 };
 
 // One knot of the path: the solution at the penalty where the active set changes.
+// With c = X^T y - G b the correlations at the knot, the lasso optimality (KKT)
+// conditions hold: |c_j| = N alpha on `active`, |c_j| <= N alpha elsewhere, and
+// sign(b_j) = sign(c_j) where b_j != 0.
 struct LarsKnot {
   double alpha = 0.0;           // max_j |c_j| / N (scikit-learn's scale)
-  std::vector<int> active;      // active features, in entry order
+  // Features active on the segment that starts at this knot (after this knot's adds
+  // and drops), in entry order. A feature that enters here is active with b_j = 0, so
+  // knots[0].active holds the first entrant(s) of the empty model.
+  std::vector<int> active;
   Eigen::VectorXd coefficients; // (k), in the caller's feature scale, 0 off the active set
-  double rss = 0.0;             // residual sum of squares at this knot
+  double rss = 0.0;             // yty - 2 b^T X^T y + b^T G b, clamped at >= 0
   int df = 0;                   // number of nonzero coefficients
 };
 
@@ -65,10 +77,14 @@ struct LarsPath {
   std::vector<LarsEvent> events;
   std::vector<SetAsideFeature> set_aside;
   LarsTermination termination = LarsTermination::kAllEntered;
+  int steps = 0;  // LARS steps taken (each ends at one knot after knots[0])
 };
 
 // The lasso path of one output. gram (k x k) symmetric positive semidefinite, xty (k),
 // yty >= 0, num_samples >= 1. Throws cml::Error on inconsistent sizes or non-finite input.
+// Stopping rules are relative to the data's scale: multiplying y by s multiplies every
+// alpha and coefficient by s and leaves the active sets unchanged. Cost: O(k^2) per step
+// (no refactorization), about k^3 / 3 flops for a path of k steps.
 LarsPath LassoPath(const Eigen::Ref<const Eigen::MatrixXd>& gram,
                    const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, long num_samples,
                    const LarsOptions& options = {});

@@ -1,0 +1,421 @@
+// LARS with the lasso modification on the Gram matrix (Efron et al. 2004).
+//
+// Notation: A is the active set (in entry order), s_A the signs of the active
+// correlations, b the coefficients (k), c = X^T y - G b the correlations of the features
+// with the current residual and C = max_j |c_j|. Between knots the coefficients move
+// along d = G_AA^{-1} s_A: then every active correlation shrinks at the same rate,
+// c_A(gamma) = (C - gamma) s_A, and the step ends when an inactive correlation catches up
+// (eq. 2.13) or an active coefficient reaches zero (section 3.1, the lasso drop). The
+// direction d is the equiangular direction of eq. 2.6 scaled by 1 / A_A, so gamma here is
+// the decrease of C, in the units of the correlations.
+#include "cml/lars.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cml/error.h"
+
+namespace cml {
+
+namespace {
+
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+// Throws unless 0 <= value < 1.
+void CheckFraction(const char* name, double value) {
+  if (!(value >= 0.0 && value < 1.0)) {
+    std::ostringstream os;
+    os << "LarsOptions::" << name << ": expected a value in [0, 1), got " << value;
+    throw Error(os.str());
+  }
+}
+
+// Throws cml::Error when the sufficient statistics are inconsistent or not finite.
+void ValidateInputs(const Eigen::Ref<const Eigen::MatrixXd>& gram,
+                    const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, long num_samples) {
+  std::ostringstream os;
+  os << "LassoPath: ";
+  if (gram.rows() != gram.cols()) {
+    os << "expected a square Gram matrix, got " << gram.rows() << " x " << gram.cols();
+    throw Error(os.str());
+  }
+  if (xty.size() != gram.rows()) {
+    os << "expected X^T y of size " << gram.rows() << " (the Gram's), got " << xty.size();
+    throw Error(os.str());
+  }
+  if (num_samples < 1) {
+    os << "expected num_samples >= 1, got " << num_samples;
+    throw Error(os.str());
+  }
+  if (!std::isfinite(yty) || yty < 0.0) {
+    os << "expected a finite y^T y >= 0, got " << yty;
+    throw Error(os.str());
+  }
+  if (!gram.allFinite() || !xty.allFinite()) {
+    os << "the Gram matrix or X^T y holds NaN or Inf; check the data for non-finite values";
+    throw Error(os.str());
+  }
+  const long k = gram.rows();
+  for (long j = 0; j < k; ++j) {
+    if (gram(j, j) < 0.0) {
+      os << "expected a positive semidefinite Gram matrix, got G(" << j << "," << j
+         << ") = " << gram(j, j);
+      throw Error(os.str());
+    }
+  }
+  // Symmetry up to rounding, relative to the largest diagonal entry.
+  const double max_diag = k > 0 ? gram.diagonal().maxCoeff() : 0.0;
+  const double symmetry_tolerance = 1e-9 * max_diag;
+  for (long j = 0; j < k; ++j) {
+    for (long i = j + 1; i < k; ++i) {
+      if (std::abs(gram(i, j) - gram(j, i)) > symmetry_tolerance) {
+        os << "expected a symmetric Gram matrix, got G(" << i << "," << j << ") = " << gram(i, j)
+           << " and G(" << j << "," << i << ") = " << gram(j, i);
+        throw Error(os.str());
+      }
+    }
+  }
+}
+
+// The path's working state, allocated once at size k; one LARS step costs O(k |A|).
+class LarsSolver {
+ public:
+  LarsSolver(const Eigen::Ref<const Eigen::MatrixXd>& gram,
+             const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, long num_samples,
+             const LarsOptions& options)
+      : gram_(gram),
+        xty_(xty),
+        yty_(yty),
+        num_samples_(num_samples),
+        options_(options),
+        k_(static_cast<int>(gram.rows())),
+        max_steps_(options.max_steps > 0 ? options.max_steps : 8 * std::max(k_, 1)),
+        chol_(Eigen::MatrixXd::Zero(k_, k_)),
+        signs_(k_),
+        direction_(k_),
+        coefficients_(Eigen::VectorXd::Zero(k_)),
+        correlations_(k_),
+        rounding_scale_(k_),
+        direction_correlations_(k_),
+        entry_steps_(k_),
+        drop_steps_(k_),
+        usable_(k_, true),
+        is_active_(k_, false),
+        dropped_now_(k_, false) {
+    active_.reserve(k_);
+    entrants_.reserve(k_);
+  }
+
+  LarsPath Run() {
+    // Constant features (no variance after centring) can never enter: set them aside.
+    const double max_diag = k_ > 0 ? gram_.diagonal().maxCoeff() : 0.0;
+    for (int j = 0; j < k_; ++j) {
+      if (!(gram_(j, j) > options_.constant_tolerance * max_diag)) {
+        SetAside(j, "constant");
+      }
+    }
+
+    // Knot 0: the empty model; C_0 = max_j |x_j^T y| gives alpha_max.
+    ComputeCorrelations();
+    initial_max_ = max_correlation_;
+    RecordKnot();
+    if (initial_max_ == 0.0 || !AnyInactiveUsable()) {
+      path_.termination = FinalReason();
+      return std::move(path_);
+    }
+    const double tie_margin = options_.tie_tolerance * initial_max_;
+    CollectTiedEntrants(tie_margin);
+
+    while (true) {
+      // Stop once the residual is uncorrelated with every feature (an exact fit).
+      const int knot = static_cast<int>(path_.knots.size()) - 1;
+      if (knot > 0 &&
+          max_correlation_ <= options_.zero_correlation_tolerance * correlation_scale_) {
+        path_.termination = FinalReason();
+        break;
+      }
+
+      // Activate this knot's entrants (ties enter together), unless N - 1 are active.
+      for (int j : entrants_) {
+        if (static_cast<long>(active_.size()) >= num_samples_ - 1) break;
+        if (AddToActiveSet(j)) path_.events.push_back({knot, LarsEvent::Kind::kAdd, j});
+      }
+      path_.knots.back().active = active_;
+      if (active_.empty()) {
+        path_.termination = FinalReason();
+        break;
+      }
+      if (path_.steps >= max_steps_) {
+        path_.termination = LarsTermination::kMaxSteps;
+        break;
+      }
+      const int m = static_cast<int>(active_.size());
+
+      // Equiangular direction: d = G_AA^{-1} s_A from the Cholesky factor G_AA = R^T R.
+      auto d = direction_.head(m);
+      d = signs_.head(m);
+      const auto r = chol_.topLeftCorner(m, m);
+      r.triangularView<Eigen::Upper>().transpose().solveInPlace(d);
+      r.triangularView<Eigen::Upper>().solveInPlace(d);
+
+      // Rate of change of every correlation along d: a = G_{:,A} d.
+      direction_correlations_.setZero();
+      for (int i = 0; i < m; ++i) direction_correlations_ += gram_.col(active_[i]) * d(i);
+
+      // Step to the next entry (eq. 2.13): the smallest gamma > 0 with
+      // c_j - gamma a_j = +-(C - gamma) for an inactive j; none once N - 1 are active.
+      // A feature dropped at this knot sits on the boundary of its own sign, which it
+      // leaves; it can only come back on the opposite one.
+      const double big_c = max_correlation_;
+      double gamma_enter = kInfinity;
+      entry_steps_.setConstant(kInfinity);
+      if (static_cast<long>(m) < num_samples_ - 1) {
+        for (int j = 0; j < k_; ++j) {
+          if (!usable_[j] || is_active_[j]) continue;
+          const double c = correlations_(j);
+          const double a = direction_correlations_(j);
+          const bool upper_allowed = !dropped_now_[j] || c < 0.0;
+          const bool lower_allowed = !dropped_now_[j] || c >= 0.0;
+          double step = kInfinity;
+          if (upper_allowed && 1.0 - a > 0.0) {
+            step = std::min(step, std::max(big_c - c, 0.0) / (1.0 - a));
+          }
+          if (lower_allowed && 1.0 + a > 0.0) {
+            step = std::min(step, std::max(big_c + c, 0.0) / (1.0 + a));
+          }
+          entry_steps_(j) = step;
+          gamma_enter = std::min(gamma_enter, step);
+        }
+      }
+
+      // Lasso modification (section 3.1): the step at which an active coefficient
+      // would cross zero, -b_j / d_j where b_j and d_j have opposite signs.
+      double gamma_drop = kInfinity;
+      for (int i = 0; i < m; ++i) {
+        const double b = coefficients_(active_[i]);
+        drop_steps_(i) = b * d(i) < 0.0 ? -b / d(i) : kInfinity;
+        gamma_drop = std::min(gamma_drop, drop_steps_(i));
+      }
+
+      // Step length: the first of entry, drop, or the least-squares fit of A (gamma = C).
+      const double gamma = std::min({gamma_enter, gamma_drop, big_c});
+      const bool reaches_least_squares = gamma == big_c;
+      for (int i = 0; i < m; ++i) coefficients_(active_[i]) += gamma * d(i);
+      ++path_.steps;
+
+      // Every active coefficient that reaches zero at this step leaves (several may),
+      // from the last position down so that earlier positions stay valid.
+      std::fill(dropped_now_.begin(), dropped_now_.end(), false);
+      const int next_knot = knot + 1;
+      for (int i = m - 1; i >= 0; --i) {
+        if (drop_steps_(i) > gamma + tie_margin) continue;
+        const int j = active_[i];
+        coefficients_(j) = 0.0;
+        RemoveFromActiveSet(i);
+        dropped_now_[j] = true;
+        path_.events.push_back({next_knot, LarsEvent::Kind::kDrop, j});
+      }
+
+      // The new knot: correlations of the new residual, C, RSS.
+      ComputeCorrelations();
+      RecordKnot();
+      if (reaches_least_squares) {
+        path_.knots.back().active = active_;
+        path_.termination = FinalReason();
+        break;
+      }
+
+      // Next entrants: those whose entry step was this one, and any others now tied at C
+      // (a feature dropped here does not re-enter at the same knot).
+      CollectTiedEntrants(tie_margin);
+      if (gamma_enter <= gamma + tie_margin) {
+        for (int j = 0; j < k_; ++j) {
+          if (entry_steps_(j) <= gamma + tie_margin &&
+              std::find(entrants_.begin(), entrants_.end(), j) == entrants_.end()) {
+            entrants_.push_back(j);
+          }
+        }
+      }
+    }
+    return std::move(path_);
+  }
+
+ private:
+  // c = X^T y - G b over the active columns, C = max over usable features, and the
+  // rounding scale of c, max_j (|x_j^T y| + sum_l |G_jl b_l|).
+  void ComputeCorrelations() {
+    correlations_ = xty_;
+    rounding_scale_ = xty_.cwiseAbs();
+    for (int l : active_) {
+      const double b = coefficients_(l);
+      correlations_.noalias() -= gram_.col(l) * b;
+      rounding_scale_.noalias() += gram_.col(l).cwiseAbs() * std::abs(b);
+    }
+    max_correlation_ = 0.0;
+    for (int j = 0; j < k_; ++j) {
+      if (usable_[j]) max_correlation_ = std::max(max_correlation_, std::abs(correlations_(j)));
+    }
+    correlation_scale_ = k_ > 0 ? rounding_scale_.maxCoeff() : 0.0;
+  }
+
+  // Appends the knot at the current coefficients; RSS = yty - b^T (X^T y + c).
+  void RecordKnot() {
+    LarsKnot knot;
+    knot.alpha = max_correlation_ / static_cast<double>(num_samples_);
+    knot.active = active_;
+    knot.coefficients = coefficients_;
+    knot.rss = std::max(0.0, yty_ - coefficients_.dot(xty_ + correlations_));
+    knot.df = static_cast<int>((coefficients_.array() != 0.0).count());
+    path_.knots.push_back(std::move(knot));
+  }
+
+  // Inactive usable features (not dropped at this knot) with |c_j| within the tie
+  // margin of C, in decreasing |c_j| (lowest index first among equals).
+  void CollectTiedEntrants(double tie_margin) {
+    entrants_.clear();
+    for (int j = 0; j < k_; ++j) {
+      if (!usable_[j] || is_active_[j] || dropped_now_[j]) continue;
+      if (std::abs(correlations_(j)) >= max_correlation_ - tie_margin) entrants_.push_back(j);
+    }
+    std::stable_sort(entrants_.begin(), entrants_.end(), [this](int a, int b) {
+      return std::abs(correlations_(a)) > std::abs(correlations_(b));
+    });
+  }
+
+  // Cholesky update: appends column j to R (G_AA = R^T R) by one triangular solve,
+  // r = R^{-T} G_Aj, R_jj = sqrt(G_jj - |r|^2). A feature whose orthogonal residual is
+  // negligible relative to G_jj is collinear with A and is set aside for good.
+  bool AddToActiveSet(int j) {
+    const int m = static_cast<int>(active_.size());
+    auto column = chol_.col(m).head(m);
+    for (int i = 0; i < m; ++i) column(i) = gram_(active_[i], j);
+    chol_.topLeftCorner(m, m).triangularView<Eigen::Upper>().transpose().solveInPlace(column);
+    const double residual = gram_(j, j) - column.squaredNorm();
+    if (!(residual > options_.collinearity_tolerance * gram_(j, j))) {
+      column.setZero();
+      SetAside(j, "collinear with active features");
+      return false;
+    }
+    chol_(m, m) = std::sqrt(residual);
+    signs_(m) = correlations_(j) >= 0.0 ? 1.0 : -1.0;
+    active_.push_back(j);
+    is_active_[j] = true;
+    return true;
+  }
+
+  // Cholesky downdate: deletes column p of R, then Givens rotations on rows (q, q + 1)
+  // restore the upper triangle of the remaining (m - 1) x (m - 1) factor. O(m^2).
+  void RemoveFromActiveSet(int p) {
+    const int m = static_cast<int>(active_.size());
+    for (int q = p; q + 1 < m; ++q) chol_.col(q).head(m) = chol_.col(q + 1).head(m);
+    chol_.col(m - 1).head(m).setZero();
+    for (int q = p; q + 1 < m; ++q) {
+      const double x = chol_(q, q);
+      const double y = chol_(q + 1, q);
+      const double rho = std::hypot(x, y);
+      const double cs = x / rho;
+      const double sn = y / rho;
+      for (int t = q; t + 1 < m; ++t) {
+        const double upper = chol_(q, t);
+        const double lower = chol_(q + 1, t);
+        chol_(q, t) = cs * upper + sn * lower;
+        chol_(q + 1, t) = cs * lower - sn * upper;
+      }
+      chol_(q + 1, q) = 0.0;
+    }
+    chol_.row(m - 1).head(m).setZero();
+    is_active_[active_[p]] = false;
+    for (int q = p; q + 1 < m; ++q) signs_(q) = signs_(q + 1);
+    active_.erase(active_.begin() + p);
+  }
+
+  void SetAside(int j, const char* reason) {
+    usable_[j] = false;
+    path_.set_aside.push_back({j, reason});
+  }
+
+  bool AnyInactiveUsable() const {
+    for (int j = 0; j < k_; ++j) {
+      if (usable_[j] && !is_active_[j]) return true;
+    }
+    return false;
+  }
+
+  // Why a path that reached a zero correlation ended there.
+  LarsTermination FinalReason() const {
+    if (!AnyInactiveUsable()) return LarsTermination::kAllEntered;
+    if (static_cast<long>(active_.size()) >= num_samples_ - 1) {
+      return LarsTermination::kSampleLimit;
+    }
+    return LarsTermination::kZeroCorrelation;
+  }
+
+  const Eigen::Ref<const Eigen::MatrixXd>& gram_;
+  const Eigen::Ref<const Eigen::VectorXd>& xty_;
+  const double yty_;
+  const long num_samples_;
+  const LarsOptions& options_;
+  const int k_;
+  const int max_steps_;
+
+  Eigen::MatrixXd chol_;                      // R (upper), G_AA = R^T R, top-left |A| x |A|
+  Eigen::VectorXd signs_;                     // s_A, by position in active_
+  Eigen::VectorXd direction_;                 // d = G_AA^{-1} s_A, by position
+  Eigen::VectorXd coefficients_;              // b (k)
+  Eigen::VectorXd correlations_;              // c = X^T y - G b (k)
+  Eigen::VectorXd rounding_scale_;            // |X^T y| + |G| |b| (k)
+  Eigen::VectorXd direction_correlations_;    // a = G_{:,A} d (k)
+  Eigen::VectorXd entry_steps_;               // eq. 2.13 step of each inactive feature
+  Eigen::VectorXd drop_steps_;                // section 3.1 step, by position in active_
+  std::vector<int> active_;                   // A in entry order
+  std::vector<int> entrants_;                 // features entering at the current knot
+  std::vector<bool> usable_;                  // not set aside
+  std::vector<bool> is_active_;
+  std::vector<bool> dropped_now_;             // dropped at the current knot
+  double max_correlation_ = 0.0;              // C
+  double initial_max_ = 0.0;                  // C_0
+  double correlation_scale_ = 0.0;            // rounding scale of c
+  LarsPath path_;
+};
+
+}  // namespace
+
+void LarsOptions::Validate() const {
+  if (max_steps < 0) {
+    throw Error("LarsOptions::max_steps: expected >= 0 (0 means 8 * k), got " +
+                std::to_string(max_steps));
+  }
+  CheckFraction("collinearity_tolerance", collinearity_tolerance);
+  CheckFraction("constant_tolerance", constant_tolerance);
+  CheckFraction("tie_tolerance", tie_tolerance);
+  CheckFraction("zero_correlation_tolerance", zero_correlation_tolerance);
+}
+
+const char* ToString(LarsTermination t) {
+  switch (t) {
+    case LarsTermination::kAllEntered:
+      return "all-entered";
+    case LarsTermination::kSampleLimit:
+      return "sample-limit";
+    case LarsTermination::kZeroCorrelation:
+      return "zero-correlation";
+    case LarsTermination::kMaxSteps:
+      return "max-steps";
+  }
+  return "unknown";
+}
+
+LarsPath LassoPath(const Eigen::Ref<const Eigen::MatrixXd>& gram,
+                   const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, long num_samples,
+                   const LarsOptions& options) {
+  options.Validate();
+  ValidateInputs(gram, xty, yty, num_samples);
+  LarsSolver solver(gram, xty, yty, num_samples, options);
+  return solver.Run();
+}
+
+}  // namespace cml
