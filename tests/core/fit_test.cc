@@ -44,7 +44,9 @@ std::vector<std::string> SelectedNames(const ForwardModel& model, int output) {
 }
 
 TEST(Fit, RecoversPlantedSparseModel) {
-  const Planted p = MakePlanted(4000, 0.05);
+  // Lasso + BIC is consistent: with enough samples the support is exact (with 4000, a few
+  // noise-sized terms still enter, see below).
+  const Planted p = MakePlanted(40000, 0.05);
   ModelBuilder builder = Builder();
   builder.AddRows(p.Z, p.Y);
   const ForwardModel model = builder.Fit();
@@ -60,6 +62,23 @@ TEST(Fit, RecoversPlantedSparseModel) {
   // The noise covariance is close to sd^2 I.
   EXPECT_TRUE(MatrixNear(model.data().noise_covariance, 0.0025 * Eigen::Matrix2d::Identity(), 5e-4));
   EXPECT_GT(model.data().outputs[0].r2, 0.99);
+}
+
+TEST(Fit, SmallSamplesKeepTheSupportAndAddOnlyNoiseSizedTerms) {
+  const Planted p = MakePlanted(4000, 0.5);
+  ModelBuilder builder = Builder();
+  builder.AddRows(p.Z, p.Y);
+  const ForwardModel model = builder.Fit();
+  const std::vector<std::pair<int, Eigen::Vector<int, 5>>> truth = {
+      {0, {1, 0, 0, 0, 0}}, {0, {0, 1, 1, 0, 0}}, {0, {0, 0, 0, 0, 2}}, {1, {0, 0, 0, 1, 0}}, {1, {1, 0, 0, 0, 1}}};
+  Eigen::MatrixXd spurious = model.W();
+  for (const auto& [output, exponents] : truth) {
+    const int m = model.basis().FindFeature(exponents);
+    EXPECT_NE(model.W()(output, m), 0.0);
+    spurious(output, m) = 0.0;
+  }
+  // A noise-fitted term has size about sd / sqrt(N) = 0.008 per unit-variance feature.
+  EXPECT_LT(spurious.cwiseAbs().maxCoeff(), 5 * 0.5 / std::sqrt(4000.0));
 }
 
 TEST(Fit, BlocksAndOneBlockGiveTheSameModel) {
