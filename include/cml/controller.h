@@ -2,14 +2,16 @@
 // Each step descends a convex objective phi through the model's action Jacobian with a
 // damped pseudoinverse (Nakamura, "Advanced Robotics: Redundancy and Optimization", 1991;
 // damping after Nakamura & Hanafusa 1986 and Maciejewski & Klein 1988):
-//   J      = d f / d a  at (s_t, a_{t-1})            (n_y x m, the m usable effectors)
-//   g      = grad phi(y)  at y = f(s_t, a_{t-1})     (or y = s_t; see ObjectivePoint)
+//   a_base = 0 (kProportional) or a_{t-1} (kIncremental); held effectors at their safe value
+//   J      = d f / d a  at (s_t, a_base)             (n_y x m, the m usable effectors)
+//   g      = grad phi(y)  at y = f(s_t, a_base)      (or y = s_t; see ObjectivePoint)
 //   J^#    = (J^T J + lambda^2 I)^-1 J^T  or  J^T (J J^T + lambda^2 I)^-1, the smaller system
 //   delta  = -eta J^# g
-//   a_t    = delta              (kProportional: a velocity reference proportional to the
-//                                 descent direction, so arm position integrates the gradient)
-//   a_t    = a_{t-1} + delta    (kIncremental: the paper's formula read as an action update)
-// then rate limits and action limits. Lifecycle as OSQP's: the constructor is the setup
+//   a_t    = a_base + delta
+// then rate limits and action limits. Either way delta is a damped Gauss-Newton step on
+// phi(f(s_t, a)) from a_base. kProportional makes a velocity reference proportional to the
+// descent direction (arm position integrates the gradient: integral action); kIncremental
+// reads the paper's formula as an update of the previous action. Lifecycle as OSQP's: the constructor is the setup
 // (resolves names, allocates every buffer); Step allocates nothing.
 #pragma once
 
@@ -36,15 +38,15 @@ const char* ToString(ControlStatus status);
 
 // How the step becomes the commanded action.
 enum class ActionScheme {
-  kProportional,  // a_t = delta: action proportional to the descent direction
-  kIncremental,   // a_t = a_{t-1} + delta
+  kProportional,  // a_t = delta (from a_base = 0): action proportional to the descent direction
+  kIncremental,   // a_t = a_{t-1} + delta (from a_base = a_{t-1})
 };
 const char* ToString(ActionScheme scheme);  // "proportional", "incremental"
 ActionScheme ParseActionScheme(std::string_view name);  // throws cml::Error
 
 // Where phi and its gradient are evaluated.
 enum class ObjectivePoint {
-  kPredicted,  // at the model's prediction y = f^h(s_t, a_{t-1}) (horizon h, default 1)
+  kPredicted,  // at the model's prediction y = f^h(s_t, a_base) (horizon h, default 1)
   kCurrent,    // at the measured state s_t (the paper's grad phi(s_t)); objective
                // variables must then be state inputs of the model
 };
@@ -67,7 +69,7 @@ struct ControllerOptions {
   // Prediction horizon h >= 1: J = d y_h / d a with a held for h steps, y_h = f applied h
   // times. h > 1 needs every state input predicted by an output (target mode either).
   int horizon = 1;
-  // Safe action when [s; a] leaves the training domain widened by domain_margin times
+  // Safe action when [s; a_base] leaves the training domain widened by domain_margin times
   // each input's training range on each side.
   bool check_domain = true;
   double domain_margin = 0.0;
@@ -162,6 +164,7 @@ class Controller {
   Eigen::VectorXd y_;         // (n_y) evaluation point of phi
   Eigen::VectorXd grad_;      // (n_y)
   Eigen::VectorXd s_roll_;    // (n_s) rolled-out state for horizon > 1
+  Eigen::VectorXd base_;      // (n_a) a_base
   Eigen::MatrixXd J_full_;    // (n_y x n_a) d y / d a
   Eigen::MatrixXd J_step_;    // (n_y x n_a) one step's d f / d a
   Eigen::MatrixXd Js_;        // (n_y x n_s) one step's d f / d s

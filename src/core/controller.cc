@@ -272,6 +272,7 @@ Controller::Controller(const ForwardModel& model, Objective objective, Controlle
   y_ = Eigen::VectorXd::Zero(n_y);
   grad_ = Eigen::VectorXd::Zero(n_y);
   s_roll_ = Eigen::VectorXd::Zero(n_s);
+  base_ = Eigen::VectorXd::Zero(n_a);
   J_full_ = Eigen::MatrixXd::Zero(n_y, n_a);
   J_step_ = Eigen::MatrixXd::Zero(n_y, n_a);
   Js_ = Eigen::MatrixXd::Zero(n_y, n_s);
@@ -328,12 +329,18 @@ const ControlOutput& Controller::Step(const Eigen::Ref<const Eigen::VectorXd>& s
 
   // Untrustworthy input: the safe action
   if (!s.allFinite() || !a.allFinite()) return SafeStep(ControlStatus::kNonFiniteInput);
-  if (options_.check_domain && !model.InTrainingDomain(s, a, options_.domain_margin)) {
+
+  // The base action the step starts from: 0 (proportional) or a_{t-1} (incremental) for
+  // usable effectors, the safe value for held ones
+  base_ = options_.safe_action;
+  for (const int j : active_) base_[j] = options_.scheme == ActionScheme::kIncremental ? a[j] : 0.0;
+  if (options_.check_domain && !model.InTrainingDomain(s, base_, options_.domain_margin)) {
     return SafeStep(ControlStatus::kOutsideDomain);
   }
 
-  // Objective gradient at the prediction (or the measured state) and J over usable effectors
-  PredictWithJacobian(s, a);
+  // Objective gradient at the prediction from the base action (or at the measured state),
+  // and J over the usable effectors
+  PredictWithJacobian(s, base_);
   if (options_.evaluate_at == ObjectivePoint::kCurrent) {
     for (int i = 0; i < model.num_outputs(); ++i) {
       if (output_state_[i] >= 0) y_[i] = s[output_state_[i]];
@@ -382,15 +389,10 @@ const ControlOutput& Controller::Step(const Eigen::Ref<const Eigen::VectorXd>& s
     out_.near_singular = true;
   }
 
-  // The step, and the candidate action by the scheme (held effectors at their safe values)
+  // The step, and the candidate action a_base + delta (held effectors stay at their safe values)
   out_.step.setZero();
-  out_.action = options_.safe_action;
-  for (size_t k = 0; k < active_.size(); ++k) {
-    const int j = active_[k];
-    out_.step[j] = -options_.gain * dir_[k];
-    const double base = options_.scheme == ActionScheme::kIncremental ? a[j] : 0.0;
-    out_.action[j] = base + out_.step[j];
-  }
+  for (size_t k = 0; k < active_.size(); ++k) out_.step[active_[k]] = -options_.gain * dir_[k];
+  out_.action = base_ + out_.step;
 
   // Rate limits around the applied action, then the action limits (which win)
   for (int j = 0; j < model.num_action(); ++j) {

@@ -1,0 +1,565 @@
+// Eigen's own check for its inline allocations in this translation unit; the library's
+// code is caught by the counting malloc / operator new below.
+#define EIGEN_RUNTIME_NO_MALLOC
+#include "cml/controller.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <new>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "cml/error.h"
+#include "test_util.h"
+
+// Counting allocator: every heap allocation in this binary while g_counting is set.
+namespace {
+long g_allocations = 0;
+bool g_counting = false;
+void CountAllocation() {
+  if (g_counting) ++g_allocations;
+}
+}  // namespace
+
+#if defined(__SANITIZE_ADDRESS__)
+#define CML_TEST_HOOK_MALLOC 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define CML_TEST_HOOK_MALLOC 0
+#else
+#define CML_TEST_HOOK_MALLOC 1
+#endif
+#else
+#define CML_TEST_HOOK_MALLOC 1
+#endif
+
+#if CML_TEST_HOOK_MALLOC
+// glibc's allocator under its internal names: the hooks count, then forward to it, so
+// Eigen's aligned_malloc (std::malloc) in the library is counted too.
+extern "C" {
+void* __libc_malloc(size_t size);
+void* __libc_calloc(size_t count, size_t size);
+void* __libc_realloc(void* ptr, size_t size);
+void* malloc(size_t size) {
+  CountAllocation();
+  return __libc_malloc(size);
+}
+void* calloc(size_t count, size_t size) {
+  CountAllocation();
+  return __libc_calloc(count, size);
+}
+void* realloc(void* ptr, size_t size) {
+  CountAllocation();
+  return __libc_realloc(ptr, size);
+}
+}
+#endif
+
+void* operator new(std::size_t size) {
+  CountAllocation();
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+void* operator new(std::size_t size, std::align_val_t align) {
+  CountAllocation();
+  const std::size_t a = static_cast<std::size_t>(align);
+  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size, std::align_val_t align) { return operator new(size, align); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+namespace cml {
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+// Exact models, exact plants: convergence is geometric, so phi falls to rounding level.
+constexpr double kConvergedObjective = 1e-12;
+// Closed-form damped least squares vs the controller's factorization: a few ulps of the
+// step's scale.
+constexpr double kSolveTol = 1e-10;
+// Central differences of a degree-2 rollout: truncation error is O(h^2 * third
+// derivatives) and rounding O(eps / h).
+constexpr double kJacobianFdStep = 1e-6;
+constexpr double kJacobianFdTol = 1e-6;
+
+template <typename F>
+std::string ErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::vector<std::string> Names(const std::string& prefix, int n) {
+  std::vector<std::string> names;
+  for (int i = 0; i < n; ++i) names.push_back(prefix + std::to_string(i));
+  return names;
+}
+
+// A quadratic term c * z_i * z_j (i == j for a square) added to one output.
+struct QuadraticTerm {
+  int output, i, j;
+  double coefficient;
+};
+
+// y = A s + B a + c + quadratic terms, outputs = the states in order ("next" mode). Degree
+// 1 when there are no quadratic terms.
+ForwardModel MakeModel(const MatrixXd& A, const MatrixXd& B, const VectorXd& c,
+                       const std::vector<QuadraticTerm>& quadratic = {}) {
+  ForwardModelData data;
+  data.state = Names("s", static_cast<int>(A.cols()));
+  data.action = Names("u", static_cast<int>(B.cols()));
+  data.degree = quadratic.empty() ? 1 : 2;
+  std::vector<std::string> inputs = data.state;
+  inputs.insert(inputs.end(), data.action.begin(), data.action.end());
+  const PolynomialBasis basis(inputs, data.degree);
+  const int n_z = basis.num_inputs();
+  for (int i = 0; i < A.rows(); ++i) {
+    OutputModel out;
+    out.target = data.state[i];
+    out.intercept = c[i];
+    out.coefficients = VectorXd::Zero(basis.num_features());
+    // Degree-1 features come first, in input order
+    out.coefficients.head(A.cols()) = A.row(i).transpose();
+    out.coefficients.segment(A.cols(), B.cols()) = B.row(i).transpose();
+    for (const QuadraticTerm& q : quadratic) {
+      if (q.output != i) continue;
+      Eigen::VectorXi exponents = Eigen::VectorXi::Zero(n_z);
+      exponents[q.i] += 1;
+      exponents[q.j] += 1;
+      out.coefficients[basis.FindFeature(exponents)] += q.coefficient;
+    }
+    data.outputs.push_back(out);
+  }
+  return ForwardModel(std::move(data));
+}
+
+// The ramp in miniature: arm positions p integrate the velocity references u; wheel
+// velocities v decay, are pushed by the arm positions and (immediately) by u, and a
+// constant disturbance d (the slope) drives them.
+//   p' = p + dt u,   v' = 0.8 v + C p + G u + d
+ForwardModel RampLikeModel() {
+  constexpr double dt = 0.04;
+  MatrixXd A = MatrixXd::Zero(4, 4);
+  A.topLeftCorner(2, 2).setIdentity();
+  A.bottomLeftCorner(2, 2) << 1.0, 0.3, 0.2, 0.8;
+  A.bottomRightCorner(2, 2) = 0.8 * MatrixXd::Identity(2, 2);
+  MatrixXd B = MatrixXd::Zero(4, 2);
+  B.topRows(2) = dt * MatrixXd::Identity(2, 2);
+  B.bottomRows(2) << 0.3, 0.1, 0.05, 0.25;
+  VectorXd c(4);
+  c << 0.0, 0.0, 0.05, -0.03;
+  return MakeModel(A, B, c);
+}
+
+// Runs the controller on the model as the plant from s0 with a = 0; returns phi at the
+// final plant state and checks every action is finite.
+double RunClosedLoop(const ForwardModel& model, Controller& controller, VectorXd s, int steps) {
+  VectorXd a = VectorXd::Zero(model.num_action());
+  ForwardModel::Workspace ws = model.MakeWorkspace();
+  VectorXd next(model.num_outputs());
+  for (int t = 0; t < steps; ++t) {
+    a = controller.Step(s, a).action;
+    EXPECT_TRUE(a.allFinite());
+    model.Predict(s, a, next, ws);
+    s = next;
+  }
+  return controller.objective().Value(s);
+}
+
+TEST(Controller, ProportionalSettlesTheRampLikePlant) {
+  const ForwardModel model = RampLikeModel();
+  const ObjectiveSpec wheels = ParseObjectiveSpec("s2=0,s3=0");
+  for (const ObjectivePoint point : {ObjectivePoint::kPredicted, ObjectivePoint::kCurrent}) {
+    ControllerOptions options;
+    options.evaluate_at = point;
+    Controller controller(model, wheels, options);
+    const VectorXd s0 = VectorXd::Zero(4);
+    const double phi0 = controller.objective().Value(model.b());  // first step's disturbance
+    EXPECT_GT(phi0, 1e-4);
+    EXPECT_LT(RunClosedLoop(model, controller, s0, 200), kConvergedObjective) << ToString(point);
+    // Settled: the arms stopped (velocity references ~0) at a position that cancels d
+    EXPECT_LT(controller.last().action.norm(), 1e-5) << ToString(point);
+  }
+}
+
+TEST(Controller, IncrementalSettlesTheRampLikePlant) {
+  const ForwardModel model = RampLikeModel();
+  ControllerOptions options;
+  options.scheme = ActionScheme::kIncremental;
+  Controller controller(model, ParseObjectiveSpec("s2=0,s3=0"), options);
+  EXPECT_LT(RunClosedLoop(model, controller, VectorXd::Zero(4), 200), kConvergedObjective);
+}
+
+TEST(Controller, DrivesQuadraticModelsToTheMinimum) {
+  // A stable plant (no integration): the incremental scheme finds the action that holds
+  // the target
+  MatrixXd B(2, 2);
+  B << 1.0, 0.2, 0.1, 0.8;
+  const std::vector<QuadraticTerm> quadratic = {
+      {0, 2, 2, 0.3}, {0, 0, 3, 0.1}, {1, 3, 3, -0.2}, {1, 2, 3, 0.1}, {1, 1, 1, 0.05}};
+  const ForwardModel stable =
+      MakeModel(0.5 * MatrixXd::Identity(2, 2), B, VectorXd::Constant(2, 0.1), quadratic);
+  ControllerOptions incremental;
+  incremental.scheme = ActionScheme::kIncremental;
+  Controller to_target(stable, ParseObjectiveSpec("s0=1,s1=-0.5"), incremental);
+  EXPECT_LT(RunClosedLoop(stable, to_target, VectorXd::Zero(2), 200), kConvergedObjective);
+
+  // An integrating plant (f(s, 0) = s, so no s^2 terms): the proportional scheme settles
+  // with the action back at zero
+  const std::vector<QuadraticTerm> action_terms = {
+      {0, 2, 2, 0.3}, {0, 0, 3, 0.1}, {1, 3, 3, -0.2}, {1, 2, 3, 0.1}, {1, 1, 2, 0.05}};
+  const ForwardModel integrating =
+      MakeModel(MatrixXd::Identity(2, 2), B, VectorXd::Zero(2), action_terms);
+  Controller proportional(integrating, ParseObjectiveSpec("s0=1,s1=-0.5:2"), ControllerOptions{});
+  EXPECT_LT(RunClosedLoop(integrating, proportional, VectorXd::Zero(2), 200), kConvergedObjective);
+  EXPECT_LT(proportional.last().action.norm(), 1e-5);
+}
+
+// delta = -eta V diag(sigma / (sigma^2 + lambda^2)) U^T g, from an SVD.
+VectorXd DampedStep(const MatrixXd& J, const VectorXd& g, double eta, double lambda) {
+  Eigen::JacobiSVD<MatrixXd> svd(J, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const VectorXd sigma = svd.singularValues();
+  const VectorXd filtered = (sigma.array() / (sigma.array().square() + lambda * lambda)).matrix();
+  return -eta * svd.matrixV() * filtered.asDiagonal() * svd.matrixU().transpose() * g;
+}
+
+TEST(Controller, DampedPseudoinverseMatchesTheSvdFormula) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal;
+  // Both factorization paths (n_a <= n_y and n_a > n_y), well and badly conditioned
+  for (const auto [n_y, n_a] : {std::pair{3, 2}, std::pair{2, 3}}) {
+    for (const double conditioning : {1.0, 1e-3}) {
+      MatrixXd B(n_y, n_a);
+      for (double& x : B.reshaped()) x = normal(rng);
+      // Shrink the last singular value to make the J near-singular
+      Eigen::JacobiSVD<MatrixXd> svd(B, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      VectorXd sigma = svd.singularValues();
+      sigma[sigma.size() - 1] *= conditioning;
+      MatrixXd S = MatrixXd::Zero(n_y, n_a);
+      S.diagonal() = sigma;
+      B = svd.matrixU() * S * svd.matrixV().transpose();
+      const MatrixXd A = 0.3 * MatrixXd::Identity(n_y, n_y);
+      const VectorXd c = VectorXd::LinSpaced(n_y, 0.5, -0.5);
+      const ForwardModel model = MakeModel(A, B, c);
+      ControllerOptions options;
+      options.gain = 0.7;
+      std::string spec;
+      for (int i = 0; i < n_y; ++i) spec += (i ? "," : "") + ("s" + std::to_string(i)) + "=0.1:1.5";
+      Controller controller(model, ParseObjectiveSpec(spec), options);
+      const VectorXd s = VectorXd::LinSpaced(n_y, -1.0, 1.0);
+      const ControlOutput& out = controller.Step(s, VectorXd::Zero(n_a));
+      // Singular values, damping and status as documented
+      const double ratio = sigma.minCoeff() / sigma.maxCoeff();
+      EXPECT_NEAR(out.sigma_max, sigma.maxCoeff(), kSolveTol);
+      EXPECT_NEAR(out.sigma_min, sigma.minCoeff(), kSolveTol);
+      const bool near_singular = ratio < options.singular_ratio;
+      EXPECT_EQ(out.status, near_singular ? ControlStatus::kNearSingular : ControlStatus::kOk);
+      const double q = ratio / options.singular_ratio;
+      const double lambda =
+          near_singular ? options.damping * sigma.maxCoeff() * std::sqrt(1 - q * q) : 0.0;
+      EXPECT_NEAR(out.lambda, lambda, kSolveTol);
+      // The step: the SVD formula at the prediction from a = 0
+      const VectorXd g = 1.5 * (A * s + c - VectorXd::Constant(n_y, 0.1));
+      EXPECT_TRUE(testing::MatrixNear(out.step, DampedStep(B, g, options.gain, lambda), kSolveTol));
+      EXPECT_TRUE(testing::MatrixNear(out.action, out.step, 0.0));
+    }
+  }
+}
+
+TEST(Controller, SingularJacobianGivesABoundedStep) {
+  // Two actions with the same effect: rank 1
+  MatrixXd B(2, 2);
+  B << 1.0, 1.0, 0.5, 0.5;
+  const ForwardModel model = MakeModel(MatrixXd::Identity(2, 2), B, VectorXd::Zero(2));
+  ControllerOptions options;
+  options.gain = 1.0;
+  Controller controller(model, ParseObjectiveSpec("s0=0,s1=0"), options);
+  for (const double scale : {1.0, 1e6}) {
+    const VectorXd s = scale * Eigen::Vector2d(1.0, -3.0);
+    const ControlOutput& out = controller.Step(s, VectorXd::Zero(2));
+    EXPECT_EQ(out.status, ControlStatus::kNearSingular);
+    EXPECT_TRUE(out.near_singular);
+    ASSERT_TRUE(out.step.allFinite());
+    // Nothing along the null direction u0 - u1; norm within |J^#| |g| <= |g| / (2 lambda)
+    EXPECT_NEAR(out.step[0], out.step[1], kSolveTol * scale);
+    EXPECT_LE(out.step.norm(), s.norm() / (2 * out.lambda) * (1 + kSolveTol));
+  }
+
+  // No effect at all: J = 0, no step
+  const ForwardModel inert = MakeModel(MatrixXd::Identity(2, 2), MatrixXd::Zero(2, 2), VectorXd::Zero(2));
+  Controller stuck(inert, ParseObjectiveSpec("s0=0"), ControllerOptions{});
+  const ControlOutput& out = stuck.Step(Eigen::Vector2d(1.0, 1.0), VectorXd::Zero(2));
+  EXPECT_EQ(out.status, ControlStatus::kNearSingular);
+  EXPECT_TRUE(testing::MatrixNear(out.action, VectorXd::Zero(2), 0.0));
+}
+
+TEST(Controller, ActionAndRateLimitsHold) {
+  const ForwardModel model = RampLikeModel();
+  ControllerOptions options;
+  options.scheme = ActionScheme::kIncremental;
+  options.gain = 1.0;
+  options.action_min = Eigen::Vector2d(-0.5, -0.2);
+  options.action_max = Eigen::Vector2d(0.4, 0.3);
+  options.max_rate = Eigen::Vector2d(0.05, 0.1);
+  Controller controller(model, ParseObjectiveSpec("s2=3,s3=-3"), options);
+  ForwardModel::Workspace ws = model.MakeWorkspace();
+  VectorXd s = VectorXd::Zero(4), a = VectorXd::Zero(2), next(4);
+  int saturated = 0;
+  for (int t = 0; t < 100; ++t) {
+    const ControlOutput& out = controller.Step(s, a);
+    for (int j = 0; j < 2; ++j) {
+      EXPECT_GE(out.action[j], options.action_min[j]);
+      EXPECT_LE(out.action[j], options.action_max[j]);
+      EXPECT_LE(std::abs(out.action[j] - a[j]), options.max_rate[j] * (1 + 1e-12));
+    }
+    // Saturated exactly when the unclipped action differs from the applied one
+    const bool clipped = (a + out.step - out.action).cwiseAbs().maxCoeff() > 0.0;
+    EXPECT_EQ(out.saturated, clipped);
+    EXPECT_EQ(out.status, clipped ? ControlStatus::kSaturated : ControlStatus::kOk);
+    saturated += out.saturated;
+    a = out.action;
+    model.Predict(s, a, next, ws);
+    s = next;
+  }
+  EXPECT_GT(saturated, 10);  // the unreachable targets keep the limits busy
+}
+
+TEST(Controller, UntrustworthyInputGivesTheSafeAction) {
+  ForwardModelData data = RampLikeModel().data();
+  data.input_min = VectorXd::Constant(6, -1.0);
+  data.input_max = VectorXd::Constant(6, 1.0);
+  const ForwardModel model(std::move(data));
+  ControllerOptions options;
+  options.safe_action = Eigen::Vector2d(0.1, -0.2);
+  options.max_rate = Eigen::Vector2d(0.01, 0.01);  // not applied to the safe action
+  Controller controller(model, ParseObjectiveSpec("s2=0,s3=0"), options);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  const VectorXd a = Eigen::Vector2d(0.5, 0.5);
+  // Non-finite state or action
+  for (const auto& [s, a_in] : {std::pair<VectorXd, VectorXd>{Eigen::Vector4d(0, nan, 0, 0), a},
+                                std::pair<VectorXd, VectorXd>{Eigen::Vector4d(0, 0, inf, 0), a},
+                                std::pair<VectorXd, VectorXd>{VectorXd::Zero(4), Eigen::Vector2d(0, -inf)}}) {
+    const ControlOutput& out = controller.Step(s, a_in);
+    EXPECT_EQ(out.status, ControlStatus::kNonFiniteInput);
+    EXPECT_TRUE(testing::MatrixNear(out.action, options.safe_action, 0.0));
+    EXPECT_TRUE(testing::MatrixNear(out.step, VectorXd::Zero(2), 0.0));
+  }
+  // Outside the training domain, and inside it once widened by a margin
+  const VectorXd outside = Eigen::Vector4d(0, 0, 1.5, 0);
+  EXPECT_EQ(controller.Step(outside, a).status, ControlStatus::kOutsideDomain);
+  EXPECT_TRUE(testing::MatrixNear(controller.last().action, options.safe_action, 0.0));
+  options.domain_margin = 0.5;  // widens [-1, 1] to [-2, 2]
+  Controller tolerant(model, ParseObjectiveSpec("s2=0,s3=0"), options);
+  EXPECT_NE(tolerant.Step(outside, a).status, ControlStatus::kOutsideDomain);
+  EXPECT_TRUE(tolerant.last().action.allFinite());
+}
+
+TEST(Controller, HeldEffectorsStayAtTheirSafeValues) {
+  const ForwardModel model = RampLikeModel();
+  ControllerOptions options;
+  options.effectors = {"u1"};
+  options.safe_action = Eigen::Vector2d(0.3, 0.0);
+  Controller controller(model, ParseObjectiveSpec("s2=0,s3=0"), options);
+  ASSERT_EQ(controller.effectors(), std::vector<int>{1});
+  ForwardModel::Workspace ws = model.MakeWorkspace();
+  VectorXd s = VectorXd::Zero(4), a = options.safe_action, y(4);
+  MatrixXd J(4, 2);
+  for (int t = 0; t < 20; ++t) {
+    const ControlOutput& out = controller.Step(s, a);
+    EXPECT_EQ(out.action[0], 0.3);
+    EXPECT_EQ(out.step[0], 0.0);
+    // One usable column: J^# g = J_1^T g / |J_1|^2, at the prediction from (0.3, 0)
+    const Eigen::Vector2d base(0.3, 0.0);
+    model.Predict(s, base, y, ws);
+    model.JacobianAction(s, base, J, ws);
+    Eigen::Vector4d g(0, 0, y[2], y[3]);
+    EXPECT_NEAR(out.step[1], -options.gain * J.col(1).dot(g) / J.col(1).squaredNorm(), kSolveTol);
+    a = out.action;
+    model.Predict(s, a, y, ws);
+    s = y;
+  }
+}
+
+TEST(Controller, HorizonJacobianIsTheRolloutsDerivative) {
+  MatrixXd B(2, 2);
+  B << 1.0, 0.2, 0.1, 0.8;
+  const std::vector<QuadraticTerm> quadratic = {
+      {0, 0, 2, 0.2}, {0, 3, 3, 0.1}, {1, 0, 1, 0.3}, {1, 1, 3, -0.2}};
+  MatrixXd A(2, 2);
+  A << 0.9, 0.1, -0.2, 0.7;
+  const ForwardModel model = MakeModel(A, B, Eigen::Vector2d(0.05, -0.1), quadratic);
+  constexpr int kHorizon = 3;
+  ControllerOptions options;
+  options.scheme = ActionScheme::kIncremental;
+  options.horizon = kHorizon;
+  options.gain = 1.0;
+  Controller controller(model, ParseObjectiveSpec("s0=0.5,s1=-0.2"), options);
+  const VectorXd s = Eigen::Vector2d(0.3, -0.4);
+  const VectorXd a = Eigen::Vector2d(0.2, 0.1);
+  const ControlOutput& out = controller.Step(s, a);
+  ASSERT_EQ(out.status, ControlStatus::kOk);
+  // The rollout y_h(a) with a held, differentiated by central differences
+  ForwardModel::Workspace ws = model.MakeWorkspace();
+  auto rollout = [&](const VectorXd& action) {
+    VectorXd x = s, y(2);
+    for (int k = 0; k < kHorizon; ++k) {
+      model.Predict(x, action, y, ws);
+      x = y;
+    }
+    return x;
+  };
+  MatrixXd J(2, 2);
+  for (int j = 0; j < 2; ++j) {
+    VectorXd up = a, down = a;
+    up[j] += kJacobianFdStep;
+    down[j] -= kJacobianFdStep;
+    J.col(j) = (rollout(up) - rollout(down)) / (2 * kJacobianFdStep);
+  }
+  const VectorXd g = rollout(a) - Eigen::Vector2d(0.5, -0.2);
+  const VectorXd expected = -J.colPivHouseholderQr().solve(g);
+  EXPECT_TRUE(testing::MatrixNear(out.step, expected, kJacobianFdTol));
+  EXPECT_NEAR(out.objective, 0.5 * g.squaredNorm(), 1e-14);
+}
+
+TEST(Controller, RejectsBadSetup) {
+  const ForwardModel model = RampLikeModel();
+  const ObjectiveSpec wheels = ParseObjectiveSpec("s2=0");
+  ControllerOptions options;
+  options.effectors = {"u0", "shoulder"};
+  std::string message = ErrorOf([&] { Controller(model, wheels, options); });
+  EXPECT_NE(message.find("unknown action 'shoulder'; the model's actions: u0, u1"), std::string::npos)
+      << message;
+  options = ControllerOptions{};
+  options.gain = 0.0;
+  EXPECT_NE(ErrorOf([&] { Controller(model, wheels, options); }).find("options.gain"), std::string::npos);
+  options = ControllerOptions{};
+  options.action_min = VectorXd::Zero(3);
+  EXPECT_NE(ErrorOf([&] { Controller(model, wheels, options); }).find("options.action_min"),
+            std::string::npos);
+  options = ControllerOptions{};
+  options.action_min = Eigen::Vector2d(0.1, 0.1);
+  EXPECT_NE(ErrorOf([&] { Controller(model, wheels, options); }).find("safe_action"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { Controller(model, ParseObjectiveSpec("wheel=0"), ControllerOptions{}); })
+                .find("known variables: s0, s1, s2, s3"),
+            std::string::npos);
+  Controller controller(model, wheels, ControllerOptions{});
+  EXPECT_NE(ErrorOf([&] { controller.Step(VectorXd::Zero(3), VectorXd::Zero(2)); }).find("expected 4"),
+            std::string::npos);
+
+  // An output that is not a state: no measured-state objective on it, no rollout
+  ForwardModelData data = model.data();
+  data.outputs[3].target = "wheel_speed";
+  const ForwardModel partial(std::move(data));
+  options = ControllerOptions{};
+  options.evaluate_at = ObjectivePoint::kCurrent;
+  message = ErrorOf([&] { Controller(partial, ParseObjectiveSpec("wheel_speed=0"), options); });
+  EXPECT_NE(message.find("not a state input"), std::string::npos) << message;
+  options = ControllerOptions{};
+  options.horizon = 2;
+  message = ErrorOf([&] { Controller(partial, ParseObjectiveSpec("wheel_speed=0"), options); });
+  EXPECT_NE(message.find("no output predicts s3"), std::string::npos) << message;
+}
+
+TEST(VariableMap, GathersAndScattersByName) {
+  const VariableMap map({"t", "pitch", "wheel_l", "wheel_r"}, {"wheel_r", "pitch"}, "state");
+  const Eigen::Vector4d robot(9.0, 0.1, 2.0, 3.0);
+  Eigen::Vector2d model_order;
+  map.Gather(robot, model_order);
+  EXPECT_TRUE(testing::MatrixNear(model_order, Eigen::Vector2d(3.0, 0.1), 0.0));
+  Eigen::Vector4d back = Eigen::Vector4d::Zero();
+  map.Scatter(model_order, back);
+  EXPECT_TRUE(testing::MatrixNear(back, Eigen::Vector4d(0.0, 0.1, 0.0, 3.0), 0.0));
+  const std::string message = ErrorOf([] { VariableMap({"a", "b"}, {"b", "c", "d"}, "state"); });
+  EXPECT_NE(message.find("state: the model's variable(s) c, d are not in the given names; known: a, b"),
+            std::string::npos)
+      << message;
+}
+
+// A paper-sized model: 10 states, 2 actions, degree 2 (90 features), 10 outputs, dense
+// random coefficients.
+ForwardModel PaperSizedModel(std::mt19937& rng) {
+  std::normal_distribution<double> normal;
+  ForwardModelData data;
+  data.state = Names("s", 10);
+  data.action = Names("u", 2);
+  data.degree = 2;
+  for (int i = 0; i < 10; ++i) {
+    OutputModel out;
+    out.target = data.state[i];
+    out.intercept = 0.01 * normal(rng);
+    out.coefficients = VectorXd::NullaryExpr(90, [&] { return 0.1 * normal(rng); });
+    data.outputs.push_back(out);
+  }
+  data.input_min = VectorXd::Constant(12, -10.0);
+  data.input_max = VectorXd::Constant(12, 10.0);
+  return ForwardModel(std::move(data));
+}
+
+TEST(Controller, StepAllocatesNothing) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> normal;
+  const ForwardModel model = PaperSizedModel(rng);
+  const ObjectiveSpec wheels = ParseObjectiveSpec("s3=0,s4=0:2");
+  std::vector<ControllerOptions> configurations(4);
+  configurations[1].scheme = ActionScheme::kIncremental;
+  configurations[1].horizon = 3;
+  configurations[1].action_min = Eigen::Vector2d(-0.01, -0.01);
+  configurations[1].action_max = Eigen::Vector2d(0.01, 0.01);
+  configurations[1].max_rate = Eigen::Vector2d(0.001, 0.001);
+  configurations[2].effectors = {"u1"};
+  configurations[3].evaluate_at = ObjectivePoint::kCurrent;
+  const VectorXd s = VectorXd::NullaryExpr(10, [&] { return normal(rng); });
+  VectorXd a = VectorXd::Zero(2);
+  VectorXd bad = s;
+  bad[2] = std::numeric_limits<double>::quiet_NaN();
+  VectorXd far = s;
+  far[0] = 100.0;
+  for (const ControllerOptions& options : configurations) {
+    Controller controller(model, wheels, options);
+    int finite_steps = 0;
+    // Steps on every path: normal, non-finite, outside the domain
+    g_allocations = 0;
+    g_counting = true;
+    Eigen::internal::set_is_malloc_allowed(false);
+    for (int t = 0; t < 10; ++t) {
+      a = controller.Step(s, a).action;
+      finite_steps += a.allFinite();
+    }
+    controller.Step(bad, a);
+    controller.Step(far, a);
+    Eigen::internal::set_is_malloc_allowed(true);
+    g_counting = false;
+    EXPECT_EQ(g_allocations, 0);
+    EXPECT_EQ(finite_steps, 10);
+    EXPECT_EQ(controller.Step(far, a).status, ControlStatus::kOutsideDomain);
+  }
+  // The counter works: a heap vector is counted
+  g_allocations = 0;
+  g_counting = true;
+  VectorXd heap = VectorXd::Zero(100);
+  g_counting = false;
+  EXPECT_GE(g_allocations, 1);
+  EXPECT_EQ(heap.size(), 100);
+}
+
+}  // namespace
+}  // namespace cml
