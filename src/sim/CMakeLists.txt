@@ -1,1 +1,36 @@
-# cml::sim: the MuJoCo robot
+# cml::sim: the MuJoCo robot (models/ubot5.xml), its LQR balancing, exploration runs and,
+# where EGL is found, offscreen video. The core library does not depend on it.
+find_package(mujoco REQUIRED)
+
+# The MJCF is compiled into the library so that it works from any folder.
+set(CML_UBOT5_MJCF ${PROJECT_SOURCE_DIR}/models/ubot5.xml)
+file(READ ${CML_UBOT5_MJCF} CML_UBOT5_XML)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CML_UBOT5_MJCF})
+configure_file(builtin_model.cc.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_model.cc @ONLY)
+
+add_library(cml_sim
+  lqr.cc
+  robot.cc
+  exploration.cc
+  ${CMAKE_CURRENT_BINARY_DIR}/builtin_model.cc
+)
+add_library(cml::sim ALIAS cml_sim)
+target_include_directories(cml_sim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cml_sim PUBLIC cml::cml PRIVATE mujoco::mujoco)
+set_target_properties(cml_sim PROPERTIES EXPORT_NAME sim)
+cml_set_options(cml_sim)
+
+# Offscreen rendering through EGL (headless Mesa): only where EGL is found.
+option(CML_SIM_VIDEO "Build offscreen video and snapshots for cml::sim (needs EGL)" ON)
+find_path(CML_EGL_INCLUDE_DIR EGL/egl.h)
+find_library(CML_EGL_LIBRARY EGL)
+if(CML_SIM_VIDEO AND CML_EGL_INCLUDE_DIR AND CML_EGL_LIBRARY)
+  target_sources(cml_sim PRIVATE render.cc)
+  target_include_directories(cml_sim PRIVATE ${CML_EGL_INCLUDE_DIR})
+  target_link_libraries(cml_sim PRIVATE ${CML_EGL_LIBRARY})
+  target_compile_definitions(cml_sim PUBLIC CML_SIM_HAVE_VIDEO)
+  message(STATUS "cml::sim: offscreen video through EGL (${CML_EGL_LIBRARY})")
+else()
+  target_sources(cml_sim PRIVATE render_unavailable.cc)
+  message(STATUS "cml::sim: no EGL, video and snapshots disabled")
+endif()
