@@ -211,6 +211,16 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
     what = reason == std::string::npos ? what : what.substr(reason + 2);
     throw Error(Where(source, line, column) + ": not valid JSON (" + what +
                 "); the model file is truncated or damaged: fit it again");
+  } catch (const Json::out_of_range& e) {
+    // A number too large for a double: locate the quoted token in the text.
+    const std::string what = e.what();
+    const std::size_t open = what.find('\'');
+    const std::size_t close = what.rfind('\'');
+    const std::string token = open < close ? what.substr(open + 1, close - open - 1) : "";
+    const std::size_t at = token.empty() ? std::string_view::npos : text.find(token);
+    const auto [line, column] = LineColumn(text, at == std::string_view::npos ? 0 : at);
+    throw Error(Where(source, line, column) + ": not valid JSON (number " +
+                (token.empty() ? what : "'" + token + "'") + " is out of the range of a double)");
   }
   const FieldReader r(source);
 

@@ -1,1 +1,7 @@
 # tests for src/io
+find_package(nlohmann_json 3.10 REQUIRED)
+cml_add_test(atomic_file_test SOURCES atomic_file_test.cc LIBS cml::io)
+cml_add_test(csv_log_test SOURCES csv_log_test.cc LIBS cml::io)
+cml_add_test(transitions_test SOURCES transitions_test.cc LIBS cml::io)
+cml_add_test(model_json_test SOURCES model_json_test.cc LIBS cml::io nlohmann_json::nlohmann_json)
+cml_add_test(path_json_test SOURCES path_json_test.cc LIBS cml::io nlohmann_json::nlohmann_json)

@@ -1,0 +1,126 @@
+#include "cml/io/atomic_file.h"
+
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <string>
+
+#include "cml/error.h"
+#include "io_test_util.h"
+
+namespace cml::io {
+namespace {
+
+using cml::testing::CountEntries;
+using cml::testing::ReadFile;
+using cml::testing::ScratchDir;
+using cml::testing::WriteFile;
+
+TEST(AtomicFileTest, WritesContentAndLeavesNoTemporaryFile) {
+  ScratchDir dir;
+  const std::string path = dir.File("out.txt");
+  // Larger than the write buffer, so several write(2) calls happen.
+  const std::string content(200000, 'x');
+  WriteFileAtomically(path, content);
+  EXPECT_EQ(ReadFile(path), content);
+  EXPECT_EQ(CountEntries(dir.path()), 1);
+}
+
+TEST(AtomicFileTest, ReplacesAnEarlierFileOnCommit) {
+  ScratchDir dir;
+  const std::string path = dir.File("out.txt");
+  WriteFile(path, "old");
+  AtomicFile file(path);
+  file.Write("new ");
+  file.Write("content");
+  // Until Commit() the destination keeps the old content.
+  EXPECT_EQ(ReadFile(path), "old");
+  file.Commit();
+  EXPECT_EQ(ReadFile(path), "new content");
+  EXPECT_EQ(CountEntries(dir.path()), 1);
+}
+
+TEST(AtomicFileTest, WithoutCommitTheEarlierFileIsIntact) {
+  ScratchDir dir;
+  const std::string path = dir.File("out.txt");
+  WriteFile(path, "old");
+  {
+    AtomicFile file(path);
+    file.Write(std::string(100000, 'y'));
+    EXPECT_EQ(CountEntries(dir.path()), 2);  // destination and temporary file
+  }
+  EXPECT_EQ(ReadFile(path), "old");
+  EXPECT_EQ(CountEntries(dir.path()), 1);
+}
+
+// A write that fails half way (the file size limit, as a full disk would) throws, and the
+// earlier file stays as it was.
+TEST(AtomicFileTest, FailureHalfWayLeavesTheEarlierFileIntact) {
+  ScratchDir dir;
+  const std::string path = dir.File("out.txt");
+  WriteFile(path, "earlier content");
+  rlimit saved{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &saved), 0);
+  // Writes beyond 64 KiB fail with EFBIG instead of raising SIGXFSZ.
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit limited = saved;
+  limited.rlim_cur = 64 * 1024;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &limited), 0);
+  std::string message;
+  try {
+    AtomicFile file(path);
+    for (int i = 0; i < 100; ++i) file.Write(std::string(10000, 'z'));
+    file.Commit();
+  } catch (const Error& e) {
+    message = e.what();
+  }
+  ::setrlimit(RLIMIT_FSIZE, &saved);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_NE(message.find(path + ": cannot write"), std::string::npos) << message;
+  EXPECT_EQ(ReadFile(path), "earlier content");
+  EXPECT_EQ(CountEntries(dir.path()), 1);
+}
+
+TEST(AtomicFileTest, MissingFolderIsReportedBeforeWriting) {
+  ScratchDir dir;
+  const std::string path = dir.File("no_such_folder/out.json");
+  try {
+    CheckOutputPath(path);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("does not exist"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(AtomicFile{path}, Error);
+}
+
+TEST(AtomicFileTest, FolderAsDestinationIsRejected) {
+  ScratchDir dir;
+  EXPECT_THROW(CheckOutputPath(dir.path()), Error);
+  EXPECT_THROW(CheckOutputPath(dir.path() + "/"), Error);
+  EXPECT_THROW(CheckOutputPath(""), Error);
+}
+
+TEST(AtomicFileTest, ReadOnlyFolderIsRejected) {
+  if (::geteuid() == 0) GTEST_SKIP() << "root may write into read-only folders";
+  ScratchDir dir;
+  ASSERT_EQ(::chmod(dir.path().c_str(), 0500), 0);
+  EXPECT_THROW(CheckOutputPath(dir.File("out.json")), Error);
+  ::chmod(dir.path().c_str(), 0700);
+}
+
+TEST(AtomicFileTest, FileNameWithoutFolderUsesTheWorkingDirectory) {
+  ScratchDir dir;
+  char previous[4096];
+  ASSERT_NE(::getcwd(previous, sizeof(previous)), nullptr);
+  ASSERT_EQ(::chdir(dir.path().c_str()), 0);
+  WriteFileAtomically("plain.txt", "abc");
+  EXPECT_EQ(ReadFile("plain.txt"), "abc");
+  ASSERT_EQ(::chdir(previous), 0);
+}
+
+}  // namespace
+}  // namespace cml::io
