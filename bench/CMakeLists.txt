@@ -9,3 +9,4 @@ function(cml_add_benchmark name)
 endfunction()
 
 cml_add_benchmark(bench_fit SOURCES fit_bench.cc LIBS cml::cml)
+cml_add_benchmark(bench_control SOURCES control_bench.cc LIBS cml::cml)
