@@ -1,1 +1,6 @@
-# tests for src/cli
+# tests for src/cli: run the built cml binary and check exit codes, messages and files.
+find_package(nlohmann_json 3.10 REQUIRED)
+cml_add_test(cli_test SOURCES cli_test.cc LIBS nlohmann_json::nlohmann_json)
+target_include_directories(cli_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/io)
+target_compile_definitions(cli_test PRIVATE CML_BINARY="$<TARGET_FILE:cml_cli>")
+add_dependencies(cli_test cml_cli)

@@ -1,0 +1,322 @@
+// End-to-end tests of the cml binary: exit codes, messages on stderr, output files.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <charconv>
+#include <cstdlib>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "io_test_util.h"
+
+namespace cml {
+namespace {
+
+using cml::testing::CountEntries;
+using cml::testing::ReadFile;
+using cml::testing::ScratchDir;
+using cml::testing::WriteFile;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+std::string ShellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// Runs `cml args...` (after an optional shell prefix), capturing stdout and stderr.
+RunResult RunCml(const ScratchDir& dir, const std::vector<std::string>& args, const std::string& prefix = "") {
+  std::string command = prefix + ShellQuote(CML_BINARY);
+  for (const auto& a : args) command += " " + ShellQuote(a);
+  const std::string out = dir.path() + "/.stdout", err = dir.path() + "/.stderr";
+  command += " >" + ShellQuote(out) + " 2>" + ShellQuote(err);
+  const int status = std::system(("sh -c " + ShellQuote(command)).c_str());
+  RunResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = ReadFile(out);
+  r.err = ReadFile(err);
+  std::filesystem::remove(out);
+  std::filesystem::remove(err);
+  return r;
+}
+
+std::string Number(double v) {
+  char text[32];
+  return std::string(text, std::to_chars(text, text + sizeof(text), v).ptr);
+}
+
+// A log of a planted sparse system: 40 episodes of 50 steps, states x1..x3 and a constant
+// "mode", actions u1, u2 uniform in [-1, 1]:
+//   x1' = 0.9 x1 + 0.5 u1,  x2' = 0.8 x2 + 0.4 x1 u2,  x3' = 0.7 x3 - 0.3 x1^2,
+// plus Gaussian noise of standard deviation kNoise.
+constexpr double kNoise = 0.01;
+std::string PlantedLog(int episodes = 40, int steps = 50, const std::string& eol = "\n") {
+  std::mt19937_64 rng(2024);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  std::string csv = "t,episode,x1,x2,x3,mode,u1,u2" + eol;
+  for (int e = 0; e < episodes; ++e) {
+    double x1 = normal(rng), x2 = normal(rng), x3 = normal(rng);
+    for (int t = 0; t < steps; ++t) {
+      const double u1 = uniform(rng), u2 = uniform(rng);
+      csv += Number(0.04 * t) + "," + std::to_string(e) + "," + Number(x1) + "," + Number(x2) + "," +
+             Number(x3) + ",2," + Number(u1) + "," + Number(u2) + eol;
+      const double n1 = 0.9 * x1 + 0.5 * u1 + kNoise * normal(rng);
+      const double n2 = 0.8 * x2 + 0.4 * x1 * u2 + kNoise * normal(rng);
+      const double n3 = 0.7 * x3 - 0.3 * x1 * x1 + kNoise * normal(rng);
+      x1 = n1, x2 = n2, x3 = n3;
+    }
+  }
+  return csv;
+}
+
+const std::vector<std::string> kFitArgs = {"--state", "x1,x2,x3,mode", "--action", "u1,u2"};
+
+std::vector<std::string> FitArgs(const std::string& data, const std::string& out) {
+  std::vector<std::string> args = {"fit", "--data", data, "--out", out};
+  args.insert(args.end(), kFitArgs.begin(), kFitArgs.end());
+  return args;
+}
+
+// Names of the selected features of every output.
+std::vector<std::vector<std::string>> SelectedNames(const nlohmann::json& model) {
+  std::vector<std::vector<std::string>> names;
+  for (const auto& out : model["outputs"]) {
+    names.emplace_back();
+    for (int m : out["selected"]) names.back().push_back(model["basis"]["features"][m]);
+  }
+  return names;
+}
+
+TEST(CliTest, FitRecoversThePlantedModel) {
+  ScratchDir dir;
+  WriteFile(dir.File("log.csv"), PlantedLog());
+  const RunResult r = RunCml(dir, FitArgs(dir.File("log.csv"), dir.File("model.json")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("2000 rows, 1960 transitions in 40 episodes"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("dropped inputs: mode (constant)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("2 / 20"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("timing (s): read"), std::string::npos) << r.out;
+  const nlohmann::json model = nlohmann::json::parse(ReadFile(dir.File("model.json")));
+  EXPECT_EQ(model["outputs"].size(), 3u);
+  const std::vector<std::vector<std::string>> expected = {{"x1", "u1"}, {"x2", "x1*u2"}, {"x3", "x1^2"}};
+  EXPECT_EQ(SelectedNames(model), expected);
+  // Coefficients within a few noise-derived standard errors of the planted ones.
+  constexpr double kCoefficientTolerance = 0.01;
+  EXPECT_NEAR(model["outputs"][0]["coefficients"][0].get<double>(), 0.9, kCoefficientTolerance);
+  EXPECT_NEAR(model["outputs"][1]["coefficients"][1].get<double>(), 0.8, kCoefficientTolerance);
+  EXPECT_GT(model["timing_s"]["total"].get<double>(), 0.0);
+  EXPECT_EQ(model["training"]["samples"], 1960);
+}
+
+TEST(CliTest, CrlfAndByteOrderMarkFitIdentically) {
+  ScratchDir dir;
+  WriteFile(dir.File("plain.csv"), PlantedLog());
+  WriteFile(dir.File("dos.csv"), "\xEF\xBB\xBF" + PlantedLog(40, 50, "\r\n"));
+  ASSERT_EQ(RunCml(dir, FitArgs(dir.File("plain.csv"), dir.File("a.json"))).exit_code, 0);
+  const RunResult r = RunCml(dir, FitArgs(dir.File("dos.csv"), dir.File("b.json")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json a = nlohmann::json::parse(ReadFile(dir.File("a.json")));
+  nlohmann::json b = nlohmann::json::parse(ReadFile(dir.File("b.json")));
+  a.erase("timing_s");
+  b.erase("timing_s");
+  EXPECT_EQ(a, b);
+}
+
+TEST(CliTest, FewerTransitionsThanFeaturesSaysHowManyAreNeeded) {
+  ScratchDir dir;
+  WriteFile(dir.File("short.csv"), PlantedLog(1, 11));
+  const RunResult r = RunCml(dir, FitArgs(dir.File("short.csv"), dir.File("model.json")));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(r.err.rfind("cml: error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("10 samples are too few for 20 features: at least 21 are needed"), std::string::npos)
+      << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("model.json")));
+}
+
+TEST(CliTest, MissingOutputFolderFailsBeforeReading) {
+  ScratchDir dir;
+  // The log does not exist either: the output folder is checked first.
+  const std::string out = dir.File("no/such/folder/model.json");
+  const RunResult r = RunCml(dir, FitArgs(dir.File("missing.csv"), out));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("cml: error: " + out + ": output folder"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("does not exist"), std::string::npos) << r.err;
+}
+
+TEST(CliTest, MissingLogFile) {
+  ScratchDir dir;
+  const RunResult r = RunCml(dir, FitArgs(dir.File("missing.csv"), dir.File("model.json")));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("missing.csv: cannot open"), std::string::npos) << r.err;
+}
+
+TEST(CliTest, EarlierOutputIsIntactAfterAFailingRun) {
+  ScratchDir dir;
+  WriteFile(dir.File("log.csv"), PlantedLog());
+  ASSERT_EQ(RunCml(dir, FitArgs(dir.File("log.csv"), dir.File("model.json"))).exit_code, 0);
+  const std::string before = ReadFile(dir.File("model.json"));
+  // Line 5 of this log holds a word where a number belongs.
+  std::string bad = PlantedLog();
+  std::size_t line5 = 0;
+  for (int i = 0; i < 4; ++i) line5 = bad.find('\n', line5) + 1;
+  bad.replace(bad.find(',', line5) + 1, 1, "zero");
+  WriteFile(dir.File("bad.csv"), bad);
+  const int entries = CountEntries(dir.path());
+  const RunResult r = RunCml(dir, FitArgs(dir.File("bad.csv"), dir.File("model.json")));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("bad.csv:5:"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("in column 'episode' is not a number"), std::string::npos) << r.err;
+  EXPECT_EQ(ReadFile(dir.File("model.json")), before);
+  EXPECT_EQ(CountEntries(dir.path()), entries);
+}
+
+TEST(CliTest, UsageErrorsExitWithTwoAndHelpWithZero) {
+  ScratchDir dir;
+  const RunResult missing = RunCml(dir, {"fit", "--data", "x.csv", "--state", "a"});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("--out is required"), std::string::npos) << missing.err;
+  EXPECT_EQ(RunCml(dir, {"fit", "--data", "x.csv", "--state", "a", "--out", "m.json", "--criterion", "cp"}).exit_code, 2);
+  EXPECT_EQ(RunCml(dir, {"frobnicate"}).exit_code, 2);
+  EXPECT_EQ(RunCml(dir, {}).exit_code, 2);
+  for (const char* command : {"fit", "path", "inspect", "predict"}) {
+    const RunResult help = RunCml(dir, {command, "--help"});
+    EXPECT_EQ(help.exit_code, 0) << command;
+    EXPECT_NE(help.out.find("Usage:"), std::string::npos) << command << ": " << help.out;
+  }
+}
+
+TEST(CliTest, InspectSummarizesTheModel) {
+  ScratchDir dir;
+  WriteFile(dir.File("log.csv"), PlantedLog());
+  ASSERT_EQ(RunCml(dir, FitArgs(dir.File("log.csv"), dir.File("model.json"))).exit_code, 0);
+  const RunResult r = RunCml(dir, {"inspect", dir.File("model.json")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("dropped inputs: mode (constant)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("output x3: 2 of 20 features"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("noise sd 0.01"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("x1^2"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("training: 1960 samples"), std::string::npos) << r.out;
+}
+
+TEST(CliTest, DamagedModelFilesGiveClearErrors) {
+  ScratchDir dir;
+  WriteFile(dir.File("log.csv"), PlantedLog());
+  ASSERT_EQ(RunCml(dir, FitArgs(dir.File("log.csv"), dir.File("model.json"))).exit_code, 0);
+  const std::string text = ReadFile(dir.File("model.json"));
+  // Truncated: a location, line and column.
+  WriteFile(dir.File("cut.json"), text.substr(0, text.size() / 3));
+  RunResult r = RunCml(dir, {"inspect", dir.File("cut.json")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("cut.json:"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("not valid JSON"), std::string::npos) << r.err;
+  // Another version.
+  nlohmann::json j = nlohmann::json::parse(text);
+  j["version"] = 7;
+  WriteFile(dir.File("v7.json"), j.dump());
+  r = RunCml(dir, {"inspect", dir.File("v7.json")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("model file version 7 is not supported; this cml reads version 1"), std::string::npos)
+      << r.err;
+}
+
+TEST(CliTest, PredictWritesOneStepPredictions) {
+  ScratchDir dir;
+  const std::string log = PlantedLog();
+  WriteFile(dir.File("log.csv"), log);
+  ASSERT_EQ(RunCml(dir, FitArgs(dir.File("log.csv"), dir.File("model.json"))).exit_code, 0);
+  const RunResult r =
+      RunCml(dir, {"predict", "--model", dir.File("model.json"), "--data", dir.File("log.csv"), "--out",
+                dir.File("pred.csv")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // Header, then one line per row; each prediction close to the next row of its episode.
+  std::istringstream pred(ReadFile(dir.File("pred.csv")));
+  std::istringstream data(log);
+  std::string pline, dline;
+  std::getline(pred, pline);
+  EXPECT_EQ(pline, "t,episode,x1_pred,x2_pred,x3_pred");
+  std::getline(data, dline);
+  std::vector<std::vector<double>> p, d;
+  auto parse = [](const std::string& line) {
+    std::vector<double> v;
+    std::istringstream s(line);
+    std::string f;
+    while (std::getline(s, f, ',')) v.push_back(std::stod(f));
+    return v;
+  };
+  while (std::getline(pred, pline)) p.push_back(parse(pline));
+  while (std::getline(data, dline)) d.push_back(parse(dline));
+  ASSERT_EQ(p.size(), d.size());
+  // Ten noise standard deviations: a wrong coefficient would exceed it.
+  constexpr double kPredictionTolerance = 10 * kNoise;
+  for (std::size_t row = 0; row + 1 < d.size(); ++row) {
+    if (d[row][1] != d[row + 1][1]) continue;
+    ASSERT_EQ(p[row][0], d[row][0]);
+    for (int i = 0; i < 3; ++i) {
+      ASSERT_NEAR(p[row][2 + i], d[row + 1][2 + i], kPredictionTolerance) << "row " << row << " output " << i;
+    }
+  }
+}
+
+TEST(CliTest, PredictNamesAMissingModelVariable) {
+  ScratchDir dir;
+  WriteFile(dir.File("log.csv"), PlantedLog());
+  ASSERT_EQ(RunCml(dir, FitArgs(dir.File("log.csv"), dir.File("model.json"))).exit_code, 0);
+  WriteFile(dir.File("partial.csv"), "x1,x2,x3,u1\n1,2,3,4\n");
+  const RunResult r = RunCml(dir, {"predict", "--model", dir.File("model.json"), "--data",
+                                dir.File("partial.csv"), "--out", dir.File("pred.csv")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("partial.csv:1: the model"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("needs column 'u2'"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("pred.csv")));
+}
+
+// The file size limit makes the write fail half way; the earlier predictions survive.
+TEST(CliTest, WriteFailureHalfWayKeepsTheEarlierOutput) {
+  ScratchDir dir;
+  WriteFile(dir.File("log.csv"), PlantedLog());
+  ASSERT_EQ(RunCml(dir, FitArgs(dir.File("log.csv"), dir.File("model.json"))).exit_code, 0);
+  WriteFile(dir.File("pred.csv"), "earlier predictions\n");
+  // 8 blocks of 512 bytes: far less than the predictions of 2000 rows.
+  const RunResult r = RunCml(dir,
+                          {"predict", "--model", dir.File("model.json"), "--data", dir.File("log.csv"),
+                           "--out", dir.File("pred.csv")},
+                          "trap '' XFSZ; ulimit -f 8; exec ");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("pred.csv: cannot write"), std::string::npos) << r.err;
+  EXPECT_EQ(ReadFile(dir.File("pred.csv")), "earlier predictions\n");
+}
+
+TEST(CliTest, PathWritesTheWholePath) {
+  ScratchDir dir;
+  // A regression table: y = 3 a - 2 b c + noise.
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal;
+  std::string csv = "a,b,c,y\n";
+  for (int r = 0; r < 300; ++r) {
+    const double a = normal(rng), b = normal(rng), c = normal(rng);
+    csv += Number(a) + "," + Number(b) + "," + Number(c) + "," + Number(3 * a - 2 * b * c + 0.1 * normal(rng)) + "\n";
+  }
+  WriteFile(dir.File("table.csv"), csv);
+  const RunResult r = RunCml(dir, {"path", "--data", dir.File("table.csv"), "--features", "a,b,c", "--target",
+                                "y", "--out", dir.File("path.json")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json path = nlohmann::json::parse(ReadFile(dir.File("path.json")));
+  EXPECT_EQ(path["target"], "y");
+  EXPECT_EQ(path["features"].size(), 9u);
+  EXPECT_GE(path["knots"].size(), 3u);
+  EXPECT_EQ(path["events"][0]["feature"], "a");
+  EXPECT_EQ(path["events"][1]["feature"], "b*c");
+  EXPECT_NE(r.out.find("knots"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace cml
