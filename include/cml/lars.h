@@ -20,7 +20,7 @@ struct LarsOptions {
   int max_steps = 0;
   // A feature is set aside as collinear when the squared norm of its component
   // orthogonal to the active features falls below this, relative to its own G_jj.
-  double collinearity_tolerance = 1e-10;
+  double collinearity_tolerance = 1e-12;
   // A feature is set aside as constant when its G_jj is at most this times the
   // largest diagonal entry of the Gram (or when every diagonal entry is 0).
   double constant_tolerance = 1e-20;

@@ -1,3 +1,13 @@
 # tests for src/core
+cml_add_test(basis_test SOURCES basis_test.cc LIBS cml::cml)
+cml_add_test(statistics_test SOURCES statistics_test.cc LIBS cml::cml)
+cml_add_test(forward_model_test SOURCES forward_model_test.cc LIBS cml::cml)
+cml_add_test(fit_test SOURCES fit_test.cc LIBS cml::cml)
 cml_add_test(objective_test SOURCES objective_test.cc LIBS cml::cml)
 cml_add_test(controller_test SOURCES controller_test.cc LIBS cml::cml)
+# LARS-lasso path, information criteria, and parity with scikit-learn's reference files.
+cml_add_test(lars_test SOURCES lars_test.cc LIBS cml::cml)
+cml_add_test(criterion_test SOURCES criterion_test.cc LIBS cml::cml)
+find_package(nlohmann_json 3.10 REQUIRED)
+cml_add_test(sklearn_parity_test SOURCES sklearn_parity_test.cc
+  LIBS cml::cml nlohmann_json::nlohmann_json)
