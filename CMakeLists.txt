@@ -37,5 +37,8 @@ endif()
 if(CML_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+if(CML_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 include(cmake/cml_install.cmake)

@@ -1,0 +1,27 @@
+"""cml: control model learning, the C++ core from Python.
+
+    import cml
+    model = cml.ForwardModel(degree=2, criterion="bic").fit(S, A, S_next)
+    model.predict(S, A); model.jacobian_action(s, a); model.save("model.json")
+    cml.load("model.json"); cml.lars_path(X, y)
+    cml.Controller(model, "wheel_left_vel=0,wheel_right_vel=0").step(s, a)
+
+Errors on bad input raise ValueError with the command line's messages.
+"""
+
+from . import _cml
+from ._cml import (CRITERIA, ControllerOptions, ControlOutput, LarsPath, Model, Objective,
+                   ObjectiveSpec, ObjectiveTerm, OutputModel, OutputPath, PolynomialBasis,
+                   parse_objective_spec)
+from ._control import Controller
+from ._estimator import ForwardModel, NotFittedError, from_json, load
+from ._paths import lars_path, lars_path_gram
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CRITERIA", "Controller", "ControllerOptions", "ControlOutput", "ForwardModel", "LarsPath",
+    "Model", "NotFittedError", "Objective", "ObjectiveSpec", "ObjectiveTerm", "OutputModel",
+    "OutputPath", "PolynomialBasis", "from_json", "lars_path", "lars_path_gram", "load",
+    "parse_objective_spec",
+]

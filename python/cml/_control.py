@@ -1,0 +1,62 @@
+"""The controller: descends an objective through a model's action Jacobian."""
+
+import numpy as np
+
+from . import _cml
+from ._estimator import ForwardModel
+
+_OPTIONS = ("scheme", "evaluate_at", "gain", "damping", "singular_ratio", "horizon",
+            "check_domain", "domain_margin", "effectors", "action_min", "action_max",
+            "max_rate", "safe_action")
+
+
+def _core_model(model):
+    if isinstance(model, ForwardModel):
+        model._check_fitted()
+        return model.model_
+    if isinstance(model, _cml.Model):
+        return model
+    raise ValueError(f"controller: expected a fitted cml.ForwardModel, got {type(model).__name__}")
+
+
+class Controller:
+    """Damped-pseudoinverse descent of objective (text "name=target[:weight],...", an
+    ObjectiveSpec, a list of ObjectiveTerm, or an Objective over the model's outputs)
+    through model (a fitted cml.ForwardModel). Options (defaults in ControllerOptions):
+    scheme ("proportional", "incremental"), evaluate_at ("predicted", "current"), gain,
+    damping, singular_ratio, horizon, check_domain, domain_margin, effectors (action names),
+    action_min, action_max, max_rate, safe_action (per action)."""
+
+    def __init__(self, model, objective, **options):
+        self.model = model
+        options_ = _cml.ControllerOptions()
+        for name, value in options.items():
+            if name not in _OPTIONS:
+                raise ValueError(f"controller: unknown option {name!r}; options: {', '.join(_OPTIONS)}")
+            if name in ("action_min", "action_max", "max_rate", "safe_action"):
+                value = np.asarray(value, dtype=np.float64)
+            elif name == "effectors":
+                value = [str(v) for v in value]
+            setattr(options_, name, value)
+        if isinstance(objective, _cml.Objective):
+            objective = objective.spec
+        self._controller = _cml.Controller(_core_model(model), objective, options_)
+
+    def step(self, s, a):
+        """One step from the state s_t (model's state order) and the action a_{t-1}
+        currently applied; returns a ControlOutput (action, step, status, objective, ...)."""
+        return self._controller.step(np.asarray(s, dtype=np.float64), np.asarray(a, dtype=np.float64))
+
+    @property
+    def effectors(self):
+        """Names of the actions the controller may move."""
+        names = _core_model(self.model).action
+        return [names[j] for j in self._controller.effectors]
+
+    @property
+    def options(self):
+        return self._controller.options
+
+    @property
+    def objective(self):
+        return self._controller.objective

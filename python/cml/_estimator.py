@@ -1,0 +1,275 @@
+"""The scikit-learn-style forward model over the C++ core (the compiled module _cml).
+
+Arrays are read in place: float64 input of any layout reaches the C++ code without a copy
+(other dtypes are converted once). See docs/python.md for the rules.
+"""
+
+import os
+import tempfile
+from collections.abc import Mapping
+
+import numpy as np
+
+from . import _cml
+
+_PARAMS = ("degree", "criterion", "standardize", "target_mode", "max_steps", "compute_paths")
+
+
+class NotFittedError(ValueError, AttributeError):
+    """A method that needs a fitted model was called before fit (as scikit-learn's)."""
+
+
+def _as_float_array(x, name):
+    """x as a float64 array without copying float64 input; ValueError for non-numbers."""
+    try:
+        return np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name}: expected numbers, got {type(x).__name__} ({error})") from None
+
+
+def _as_2d(x, name):
+    array = _as_float_array(x, name)
+    if array.ndim != 2:
+        raise ValueError(f"{name}: expected a 2-D array (rows x columns), got shape {array.shape}")
+    return array
+
+
+def _names(names, count, prefix, what):
+    """Column names given, or prefix0, prefix1, ... when None."""
+    if names is None:
+        return [f"{prefix}{i}" for i in range(count)]
+    names = [str(n) for n in names]
+    if len(names) != count:
+        raise ValueError(f"fit: expected {count} {what} names (one per column), got {len(names)}")
+    return names
+
+
+def _table_to_csv(table, path):
+    """Writes a table (mapping of names to 1-D arrays, structured array, DataFrame) as CSV."""
+    if getattr(getattr(table, "dtype", None), "names", None):
+        names = list(table.dtype.names)
+        columns = [table[n] for n in names]
+    elif hasattr(table, "columns") and hasattr(table, "to_numpy"):
+        names = [str(c) for c in table.columns]
+        columns = [table[c].to_numpy() for c in table.columns]
+    elif isinstance(table, Mapping):
+        names = [str(n) for n in table.keys()]
+        columns = list(table.values())
+    else:
+        raise ValueError("fit_log: expected a CSV path, a mapping of column names to 1-D arrays, "
+                         f"a structured array or a DataFrame, got {type(table).__name__}")
+    for name in names:
+        if not name or any(c in name for c in ",\r\n\""):
+            raise ValueError(f"fit_log: column name {name!r} cannot be written to a CSV header")
+    arrays = [_as_float_array(c, f"fit_log: column '{n}'") for n, c in zip(names, columns)]
+    for name, array in zip(names, arrays):
+        if array.ndim != 1 or array.shape[0] != arrays[0].shape[0]:
+            raise ValueError(f"fit_log: column '{name}' has shape {array.shape}, expected "
+                             f"({arrays[0].shape[0]},) like '{names[0]}'")
+    # 17 significant digits read back as the same doubles.
+    np.savetxt(path, np.column_stack(arrays), delimiter=",", header=",".join(names),
+               comments="", fmt="%.17g")
+
+
+class ForwardModel:
+    """A sparse forward model s_{t+1} = W psi(s_t, a_t) + b + eps (the paper's), fitted by
+    the LARS-lasso path of every output on shared sufficient statistics and one knot per
+    output chosen by an information criterion.
+
+    Parameters
+    ----------
+    degree : int, polynomial degree of the features psi (all monomials of degree 1..d).
+    criterion : "bic" (the paper's), "bic-fixed-variance" (scikit-learn's LassoLarsIC),
+        "aic", "aic-fixed-variance", or "ols" (no selection).
+    standardize : standardize feature columns before LARS (coefficients are reported in
+        original units either way).
+    target_mode : "next" predicts s_{t+1}; "delta" fits s_{t+1} - s_t (predictions are
+        still next values).
+    max_steps : upper bound on LARS steps per output; 0 means 8 k.
+    compute_paths : keep every output's whole path in paths_ (one extra LARS run per output).
+    """
+
+    def __init__(self, degree=2, criterion="bic", standardize=True, target_mode="next",
+                 max_steps=0, compute_paths=True):
+        self.degree = degree
+        self.criterion = criterion
+        self.standardize = standardize
+        self.target_mode = target_mode
+        self.max_steps = max_steps
+        self.compute_paths = compute_paths
+
+    # scikit-learn's parameter protocol (clone, grid search).
+    def get_params(self, deep=True):
+        return {name: getattr(self, name) for name in _PARAMS}
+
+    def set_params(self, **params):
+        for name, value in params.items():
+            if name not in _PARAMS:
+                raise ValueError(f"Invalid parameter {name!r} for estimator ForwardModel; "
+                                 f"valid parameters: {', '.join(_PARAMS)}")
+            setattr(self, name, value)
+        return self
+
+    def __repr__(self):
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"ForwardModel({args})"
+
+    def _options(self):
+        return dict(degree=int(self.degree), criterion=str(self.criterion),
+                    standardize=bool(self.standardize), target_mode=str(self.target_mode),
+                    max_steps=int(self.max_steps), with_paths=bool(self.compute_paths))
+
+    def fit(self, S, A, S_next, *, state_names=None, action_names=None, target_names=None):
+        """Fits from transitions: S (n x n_s), A (n x n_a, or None), S_next (n x n_y).
+
+        Without target_names the outputs are the state variables (S_next has n_s columns).
+        Names default to s0, s1, ... and a0, a1, ...
+        """
+        S = _as_2d(S, "fit: S")
+        A = np.empty((S.shape[0], 0)) if A is None else _as_2d(A, "fit: A")
+        Y = _as_2d(S_next, "fit: S_next")
+        state = _names(state_names, S.shape[1], "s", "state")
+        action = _names(action_names, A.shape[1], "a", "action")
+        targets = state if target_names is None else [str(n) for n in target_names]
+        model, paths = _cml.fit(S, A, Y, state, action, targets, **self._options())
+        self._set_fitted(model, paths, state, action)
+        return self
+
+    def fit_log(self, log, state, action=(), targets=None):
+        """Fits from a log as `cml fit` does: a CSV path, or a table with column names
+        (a mapping of names to 1-D arrays, a structured array, a DataFrame), whose rows are
+        control steps; transitions are consecutive rows of one episode (column "episode"),
+        or explicit "<name>_next" / targets columns. Read statistics go to log_info_."""
+        state = [str(n) for n in state]
+        action = [str(n) for n in action]
+        targets = [] if targets is None else [str(n) for n in targets]
+        if isinstance(log, (str, os.PathLike)):
+            model, paths, info = _cml.fit_log(os.fspath(log), state, action, targets, **self._options())
+        else:
+            with tempfile.TemporaryDirectory(prefix="cml-") as folder:
+                path = os.path.join(folder, "log.csv")
+                _table_to_csv(log, path)
+                model, paths, info = _cml.fit_log(path, state, action, targets, **self._options())
+        self._set_fitted(model, paths, state, action)
+        self.log_info_ = info
+        return self
+
+    def _set_fitted(self, model, paths, state_in, action_in):
+        """The fitted attributes, from the C++ model (coef_ and intercept_ are views of it)."""
+        self.model_ = model
+        self.state_names_in_ = list(state_in)
+        self.action_names_in_ = list(action_in)
+        self.state_names_ = model.state
+        self.action_names_ = model.action
+        self.output_names_ = model.output_names
+        self.dropped_ = model.dropped
+        self.feature_names_ = model.feature_names
+        self.powers_ = model.powers
+        self.coef_ = model.W
+        self.intercept_ = model.b
+        self.noise_covariance_ = model.noise_covariance
+        outputs = model.outputs
+        self.selected_ = [np.asarray(o.selected, dtype=np.intp) for o in outputs]
+        self.alpha_ = np.array([o.alpha for o in outputs])
+        self.criterion_value_ = np.array([o.criterion_value for o in outputs])
+        self.rss_ = np.array([o.rss for o in outputs])
+        self.r2_ = np.array([o.r2 for o in outputs])
+        self.n_samples_ = model.samples
+        self.timing_ = model.timing
+        self.paths_ = list(paths) if paths else None
+        self._state_columns = [self.state_names_in_.index(n) for n in self.state_names_]
+        self._action_columns = [self.action_names_in_.index(n) for n in self.action_names_]
+
+    def _check_fitted(self):
+        if not hasattr(self, "model_"):
+            raise NotFittedError("This ForwardModel is not fitted yet: call fit, fit_log or cml.load first")
+
+    def _inputs(self, S, A, what):
+        """S and A as 2-D arrays in the model's input order; whether the input was one row.
+
+        Columns of inputs the fit set aside as constant are left out (a copy) when S or A
+        has one column per name given to fit."""
+        self._check_fitted()
+        S = _as_float_array(S, f"{what}: S")
+        single = S.ndim == 1
+        if single:
+            S = S[np.newaxis, :]
+        if A is None:
+            A = np.empty((S.shape[0], 0))
+        else:
+            A = _as_float_array(A, f"{what}: A")
+            if A.ndim == 1 and single:
+                A = A[np.newaxis, :]
+        for name, array in (("S", S), ("A", A)):
+            if array.ndim != 2:
+                raise ValueError(f"{what}: {name}: expected a 1-D row or a 2-D array, got shape {array.shape}")
+        if S.shape[1] != len(self.state_names_) and S.shape[1] == len(self.state_names_in_):
+            S = S[:, self._state_columns]
+        if A.shape[1] != len(self.action_names_) and A.shape[1] == len(self.action_names_in_):
+            A = A[:, self._action_columns]
+        return S, A, single
+
+    def predict(self, S, A=None):
+        """Predicted next values (n x n_y) for rows of S and A (a 1-D row gives n_y)."""
+        S, A, single = self._inputs(S, A, "predict")
+        Y = self.model_.predict(S, A)
+        return Y[0] if single else Y
+
+    def jacobian_action(self, s, a=None):
+        """d f / d a: (n_y x n_a) at one row, (n x n_y x n_a) for rows."""
+        S, A, single = self._inputs(s, a, "jacobian_action")
+        J = self.model_.jacobian_action(S, A)
+        return J[0] if single else J
+
+    def jacobian_state(self, s, a=None):
+        """d f / d s: (n_y x n_s) at one row, (n x n_y x n_s) for rows."""
+        S, A, single = self._inputs(s, a, "jacobian_state")
+        J = self.model_.jacobian_state(S, A)
+        return J[0] if single else J
+
+    def in_training_domain(self, S, A=None, margin=0.0):
+        """Whether each row lies within the training range of every input (widened by margin)."""
+        S, A, single = self._inputs(S, A, "in_training_domain")
+        inside = self.model_.in_training_domain(S, A, float(margin))
+        return bool(inside[0]) if single else inside
+
+    def save(self, path):
+        """Writes the model file `cml inspect`, `cml predict` and cml.load read (atomically)."""
+        self._check_fitted()
+        self.model_.save(os.fspath(path))
+
+    def to_json(self):
+        self._check_fitted()
+        return self.model_.to_json()
+
+    # Pickling goes through the model file format.
+    def __getstate__(self):
+        state = {"params": self.get_params()}
+        if hasattr(self, "model_"):
+            state["model"] = self.model_.to_json()
+            state["inputs"] = (self.state_names_in_, self.action_names_in_)
+        return state
+
+    def __setstate__(self, state):
+        self.__init__(**state["params"])
+        if "model" in state:
+            model = _cml.Model.from_json(state["model"], "<pickle>")
+            self._set_fitted(model, None, *state["inputs"])
+
+
+def _from_model(model):
+    estimator = ForwardModel(degree=model.degree, criterion=model.criterion,
+                             standardize=model.standardize, target_mode=model.target_mode)
+    estimator._set_fitted(model, None, model.state, model.action)
+    return estimator
+
+
+def load(path):
+    """Reads a model file (from `cml fit` or ForwardModel.save) as a fitted ForwardModel.
+    The file holds no paths: paths_ is None."""
+    return _from_model(_cml.Model.load(os.fspath(path)))
+
+
+def from_json(text):
+    """A fitted ForwardModel from model JSON text."""
+    return _from_model(_cml.Model.from_json(text, "<string>"))

@@ -1,0 +1,491 @@
+// Bindings of the learning side: the polynomial basis, fits from arrays or logs (the GIL
+// released while they run), the fitted model, and lasso paths with their criterion values.
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "arrays.h"
+#include "bindings.h"
+#include "cml/basis.h"
+#include "cml/criterion.h"
+#include "cml/error.h"
+#include "cml/fit.h"
+#include "cml/forward_model.h"
+#include "cml/io/model_json.h"
+#include "cml/io/transitions.h"
+#include "cml/lars.h"
+#include "cml/statistics.h"
+
+namespace cml::python {
+namespace {
+
+using namespace pybind11::literals;
+using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Rows copied from the caller's arrays into each block a fit streams (bounded memory).
+constexpr Eigen::Index kBlockRows = 4096;
+
+// The lasso path of one output with the criterion value at every knot.
+struct PathResult {
+  OutputPath path;                // coefficients and intercepts in original units
+  std::vector<double> criterion;  // per knot; empty for the "ols" criterion
+  int chosen = -1;                // the knot the criterion picks; -1 for "ols"
+};
+
+FitOptions MakeFitOptions(int degree, const std::string& criterion, bool standardize,
+                          const std::string& target_mode, int max_steps) {
+  FitOptions options;
+  options.degree = degree;
+  options.criterion = ParseCriterion(criterion);
+  options.standardize = standardize;
+  options.target_mode = ParseTargetMode(target_mode);
+  options.lars.max_steps = max_steps;
+  options.Validate();
+  return options;
+}
+
+// The criterion at every knot, as ModelBuilder::Fit evaluates it: y^T y is the empty
+// model's RSS, and the least-squares RSS is the last knot's (the path ends at the
+// least-squares fit unless max_steps cut it short).
+void EvaluateCriterion(PathResult& result, Criterion criterion, long num_samples) {
+  if (criterion == Criterion::kOls) return;
+  const LarsPath& lars = result.path.path;
+  const int constant = static_cast<int>(std::count_if(
+      lars.set_aside.begin(), lars.set_aside.end(), [](const SetAsideFeature& f) { return f.reason == "constant"; }));
+  const int usable = static_cast<int>(result.path.features.size()) - constant;
+  const Selection selection = SelectKnot(lars, criterion, num_samples, lars.knots.front().rss,
+                                         lars.knots.back().rss, usable);
+  result.criterion = selection.values;
+  result.chosen = selection.knot;
+}
+
+// The path of every output the model has (constant state targets were dropped).
+std::vector<PathResult> OutputPaths(const ModelBuilder& builder, const ForwardModel& model,
+                                    const std::vector<std::string>& targets) {
+  std::vector<PathResult> paths;
+  for (const OutputModel& out : model.data().outputs) {
+    const auto it = std::find(targets.begin(), targets.end(), out.target);
+    PathResult result;
+    result.path = builder.Path(static_cast<int>(it - targets.begin()));
+    EvaluateCriterion(result, builder.options().criterion, builder.count());
+    paths.push_back(std::move(result));
+  }
+  return paths;
+}
+
+// Fits from arrays S (n x n_s), A (n x n_a), Y (n x n_y): read in place, streamed in blocks.
+py::tuple FitArrays(const DoubleArray& S, const DoubleArray& A, const DoubleArray& Y,
+                    const std::vector<std::string>& state, const std::vector<std::string>& action,
+                    const std::vector<std::string>& targets, int degree, const std::string& criterion,
+                    bool standardize, const std::string& target_mode, int max_steps, bool with_paths) {
+  const StridedMatrix s = MatrixView(S, "fit: S");
+  const StridedMatrix a = MatrixView(A, "fit: A");
+  const StridedMatrix y = MatrixView(Y, "fit: Y");
+  RequireColumns(s, static_cast<Eigen::Index>(state.size()), "fit: S", "one per state name");
+  RequireColumns(a, static_cast<Eigen::Index>(action.size()), "fit: A", "one per action name");
+  RequireColumns(y, static_cast<Eigen::Index>(targets.size()), "fit: Y", "one per target name");
+  RequireSameRows(s, a, "fit: S and A");
+  RequireSameRows(s, y, "fit: S and Y");
+  ModelBuilder builder(state, action, targets,
+                       MakeFitOptions(degree, criterion, standardize, target_mode, max_steps));
+
+  std::optional<ForwardModel> model;
+  std::vector<PathResult> paths;
+  {
+    py::gil_scoped_release release;
+    // Blocks of z = [s, a] and y, copied from the caller's arrays, into the statistics.
+    const Eigen::Index n = s.rows();
+    const Eigen::Index n_s = s.cols();
+    const Eigen::Index n_a = a.cols();
+    const Eigen::Index block = std::max<Eigen::Index>(1, std::min(kBlockRows, n));
+    Eigen::MatrixXd z(block, n_s + n_a);
+    Eigen::MatrixXd yb(block, y.cols());
+    for (Eigen::Index begin = 0; begin < n; begin += block) {
+      const Eigen::Index rows = std::min(block, n - begin);
+      z.topLeftCorner(rows, n_s) = s.middleRows(begin, rows);
+      z.block(0, n_s, rows, n_a) = a.middleRows(begin, rows);
+      yb.topRows(rows) = y.middleRows(begin, rows);
+      builder.AddRows(z.topRows(rows), yb.topRows(rows));
+    }
+    // The fit, then (optionally) every output's whole path.
+    model.emplace(builder.Fit());
+    if (with_paths) paths = OutputPaths(builder, *model, targets);
+  }
+  return py::make_tuple(std::move(*model), std::move(paths));
+}
+
+// Fits from a CSV log through the same reader as `cml fit`.
+py::tuple FitLog(const std::string& path, const std::vector<std::string>& state,
+                 const std::vector<std::string>& action, const std::vector<std::string>& targets,
+                 int degree, const std::string& criterion, bool standardize,
+                 const std::string& target_mode, int max_steps, bool with_paths) {
+  const io::TransitionSpec spec{state, action, targets};
+  const std::vector<std::string> names = spec.TargetNames();
+  ModelBuilder builder(spec.state, spec.action, names,
+                       MakeFitOptions(degree, criterion, standardize, target_mode, max_steps));
+  io::TransitionStats stats;
+  std::optional<ForwardModel> model;
+  std::vector<PathResult> paths;
+  {
+    py::gil_scoped_release release;
+    stats = io::AddTransitions(path, spec, builder);
+    model.emplace(builder.Fit());
+    if (with_paths) paths = OutputPaths(builder, *model, names);
+  }
+  py::dict info("rows"_a = stats.rows, "transitions"_a = stats.transitions,
+                "episodes"_a = stats.episodes, "next_columns"_a = stats.next_columns);
+  return py::make_tuple(std::move(*model), std::move(paths), info);
+}
+
+// Row r of S and A into s and a; throws cml::Error when a value is not finite.
+void GatherRow(const StridedMatrix& S, const StridedMatrix& A, Eigen::Index r, const char* what,
+               Eigen::VectorXd& s, Eigen::VectorXd& a) {
+  s = S.row(r).transpose();
+  a = A.row(r).transpose();
+  if (!s.allFinite() || !a.allFinite()) {
+    throw Error(std::string(what) + ": row " + std::to_string(r) + " of S or A is not finite (NaN or Inf)");
+  }
+}
+
+// Views of S (n x n_s) and A (n x n_a) checked against the model.
+std::pair<StridedMatrix, StridedMatrix> InputViews(const ForwardModel& model, const DoubleArray& S,
+                                                   const DoubleArray& A, const std::string& what) {
+  const StridedMatrix s = MatrixView(S, what + ": S");
+  const StridedMatrix a = MatrixView(A, what + ": A");
+  RequireColumns(s, model.num_state(), what + ": S", "the model's state inputs");
+  RequireColumns(a, model.num_action(), what + ": A", "the model's action inputs");
+  RequireSameRows(s, a, what + ": S and A");
+  return {s, a};
+}
+
+// Predictions (n x n_y, C order) for every row of S and A.
+py::array_t<double> PredictRows(const ForwardModel& model, const DoubleArray& S, const DoubleArray& A) {
+  const auto [s, a] = InputViews(model, S, A, "predict");
+  const Eigen::Index n = s.rows();
+  const int n_y = model.num_outputs();
+  py::array_t<double> out({n, static_cast<Eigen::Index>(n_y)});
+  Eigen::Map<RowMatrixXd> y_out(out.mutable_data(), n, n_y);
+  {
+    py::gil_scoped_release release;
+    ForwardModel::Workspace ws = model.MakeWorkspace();
+    Eigen::VectorXd s_row(model.num_state()), a_row(model.num_action()), y(n_y);
+    for (Eigen::Index r = 0; r < n; ++r) {
+      GatherRow(s, a, r, "predict", s_row, a_row);
+      model.Predict(s_row, a_row, y, ws);
+      y_out.row(r) = y.transpose();
+    }
+  }
+  return out;
+}
+
+// Jacobians (n x n_y x cols, C order) for every row: d y / d a or d y / d s.
+py::array_t<double> JacobianRows(const ForwardModel& model, const DoubleArray& S, const DoubleArray& A,
+                                 bool action) {
+  const char* what = action ? "jacobian_action" : "jacobian_state";
+  const auto [s, a] = InputViews(model, S, A, what);
+  const Eigen::Index n = s.rows();
+  const int n_y = model.num_outputs();
+  const int cols = action ? model.num_action() : model.num_state();
+  py::array_t<double> out({n, static_cast<Eigen::Index>(n_y), static_cast<Eigen::Index>(cols)});
+  double* data = out.mutable_data();
+  {
+    py::gil_scoped_release release;
+    ForwardModel::Workspace ws = model.MakeWorkspace();
+    Eigen::VectorXd s_row(model.num_state()), a_row(model.num_action());
+    Eigen::MatrixXd J(n_y, cols);
+    for (Eigen::Index r = 0; r < n; ++r) {
+      GatherRow(s, a, r, what, s_row, a_row);
+      if (action) {
+        model.JacobianAction(s_row, a_row, J, ws);
+      } else {
+        model.JacobianState(s_row, a_row, J, ws);
+      }
+      Eigen::Map<RowMatrixXd>(data + r * n_y * cols, n_y, cols) = J;
+    }
+  }
+  return out;
+}
+
+// Whether every row lies in the training domain (widened by margin times each range).
+py::array_t<bool> InDomainRows(const ForwardModel& model, const DoubleArray& S, const DoubleArray& A,
+                               double margin) {
+  const auto [s, a] = InputViews(model, S, A, "in_training_domain");
+  py::array_t<bool> out(s.rows());
+  bool* flags = out.mutable_data();
+  Eigen::VectorXd s_row(model.num_state()), a_row(model.num_action());
+  for (Eigen::Index r = 0; r < s.rows(); ++r) {
+    s_row = s.row(r).transpose();
+    a_row = a.row(r).transpose();
+    flags[r] = model.InTrainingDomain(s_row, a_row, margin);
+  }
+  return out;
+}
+
+// The path of X (n x k) against y (n) with X^T X computed in place from either layout.
+template <typename Matrix>
+LarsPath PathOfUncentred(const Matrix& X, const StridedVector& y, const LarsOptions& options) {
+  const Eigen::MatrixXd gram = X.transpose() * X;
+  const Eigen::VectorXd yv = y;
+  const Eigen::VectorXd xty = X.transpose() * yv;
+  return LassoPath(gram, xty, yv.squaredNorm(), static_cast<long>(X.rows()), options);
+}
+
+// The lasso path of one target y (n) on the columns of X (n x k) as given (as
+// scikit-learn's lars_path), or on centred columns and target (fit_intercept).
+LarsPath LassoPathArrays(const DoubleArray& X, const DoubleArray& Y, bool fit_intercept, int max_steps) {
+  const StridedMatrix x = MatrixView(X, "lars_path: X");
+  const StridedVector y = VectorView(Y, "lars_path: y");
+  if (x.rows() != y.size()) {
+    throw Error("lars_path: expected y with one value per row of X (" + std::to_string(x.rows()) +
+                "), got " + std::to_string(y.size()));
+  }
+  if (x.rows() == 0 || x.cols() == 0) throw Error("lars_path: X is empty");
+  if (!x.allFinite() || !y.allFinite()) throw Error("lars_path: X and y must be finite (no NaN or Inf)");
+  LarsOptions options;
+  options.max_steps = max_steps;
+  options.Validate();
+  py::gil_scoped_release release;
+  if (fit_intercept) {
+    // Centred moments from the streaming statistics, block by block.
+    SufficientStatistics stats(static_cast<int>(x.cols()), 1);
+    const Eigen::Index block = std::min(kBlockRows, x.rows());
+    Eigen::MatrixXd xb(block, x.cols()), yb(block, 1);
+    for (Eigen::Index begin = 0; begin < x.rows(); begin += block) {
+      const Eigen::Index rows = std::min(block, x.rows() - begin);
+      xb.topRows(rows) = x.middleRows(begin, rows);
+      yb.topRows(rows) = y.segment(begin, rows);
+      stats.AddRows(xb.topRows(rows), yb.topRows(rows));
+    }
+    return LassoPath(stats.sxx(), stats.sxy().col(0), stats.syy()(0, 0), static_cast<long>(x.rows()), options);
+  }
+  // Fortran order is read as it is; C order as a row-major map; other strides copied once.
+  const Eigen::Index inner = x.innerStride();
+  const Eigen::Index outer = x.outerStride();
+  if (inner == 1) {
+    return PathOfUncentred(Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>(
+                               x.data(), x.rows(), x.cols(), Eigen::OuterStride<>(outer)), y, options);
+  }
+  if (outer == 1) {
+    return PathOfUncentred(Eigen::Map<const RowMatrixXd, 0, Eigen::OuterStride<>>(
+                               x.data(), x.rows(), x.cols(), Eigen::OuterStride<>(inner)), y, options);
+  }
+  const Eigen::MatrixXd copy = x;
+  return PathOfUncentred(copy, y, options);
+}
+
+// The lasso path from precomputed moments (scikit-learn's lars_path_gram).
+LarsPath LassoPathGram(const Eigen::Ref<const Eigen::VectorXd>& xty, const Eigen::Ref<const Eigen::MatrixXd>& gram,
+                       long num_samples, double yty, int max_steps) {
+  LarsOptions options;
+  options.max_steps = max_steps;
+  options.Validate();
+  py::gil_scoped_release release;
+  return LassoPath(gram, xty, yty, num_samples, options);
+}
+
+// Per-knot quantities of a path as numpy arrays.
+py::array_t<double> Alphas(const LarsPath& p) {
+  py::array_t<double> out(static_cast<py::ssize_t>(p.knots.size()));
+  for (size_t i = 0; i < p.knots.size(); ++i) out.mutable_at(i) = p.knots[i].alpha;
+  return out;
+}
+
+Eigen::MatrixXd Coefs(const LarsPath& p) {
+  const Eigen::Index k = p.knots.empty() ? 0 : p.knots.front().coefficients.size();
+  Eigen::MatrixXd coefs(k, static_cast<Eigen::Index>(p.knots.size()));
+  for (size_t i = 0; i < p.knots.size(); ++i) coefs.col(static_cast<Eigen::Index>(i)) = p.knots[i].coefficients;
+  return coefs;
+}
+
+std::vector<std::vector<int>> Active(const LarsPath& p) {
+  std::vector<std::vector<int>> active;
+  for (const LarsKnot& knot : p.knots) active.push_back(knot.active);
+  return active;
+}
+
+std::vector<double> Rss(const LarsPath& p) {
+  std::vector<double> rss;
+  for (const LarsKnot& knot : p.knots) rss.push_back(knot.rss);
+  return rss;
+}
+
+std::vector<int> Df(const LarsPath& p) {
+  std::vector<int> df;
+  for (const LarsKnot& knot : p.knots) df.push_back(knot.df);
+  return df;
+}
+
+py::list Events(const LarsPath& p) {
+  py::list events;
+  for (const LarsEvent& e : p.events) {
+    events.append(py::make_tuple(e.knot, e.kind == LarsEvent::Kind::kAdd ? "add" : "drop", e.feature));
+  }
+  return events;
+}
+
+py::list SetAside(const LarsPath& p) {
+  py::list out;
+  for (const SetAsideFeature& f : p.set_aside) out.append(py::make_tuple(f.feature, f.reason));
+  return out;
+}
+
+py::dict TimingDict(const FitTiming& t) {
+  return py::dict("read"_a = t.read, "features"_a = t.features, "gram"_a = t.gram, "paths"_a = t.paths,
+                  "total"_a = t.total);
+}
+
+void BindPaths(py::module_& m) {
+  py::class_<LarsPath>(m, "LarsPath", "A LARS-lasso path: every knot, event and set-aside feature")
+      .def_property_readonly("alphas", &Alphas, "alpha at every knot (n_knots), max |c_j| / N")
+      .def_property_readonly("coefs", &Coefs, "coefficients (n_features x n_knots)")
+      .def_property_readonly("active", &Active, "active features after each knot, in entry order")
+      .def_property_readonly("rss", &Rss, "residual sum of squares at every knot")
+      .def_property_readonly("df", &Df, "nonzero coefficients at every knot")
+      .def_property_readonly("events", &Events, "(knot, 'add' or 'drop', feature) in path order")
+      .def_property_readonly("set_aside", &SetAside, "(feature, reason) never entered")
+      .def_property_readonly("termination", [](const LarsPath& p) { return std::string(ToString(p.termination)); })
+      .def_property_readonly("steps", [](const LarsPath& p) { return p.steps; })
+      .def("__len__", [](const LarsPath& p) { return p.knots.size(); })
+      .def("__repr__", [](const LarsPath& p) {
+        return "<cml.LarsPath: " + std::to_string(p.knots.size()) + " knots, ended " + ToString(p.termination) + ">";
+      });
+
+  py::class_<PathResult>(m, "OutputPath",
+                         "The lasso path of one output of a fit, in original units, with the criterion")
+      .def_property_readonly("target", [](const PathResult& r) { return r.path.target; })
+      .def_property_readonly("features", [](const PathResult& r) { return r.path.features; })
+      .def_property_readonly("lars", [](const PathResult& r) { return r.path.path; })
+      .def_property_readonly("alphas", [](const PathResult& r) { return Alphas(r.path.path); })
+      .def_property_readonly("coefs", [](const PathResult& r) { return Coefs(r.path.path); })
+      .def_property_readonly("active", [](const PathResult& r) { return Active(r.path.path); })
+      .def_property_readonly("rss", [](const PathResult& r) { return Rss(r.path.path); })
+      .def_property_readonly("df", [](const PathResult& r) { return Df(r.path.path); })
+      .def_property_readonly("events", [](const PathResult& r) { return Events(r.path.path); })
+      .def_property_readonly("intercepts", [](const PathResult& r) { return r.path.intercepts; })
+      .def_property_readonly("criterion", [](const PathResult& r) { return r.criterion; },
+                             "criterion value at every knot (empty for 'ols')")
+      .def_property_readonly("chosen", [](const PathResult& r) { return r.chosen; },
+                             "index of the knot the criterion chose (-1 for 'ols')")
+      .def("__repr__", [](const PathResult& r) {
+        return "<cml.OutputPath " + r.path.target + ": " + std::to_string(r.path.path.knots.size()) +
+               " knots, chosen " + std::to_string(r.chosen) + ">";
+      });
+
+  m.def("lars_path", &LassoPathArrays, "X"_a, "y"_a, "fit_intercept"_a = false, "max_steps"_a = 0,
+        "The LARS-lasso path of y on the columns of X");
+  m.def("lars_path_gram", &LassoPathGram, "Xy"_a, "Gram"_a, "n_samples"_a, "yty"_a, "max_steps"_a = 0,
+        "The LARS-lasso path from X^T y, X^T X, N and y^T y");
+}
+
+void BindForwardModel(py::module_& m) {
+  py::class_<OutputModel>(m, "OutputModel", "What was learned for one output")
+      .def_readonly("target", &OutputModel::target)
+      .def_readonly("intercept", &OutputModel::intercept)
+      .def_readonly("coefficients", &OutputModel::coefficients)
+      .def_readonly("selected", &OutputModel::selected)
+      .def_readonly("criterion_value", &OutputModel::criterion_value)
+      .def_readonly("alpha", &OutputModel::alpha)
+      .def_readonly("rss", &OutputModel::rss)
+      .def_readonly("r2", &OutputModel::r2)
+      .def_readonly("knots", &OutputModel::knots);
+
+  py::class_<ForwardModel>(m, "Model", "A fitted forward model y = W psi(s, a) + b (constant)")
+      .def_static("load", &io::LoadModel, "path"_a, "Reads and validates a model file")
+      .def_static("from_json", &io::ModelFromJson, "text"_a, "source"_a = "<string>")
+      .def("save", [](const ForwardModel& model, const std::string& path) { io::SaveModel(model, path); }, "path"_a)
+      .def("to_json", &io::ModelToJson)
+      .def_property_readonly("state", [](const ForwardModel& mo) { return mo.data().state; })
+      .def_property_readonly("action", [](const ForwardModel& mo) { return mo.data().action; })
+      .def_property_readonly("output_names", &ForwardModel::output_names)
+      .def_property_readonly("outputs", [](const ForwardModel& mo) { return mo.data().outputs; })
+      .def_property_readonly("dropped", [](const ForwardModel& mo) {
+        py::list out;
+        for (const DroppedInput& d : mo.data().dropped) out.append(py::make_tuple(d.name, d.reason));
+        return out;
+      })
+      .def_property_readonly("target_mode", [](const ForwardModel& mo) { return std::string(ToString(mo.data().target_mode)); })
+      .def_property_readonly("criterion", [](const ForwardModel& mo) { return std::string(ToString(mo.data().criterion)); })
+      .def_property_readonly("degree", [](const ForwardModel& mo) { return mo.data().degree; })
+      .def_property_readonly("standardize", [](const ForwardModel& mo) { return mo.data().standardize; })
+      .def_property_readonly("samples", [](const ForwardModel& mo) { return mo.data().samples; })
+      .def_property_readonly("num_features", &ForwardModel::num_features)
+      .def_property_readonly("feature_names", [](const ForwardModel& mo) { return mo.basis().feature_names(); })
+      .def_property_readonly("powers", [](const ForwardModel& mo) { return mo.basis().powers(); })
+      .def_property_readonly("W", &ForwardModel::W, py::return_value_policy::reference_internal,
+                             "coefficients (n_y x k), original units: a read-only view, no copy")
+      .def_property_readonly("b", &ForwardModel::b, py::return_value_policy::reference_internal,
+                             "intercepts (n_y): a read-only view, no copy")
+      .def_property_readonly("noise_covariance", [](const ForwardModel& mo) { return mo.data().noise_covariance; })
+      .def_property_readonly("input_min", [](const ForwardModel& mo) { return mo.data().input_min; })
+      .def_property_readonly("input_max", [](const ForwardModel& mo) { return mo.data().input_max; })
+      .def_property_readonly("timing", [](const ForwardModel& mo) { return TimingDict(mo.data().timing); })
+      .def("predict", &PredictRows, "S"_a, "A"_a, "Predicted next values (n x n_y) for rows of S, A")
+      .def("jacobian_action", [](const ForwardModel& mo, const DoubleArray& S, const DoubleArray& A) {
+        return JacobianRows(mo, S, A, true);
+      }, "S"_a, "A"_a, "d y / d a (n x n_y x n_a) for rows of S, A")
+      .def("jacobian_state", [](const ForwardModel& mo, const DoubleArray& S, const DoubleArray& A) {
+        return JacobianRows(mo, S, A, false);
+      }, "S"_a, "A"_a, "d y / d s (n x n_y x n_s) for rows of S, A")
+      .def("in_training_domain", &InDomainRows, "S"_a, "A"_a, "margin"_a = 0.0)
+      .def("__repr__", [](const ForwardModel& mo) {
+        return "<cml.Model: " + std::to_string(mo.num_state()) + " state, " + std::to_string(mo.num_action()) +
+               " action, " + std::to_string(mo.num_features()) + " features, " + std::to_string(mo.num_outputs()) +
+               " outputs>";
+      });
+
+  m.def("fit", &FitArrays, "S"_a, "A"_a, "Y"_a, "state"_a, "action"_a, "targets"_a, "degree"_a = 2,
+        "criterion"_a = "bic", "standardize"_a = true, "target_mode"_a = "next", "max_steps"_a = 0,
+        "with_paths"_a = true, "Fits a model from arrays; returns (Model, [OutputPath])");
+  m.def("fit_log", &FitLog, "path"_a, "state"_a, "action"_a, "targets"_a = std::vector<std::string>{},
+        "degree"_a = 2, "criterion"_a = "bic", "standardize"_a = true, "target_mode"_a = "next",
+        "max_steps"_a = 0, "with_paths"_a = true,
+        "Fits a model from a CSV log (as `cml fit`); returns (Model, [OutputPath], read statistics)");
+}
+
+void BindBasis(py::module_& m) {
+  py::class_<PolynomialBasis>(m, "PolynomialBasis", "All monomials of degree 1..d of the inputs")
+      .def(py::init<std::vector<std::string>, int>(), "input_names"_a, "degree"_a)
+      .def_property_readonly("num_inputs", &PolynomialBasis::num_inputs)
+      .def_property_readonly("num_features", &PolynomialBasis::num_features)
+      .def_property_readonly("degree", &PolynomialBasis::degree)
+      .def_property_readonly("input_names", &PolynomialBasis::input_names)
+      .def_property_readonly("powers", &PolynomialBasis::powers, py::return_value_policy::reference_internal)
+      .def_property_readonly("feature_names", &PolynomialBasis::feature_names)
+      .def("evaluate", [](const PolynomialBasis& basis, const DoubleArray& Z) {
+        const StridedMatrix z = MatrixView(Z, "evaluate: Z");
+        RequireColumns(z, basis.num_inputs(), "evaluate: Z", "one per input");
+        // Written in place into a Fortran-ordered result.
+        py::array_t<double, py::array::f_style> psi({z.rows(), static_cast<Eigen::Index>(basis.num_features())});
+        Eigen::Map<Eigen::MatrixXd> out(psi.mutable_data(), z.rows(), basis.num_features());
+        basis.EvaluateRows(z, out);
+        return psi;
+      }, "Z"_a, "Features psi (n x k, Fortran order) of the rows of Z")
+      .def("jacobian", [](const PolynomialBasis& basis, const DoubleArray& z) {
+        const StridedVector zv = VectorView(z, "jacobian: z");
+        if (zv.size() != basis.num_inputs()) {
+          throw Error("jacobian: expected " + std::to_string(basis.num_inputs()) + " inputs, got " +
+                      std::to_string(zv.size()));
+        }
+        Eigen::MatrixXd J(basis.num_features(), basis.num_inputs());
+        basis.Jacobian(Eigen::VectorXd(zv), J);
+        return J;
+      }, "z"_a, "d psi / d z (k x n_z) at z");
+}
+
+}  // namespace
+
+void BindModel(py::module_& m) {
+  m.attr("CRITERIA") = std::vector<std::string>{"bic", "bic-fixed-variance", "aic", "aic-fixed-variance", "ols"};
+  BindBasis(m);
+  BindPaths(m);
+  BindForwardModel(m);
+}
+
+}  // namespace cml::python

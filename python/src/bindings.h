@@ -1,0 +1,13 @@
+// The parts of the _cml extension module, each registered by one function.
+#pragma once
+
+#include <pybind11/pybind11.h>
+
+namespace cml::python {
+
+// PolynomialBasis, the fitted model (_cml.Model), fits from arrays and logs, lasso paths.
+void BindModel(pybind11::module_& m);
+// Objectives and the controller.
+void BindControl(pybind11::module_& m);
+
+}  // namespace cml::python

@@ -1,0 +1,23 @@
+// _cml: the C++ core of cml for Python (the package cml wraps it in an estimator layer).
+#include <pybind11/pybind11.h>
+
+#include <exception>
+
+#include "bindings.h"
+#include "cml/error.h"
+
+PYBIND11_MODULE(_cml, m) {
+  m.doc() = "cml core: polynomial features, LARS-lasso paths, BIC selection, forward models, control";
+
+  // Bad input (cml::Error) becomes ValueError with the library's message.
+  pybind11::register_exception_translator([](std::exception_ptr error) {
+    try {
+      if (error) std::rethrow_exception(error);
+    } catch (const cml::Error& e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
+    }
+  });
+
+  cml::python::BindModel(m);
+  cml::python::BindControl(m);
+}
