@@ -24,12 +24,12 @@ constexpr double kSettleSeconds = 0.4;
 
 // LQR weights by Bryson's rule, 1 / (acceptable excursion)^2: pitch 0.05 rad, pitch rate
 // 0.5 rad/s, wheel rate 1 rad/s (0.1 m/s), wheel angle 0.01 rad (1 mm), its time
-// integral 0.02 rad s; torque 5 N m.
+// integral 0.005 rad s; torque 5 N m.
 constexpr double kWeightPitch = 1.0 / (0.05 * 0.05);
 constexpr double kWeightPitchRate = 1.0 / (0.5 * 0.5);
 constexpr double kWeightWheelVel = 1.0 / (1.0 * 1.0);
 constexpr double kWeightWheelPos = 1.0 / (0.01 * 0.01);
-constexpr double kWeightWheelPosIntegral = 1.0 / (0.02 * 0.02);
+constexpr double kWeightWheelPosIntegral = 1.0 / (0.005 * 0.005);
 constexpr double kWeightTorque = 1.0 / (5.0 * 5.0);
 
 // MuJoCo prints warnings by default; the library never prints, it reads d->warning instead.
@@ -108,7 +108,7 @@ void RobotOptions::Validate() const {
   CheckRange(timestep_s, 0.0005, 0.005, "timestep_s", "s");
   CheckRange(lqr_rate_hz, 1.0, 1.0 / timestep_s, "lqr_rate_hz", "Hz (at most the physics rate)");
   CheckRange(action_rate_hz, 0.1, lqr_rate_hz, "action_rate_hz", "Hz (at most the LQR rate)");
-  CheckRange(fall_pitch_rad, 0.05, 1.5, "fall_pitch_rad", "rad");
+  CheckRange(fall_pitch_rad, 0.05, std::numbers::pi, "fall_pitch_rad", "rad (pi: contact only)");
   CheckRange(noslip_iterations, 0, 100, "noslip_iterations", "");
   CheckRange(encoder_counts_per_rev, 16, 1 << 24, "encoder_counts_per_rev", "counts");
   WholeRatio(1.0 / lqr_rate_hz, timestep_s,

@@ -45,7 +45,7 @@ struct RobotOptions {
   // Action rate in Hz (one Step()); its period must be a whole number of LQR periods.
   double action_rate_hz = 25.0;
   Balancer balancer = Balancer::kDefault;
-  // |pitch| beyond this (rad) counts as a fall.
+  // |pitch| beyond this (rad) counts as a fall, (0.05, pi]; pi leaves only body contact.
   double fall_pitch_rad = 0.6;
   // MuJoCo noslip iterations while running (always 0 while linearizing).
   int noslip_iterations = 0;
