@@ -71,6 +71,7 @@ class ModelBuilder {
   Eigen::VectorXd input_min_, input_max_;  // (n_z)
   std::vector<int> delta_index_;   // per target: its state input in delta mode, else -1
   FitTiming timing_;               // features and gram, accumulated by AddRows
+  Eigen::MatrixXd psi_, y_;        // one block of features and targets, reused
 };
 
 }  // namespace cml

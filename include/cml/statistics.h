@@ -29,9 +29,16 @@ class SufficientStatistics {
   const Eigen::MatrixXd& syy() const { return syy_; }        // (n_y x n_y), centred
 
  private:
+  // Fold in the moments of nb rows with means mx, my and centred products bxx, bxy, byy.
+  void MergeMoments(std::int64_t nb, const Eigen::VectorXd& mx, const Eigen::VectorXd& my,
+                    const Eigen::MatrixXd& bxx, const Eigen::MatrixXd& bxy, const Eigen::MatrixXd& byy);
+
   std::int64_t count_ = 0;
   Eigen::VectorXd mean_x_, mean_y_;
   Eigen::MatrixXd sxx_, sxy_, syy_;
+  // Scratch for AddRows, kept so that streaming blocks reuse memory.
+  Eigen::VectorXd block_mx_, block_my_;
+  Eigen::MatrixXd xc_, yc_, block_xx_, block_xy_, block_yy_;
 };
 
 }  // namespace cml

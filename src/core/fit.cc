@@ -82,22 +82,29 @@ void ModelBuilder::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
   if (!Z.allFinite() || !Y.allFinite()) throw Error("fit: inputs and targets must be finite");
   if (Z.rows() == 0) return;
 
-  // Features of the block, and the training domain of the inputs.
-  const auto start = Clock::now();
-  Eigen::MatrixXd psi(Z.rows(), basis_.num_features());
-  basis_.EvaluateRows(Z, psi);
-  input_min_ = input_min_.cwiseMin(Z.colwise().minCoeff().transpose());
-  input_max_ = input_max_.cwiseMax(Z.colwise().maxCoeff().transpose());
-  Eigen::MatrixXd y = Y;
-  for (int i = 0; i < num_targets(); ++i) {
-    if (delta_index_[i] >= 0) y.col(i) -= Z.col(delta_index_[i]);
-  }
-  const auto gram_start = Clock::now();
-  timing_.features += std::chrono::duration<double>(gram_start - start).count();
+  // Blocks of a few hundred rows stay in cache and reuse the same buffers.
+  constexpr Eigen::Index kBlockRows = 512;
+  for (Eigen::Index begin = 0; begin < Z.rows(); begin += kBlockRows) {
+    const Eigen::Index rows = std::min(kBlockRows, Z.rows() - begin);
+    const auto z = Z.middleRows(begin, rows);
 
-  // The shared Gram, cross products and target moments.
-  stats_.AddRows(psi, y);
-  timing_.gram += SecondsSince(gram_start);
+    // Features, targets (changes in delta mode) and the training domain of the inputs.
+    const auto start = Clock::now();
+    psi_.resize(rows, basis_.num_features());
+    basis_.EvaluateRows(z, psi_);
+    y_ = Y.middleRows(begin, rows);
+    for (int i = 0; i < num_targets(); ++i) {
+      if (delta_index_[i] >= 0) y_.col(i) -= z.col(delta_index_[i]);
+    }
+    input_min_ = input_min_.cwiseMin(z.colwise().minCoeff().transpose());
+    input_max_ = input_max_.cwiseMax(z.colwise().maxCoeff().transpose());
+    const auto gram_start = Clock::now();
+    timing_.features += std::chrono::duration<double>(gram_start - start).count();
+
+    // The shared Gram, cross products and target moments.
+    stats_.AddRows(psi_, y_);
+    timing_.gram += SecondsSince(gram_start);
+  }
 }
 
 // The regression over the kept inputs: features standardized (or not), centred moments.

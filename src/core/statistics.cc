@@ -23,41 +23,41 @@ void SufficientStatistics::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& X,
   }
   if (X.rows() == 0) return;
 
-  // The block's own means and centred cross products (lower triangle by a rank update).
-  SufficientStatistics block(num_features(), num_outputs());
-  block.count_ = X.rows();
-  block.mean_x_ = X.colwise().mean().transpose();
-  block.mean_y_ = Y.colwise().mean().transpose();
-  const Eigen::MatrixXd Xc = X.rowwise() - block.mean_x_.transpose();
-  const Eigen::MatrixXd Yc = Y.rowwise() - block.mean_y_.transpose();
-  block.sxx_.selfadjointView<Eigen::Lower>().rankUpdate(Xc.transpose());
-  block.sxx_.triangularView<Eigen::StrictlyUpper>() = block.sxx_.transpose();
-  block.sxy_.noalias() = Xc.transpose() * Yc;
-  block.syy_.noalias() = Yc.transpose() * Yc;
-  Merge(block);
+  // The block's own means and centred cross products (Sxx by a symmetric rank update).
+  block_mx_ = X.colwise().mean().transpose();
+  block_my_ = Y.colwise().mean().transpose();
+  xc_ = X.rowwise() - block_mx_.transpose();
+  yc_ = Y.rowwise() - block_my_.transpose();
+  block_xx_.setZero(num_features(), num_features());
+  block_xx_.selfadjointView<Eigen::Lower>().rankUpdate(xc_.transpose());
+  block_xx_.triangularView<Eigen::StrictlyUpper>() = block_xx_.transpose();
+  block_xy_.noalias() = xc_.transpose() * yc_;
+  block_yy_.noalias() = yc_.transpose() * yc_;
+  MergeMoments(X.rows(), block_mx_, block_my_, block_xx_, block_xy_, block_yy_);
 }
 
 void SufficientStatistics::Merge(const SufficientStatistics& other) {
   if (other.num_features() != num_features() || other.num_outputs() != num_outputs()) {
     throw Error("sufficient statistics: cannot merge statistics of different sizes");
   }
-  if (other.count_ == 0) return;
-  if (count_ == 0) {
-    *this = other;
-    return;
-  }
+  MergeMoments(other.count_, other.mean_x_, other.mean_y_, other.sxx_, other.sxy_, other.syy_);
+}
+
+void SufficientStatistics::MergeMoments(std::int64_t nb, const Eigen::VectorXd& mx,
+                                        const Eigen::VectorXd& my, const Eigen::MatrixXd& bxx,
+                                        const Eigen::MatrixXd& bxy, const Eigen::MatrixXd& byy) {
+  if (nb == 0) return;
   // Chan, Golub, LeVeque: S = S_a + S_b + (n_a n_b / n) d d^T, with d the difference of means.
-  const double na = static_cast<double>(count_), nb = static_cast<double>(other.count_);
-  const double n = na + nb;
-  const Eigen::VectorXd dx = other.mean_x_ - mean_x_;
-  const Eigen::VectorXd dy = other.mean_y_ - mean_y_;
-  const double w = na * nb / n;
-  sxx_ += other.sxx_ + w * dx * dx.transpose();
-  sxy_ += other.sxy_ + w * dx * dy.transpose();
-  syy_ += other.syy_ + w * dy * dy.transpose();
-  mean_x_ += (nb / n) * dx;
-  mean_y_ += (nb / n) * dy;
-  count_ += other.count_;
+  const double na = static_cast<double>(count_), n = na + static_cast<double>(nb);
+  const double w = na * static_cast<double>(nb) / n;
+  const Eigen::VectorXd dx = mx - mean_x_;
+  const Eigen::VectorXd dy = my - mean_y_;
+  sxx_ += bxx + w * dx * dx.transpose();
+  sxy_ += bxy + w * dx * dy.transpose();
+  syy_ += byy + w * dy * dy.transpose();
+  mean_x_ += (static_cast<double>(nb) / n) * dx;
+  mean_y_ += (static_cast<double>(nb) / n) * dy;
+  count_ += nb;
 }
 
 }  // namespace cml
