@@ -27,8 +27,8 @@ struct LarsOptions {
   // Correlations within this of the maximum, relative to the initial maximum,
   // count as tied: they enter together at the same knot, without a zero-length step.
   double tie_tolerance = 1e-12;
-  // The path ends with kZeroCorrelation once max_j |c_j| falls to this times the
-  // rounding scale of the correlations, max(C_0, max_j sum_l |G_jl b_l|).
+  // The path ends with kZeroCorrelation once max_j |c_j| falls to this times a bound
+  // on the rounding scale of the correlations, C_0 + max_j G_jj ||b||_1.
   double zero_correlation_tolerance = 1e-11;
 
   // Throws cml::Error when an option is out of range.
@@ -40,14 +40,14 @@ struct LarsOptions {
 // conditions hold: |c_j| = N alpha on `active`, |c_j| <= N alpha elsewhere, and
 // sign(b_j) = sign(c_j) where b_j != 0.
 struct LarsKnot {
-  double alpha = 0.0;           // max_j |c_j| / N (scikit-learn's scale)
+  double alpha = 0.0;  // max_j |c_j| / N (scikit-learn's scale)
   // Features active on the segment that starts at this knot (after this knot's adds
   // and drops), in entry order. A feature that enters here is active with b_j = 0, so
   // knots[0].active holds the first entrant(s) of the empty model.
   std::vector<int> active;
-  Eigen::VectorXd coefficients; // (k), in the caller's feature scale, 0 off the active set
-  double rss = 0.0;             // yty - 2 b^T X^T y + b^T G b, clamped at >= 0
-  int df = 0;                   // number of nonzero coefficients
+  Eigen::VectorXd coefficients;  // (k), in the caller's feature scale, 0 off the active set
+  double rss = 0.0;              // yty - 2 b^T X^T y + b^T G b, clamped at >= 0
+  int df = 0;                    // number of nonzero coefficients
 };
 
 struct LarsEvent {
@@ -64,10 +64,10 @@ struct SetAsideFeature {
 };
 
 enum class LarsTermination {
-  kAllEntered,         // every usable feature is active: the least-squares fit
-  kSampleLimit,        // |A| = N - 1: no more features can be fitted from N centred samples
-  kZeroCorrelation,    // residual uncorrelated with every inactive feature (exact fit)
-  kMaxSteps,           // LarsOptions::max_steps reached
+  kAllEntered,       // every usable feature is active: the least-squares fit
+  kSampleLimit,      // |A| = N - 1: no more features can be fitted from N centred samples
+  kZeroCorrelation,  // residual uncorrelated with every inactive feature (exact fit)
+  kMaxSteps,         // LarsOptions::max_steps reached
 };
 
 const char* ToString(LarsTermination t);

@@ -27,10 +27,8 @@ struct CriterionName {
 };
 
 constexpr CriterionName kCriterionNames[] = {
-    {Criterion::kBic, "bic"},
-    {Criterion::kBicFixedVariance, "bic-fixed-variance"},
-    {Criterion::kAic, "aic"},
-    {Criterion::kAicFixedVariance, "aic-fixed-variance"},
+    {Criterion::kBic, "bic"}, {Criterion::kBicFixedVariance, "bic-fixed-variance"},
+    {Criterion::kAic, "aic"}, {Criterion::kAicFixedVariance, "aic-fixed-variance"},
     {Criterion::kOls, "ols"},
 };
 
@@ -111,9 +109,9 @@ Selection SelectKnot(const LarsPath& path, Criterion criterion, long num_samples
   }
 
   // First minimum: on ties the larger alpha (the earlier, smaller model) wins.
-  selection.knot = static_cast<int>(
-      std::min_element(selection.values.begin(), selection.values.end()) -
-      selection.values.begin());
+  selection.knot =
+      static_cast<int>(std::min_element(selection.values.begin(), selection.values.end()) -
+                       selection.values.begin());
   return selection;
 }
 

@@ -95,11 +95,12 @@ class LarsSolver {
         k_(static_cast<int>(gram.rows())),
         max_steps_(options.max_steps > 0 ? options.max_steps : 8 * std::max(k_, 1)),
         chol_(Eigen::MatrixXd::Zero(k_, k_)),
+        active_columns_(k_, k_),
         signs_(k_),
+        half_solved_signs_(k_),
         direction_(k_),
         coefficients_(Eigen::VectorXd::Zero(k_)),
         correlations_(k_),
-        rounding_scale_(k_),
         direction_correlations_(k_),
         entry_steps_(k_),
         drop_steps_(k_),
@@ -119,9 +120,12 @@ class LarsSolver {
       }
     }
 
-    // Knot 0: the empty model; C_0 = max_j |x_j^T y| gives alpha_max.
-    ComputeCorrelations();
+    // Knot 0: the empty model, c = X^T y; C_0 = max_j |x_j^T y| gives alpha_max.
+    max_diag_ = max_diag;
+    correlations_ = xty_;
+    UpdateMaxCorrelation();
     initial_max_ = max_correlation_;
+    correlation_scale_ = initial_max_;
     RecordKnot();
     if (initial_max_ == 0.0 || !AnyInactiveUsable()) {
       path_.termination = FinalReason();
@@ -155,16 +159,14 @@ class LarsSolver {
       }
       const int m = static_cast<int>(active_.size());
 
-      // Equiangular direction: d = G_AA^{-1} s_A from the Cholesky factor G_AA = R^T R.
+      // Equiangular direction: d = G_AA^{-1} s_A = R^{-1} w from the Cholesky factor
+      // G_AA = R^T R, with w = R^{-T} s_A kept up to date on every add and drop.
       auto d = direction_.head(m);
-      d = signs_.head(m);
-      const auto r = chol_.topLeftCorner(m, m);
-      r.triangularView<Eigen::Upper>().transpose().solveInPlace(d);
-      r.triangularView<Eigen::Upper>().solveInPlace(d);
+      d = half_solved_signs_.head(m);
+      chol_.topLeftCorner(m, m).triangularView<Eigen::Upper>().solveInPlace(d);
 
-      // Rate of change of every correlation along d: a = G_{:,A} d.
-      direction_correlations_.setZero();
-      for (int i = 0; i < m; ++i) direction_correlations_ += gram_.col(active_[i]) * d(i);
+      // Rate of change of every correlation along d: a = G_{:,A} d (one gemv).
+      direction_correlations_.noalias() = active_columns_.leftCols(m) * d;
 
       // Step to the next entry (eq. 2.13): the smallest gamma > 0 with
       // c_j - gamma a_j = +-(C - gamma) for an inactive j; none once N - 1 are active.
@@ -204,7 +206,9 @@ class LarsSolver {
       // Step length: the first of entry, drop, or the least-squares fit of A (gamma = C).
       const double gamma = std::min({gamma_enter, gamma_drop, big_c});
       const bool reaches_least_squares = gamma == big_c;
+      // Move along d: b_A += gamma d, and every correlation c -= gamma a.
       for (int i = 0; i < m; ++i) coefficients_(active_[i]) += gamma * d(i);
+      correlations_.noalias() -= gamma * direction_correlations_;
       ++path_.steps;
 
       // Every active coefficient that reaches zero at this step leaves (several may),
@@ -220,8 +224,8 @@ class LarsSolver {
         path_.events.push_back({next_knot, LarsEvent::Kind::kDrop, j});
       }
 
-      // The new knot: correlations of the new residual, C, RSS.
-      ComputeCorrelations();
+      // The new knot: C of the new residual, RSS.
+      UpdateMaxCorrelation();
       RecordKnot();
       if (reaches_least_squares) {
         path_.knots.back().active = active_;
@@ -245,21 +249,15 @@ class LarsSolver {
   }
 
  private:
-  // c = X^T y - G b over the active columns, C = max over usable features, and the
-  // rounding scale of c, max_j (|x_j^T y| + sum_l |G_jl b_l|).
-  void ComputeCorrelations() {
-    correlations_ = xty_;
-    rounding_scale_ = xty_.cwiseAbs();
-    for (int l : active_) {
-      const double b = coefficients_(l);
-      correlations_.noalias() -= gram_.col(l) * b;
-      rounding_scale_.noalias() += gram_.col(l).cwiseAbs() * std::abs(b);
-    }
-    max_correlation_ = 0.0;
+  // C = max_j |c_j| over usable features, and a bound on the rounding scale of c,
+  // C_0 + max_j G_jj ||b||_1 (since |G_jl| <= max_j G_jj for a Gram matrix).
+  void UpdateMaxCorrelation() {
+    double largest = 0.0;
     for (int j = 0; j < k_; ++j) {
-      if (usable_[j]) max_correlation_ = std::max(max_correlation_, std::abs(correlations_(j)));
+      if (usable_[j]) largest = std::max(largest, std::abs(correlations_(j)));
     }
-    correlation_scale_ = k_ > 0 ? rounding_scale_.maxCoeff() : 0.0;
+    max_correlation_ = largest;
+    correlation_scale_ = initial_max_ + max_diag_ * coefficients_.lpNorm<1>();
   }
 
   // Appends the knot at the current coefficients; RSS = yty - b^T (X^T y + c).
@@ -301,7 +299,10 @@ class LarsSolver {
       return false;
     }
     chol_(m, m) = std::sqrt(residual);
+    active_columns_.col(m) = gram_.col(j);
     signs_(m) = correlations_(j) >= 0.0 ? 1.0 : -1.0;
+    // w = R^{-T} s_A gains one entry: w_m = (s_m - r^T w) / R_mm.
+    half_solved_signs_(m) = (signs_(m) - column.dot(half_solved_signs_.head(m))) / chol_(m, m);
     active_.push_back(j);
     is_active_[j] = true;
     return true;
@@ -329,8 +330,15 @@ class LarsSolver {
     }
     chol_.row(m - 1).head(m).setZero();
     is_active_[active_[p]] = false;
-    for (int q = p; q + 1 < m; ++q) signs_(q) = signs_(q + 1);
+    for (int q = p; q + 1 < m; ++q) {
+      signs_(q) = signs_(q + 1);
+      active_columns_.col(q) = active_columns_.col(q + 1);
+    }
     active_.erase(active_.begin() + p);
+    // The rotations changed R: recompute w = R^{-T} s_A (O(m^2), drops are rare).
+    auto w = half_solved_signs_.head(m - 1);
+    w = signs_.head(m - 1);
+    chol_.topLeftCorner(m - 1, m - 1).triangularView<Eigen::Upper>().transpose().solveInPlace(w);
   }
 
   void SetAside(int j, const char* reason) {
@@ -362,23 +370,25 @@ class LarsSolver {
   const int k_;
   const int max_steps_;
 
-  Eigen::MatrixXd chol_;                      // R (upper), G_AA = R^T R, top-left |A| x |A|
-  Eigen::VectorXd signs_;                     // s_A, by position in active_
-  Eigen::VectorXd direction_;                 // d = G_AA^{-1} s_A, by position
-  Eigen::VectorXd coefficients_;              // b (k)
-  Eigen::VectorXd correlations_;              // c = X^T y - G b (k)
-  Eigen::VectorXd rounding_scale_;            // |X^T y| + |G| |b| (k)
-  Eigen::VectorXd direction_correlations_;    // a = G_{:,A} d (k)
-  Eigen::VectorXd entry_steps_;               // eq. 2.13 step of each inactive feature
-  Eigen::VectorXd drop_steps_;                // section 3.1 step, by position in active_
-  std::vector<int> active_;                   // A in entry order
-  std::vector<int> entrants_;                 // features entering at the current knot
-  std::vector<bool> usable_;                  // not set aside
+  Eigen::MatrixXd chol_;                    // R (upper), G_AA = R^T R, top-left |A| x |A|
+  Eigen::MatrixXd active_columns_;          // G_{:,A}, column i = G.col(active_[i]) (k x k)
+  Eigen::VectorXd signs_;                   // s_A, by position in active_
+  Eigen::VectorXd half_solved_signs_;       // w = R^{-T} s_A, by position
+  Eigen::VectorXd direction_;               // d = G_AA^{-1} s_A, by position
+  Eigen::VectorXd coefficients_;            // b (k)
+  Eigen::VectorXd correlations_;            // c = X^T y - G b (k)
+  Eigen::VectorXd direction_correlations_;  // a = G_{:,A} d (k)
+  Eigen::VectorXd entry_steps_;             // eq. 2.13 step of each inactive feature
+  Eigen::VectorXd drop_steps_;              // section 3.1 step, by position in active_
+  std::vector<int> active_;                 // A in entry order
+  std::vector<int> entrants_;               // features entering at the current knot
+  std::vector<bool> usable_;                // not set aside
   std::vector<bool> is_active_;
-  std::vector<bool> dropped_now_;             // dropped at the current knot
-  double max_correlation_ = 0.0;              // C
-  double initial_max_ = 0.0;                  // C_0
-  double correlation_scale_ = 0.0;            // rounding scale of c
+  std::vector<bool> dropped_now_;   // dropped at the current knot
+  double max_correlation_ = 0.0;    // C
+  double initial_max_ = 0.0;        // C_0
+  double correlation_scale_ = 0.0;  // rounding scale of c
+  double max_diag_ = 0.0;           // max_j G_jj
   LarsPath path_;
 };
 

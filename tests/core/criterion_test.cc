@@ -82,8 +82,8 @@ TEST(CriterionTest, FixedVarianceFollowsScikitLearn) {
   const double s2 = 18.0 / (kN - kRank - 1);
   EXPECT_DOUBLE_EQ(s.noise_variance, s2);
   for (size_t t = 0; t < path.knots.size(); ++t) {
-    const double expected = kN * std::log(2.0 * std::numbers::pi * s2) +
-                            path.knots[t].rss / s2 + path.knots[t].df * std::log(kN);
+    const double expected = kN * std::log(2.0 * std::numbers::pi * s2) + path.knots[t].rss / s2 +
+                            path.knots[t].df * std::log(kN);
     EXPECT_NEAR(s.values[t], expected, kFormulaTolerance * std::abs(expected));
   }
   const Selection a = SelectKnot(path, Criterion::kAicFixedVariance, kN, 80.0, 18.0, kRank);

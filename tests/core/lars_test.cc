@@ -80,9 +80,9 @@ Problem RandomProblem(int n, int k, unsigned seed, double mix = 0.3, double nois
     }
     // The sign condition binds only where c_j is distinguishable from zero.
     if (b(j) != 0.0 && (!is_active || (b(j) * c(j) < 0.0 && std::abs(c(j)) > tol))) {
-      return ::testing::AssertionFailure() << "feature " << j << ": b_j = " << b(j)
-                                           << " with c_j = " << c(j)
-                                           << (is_active ? "" : " (not active)");
+      return ::testing::AssertionFailure()
+             << "feature " << j << ": b_j = " << b(j) << " with c_j = " << c(j)
+             << (is_active ? "" : " (not active)");
     }
   }
   return ::testing::AssertionSuccess();

@@ -111,8 +111,8 @@ Eigen::VectorXd CoefficientsAt(const LarsPath& path, double alpha) {
              << "feature " << j << ": |c_j| = " << std::abs(c(j)) << " > C = " << big_c;
     }
     if (b(j) != 0.0 && std::abs(std::abs(c(j)) - big_c) > tol) {
-      return ::testing::AssertionFailure() << "nonzero b_" << j << " with |c_j| = "
-                                           << std::abs(c(j)) << " != C = " << big_c;
+      return ::testing::AssertionFailure()
+             << "nonzero b_" << j << " with |c_j| = " << std::abs(c(j)) << " != C = " << big_c;
     }
     if (b(j) * c(j) < 0.0 && std::abs(c(j)) > tol) {
       return ::testing::AssertionFailure() << "sign of b_" << j << " differs from c_j";
@@ -164,16 +164,16 @@ TEST_P(TrustedParityTest, PathMatchesScikitLearnAtEveryKnot) {
   const double diff = MaxCoefficientDifference(r, path);
   EXPECT_LE(diff, CoefficientTolerance(r));
   RecordProperty("max_coefficient_difference", std::to_string(diff));
-  std::cout << GetParam() << ": " << theirs.size() << " knots, max |delta alpha| "
-            << [&] {
-                 double m = 0.0;
-                 for (size_t t = 0; t < theirs.size(); ++t) {
-                   m = std::max(m, std::abs(path.knots[t].alpha - theirs[t]));
-                 }
-                 return m;
-               }()
-            << ", max |delta b| " << diff << " (tolerance " << CoefficientTolerance(r)
-            << ", cond(G) " << r.condition << ")\n";
+  std::cout << GetParam() << ": " << theirs.size() << " knots, max |delta alpha| " <<
+      [&] {
+        double m = 0.0;
+        for (size_t t = 0; t < theirs.size(); ++t) {
+          m = std::max(m, std::abs(path.knots[t].alpha - theirs[t]));
+        }
+        return m;
+      }() << ", max |delta b| "
+            << diff << " (tolerance " << CoefficientTolerance(r) << ", cond(G) " << r.condition
+            << ")\n";
 }
 
 // LassoLarsIC(criterion=bic/aic) is our bic-/aic-fixed-variance with scikit-learn's
@@ -187,10 +187,8 @@ TEST_P(TrustedParityTest, LassoLarsIcMatchesFixedVarianceCriteria) {
        {std::pair{"bic", Criterion::kBicFixedVariance}, {"aic", Criterion::kAicFixedVariance}}) {
     SCOPED_TRACE(name);
     const json& ic = r.data["lasso_lars_ic"][name];
-    const Selection s =
-        SelectKnot(path, criterion, r.n, r.yty, r.data["ols_rss"].get<double>(), k);
-    EXPECT_NEAR(s.noise_variance, ic["noise_variance"].get<double>(),
-                1e-9 * s.noise_variance);
+    const Selection s = SelectKnot(path, criterion, r.n, r.yty, r.data["ols_rss"].get<double>(), k);
+    EXPECT_NEAR(s.noise_variance, ic["noise_variance"].get<double>(), 1e-9 * s.noise_variance);
     const auto values = ic["criterion"].get<std::vector<double>>();
     const auto alphas = ic["alphas"].get<std::vector<double>>();
     // scikit-learn may end its path at its alpha cut: compare the knots it has.
