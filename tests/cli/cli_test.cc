@@ -142,6 +142,16 @@ TEST(CliTest, FewerTransitionsThanFeaturesSaysHowManyAreNeeded) {
   EXPECT_FALSE(std::filesystem::exists(dir.File("model.json")));
 }
 
+TEST(CliTest, AllInputsConstant) {
+  ScratchDir dir;
+  WriteFile(dir.File("flat.csv"), "x,u\n1,2\n1,2\n1,2\n1,2\n");
+  const RunResult r = RunCml(dir, {"fit", "--data", dir.File("flat.csv"), "--state", "x", "--action", "u",
+                                   "--out", dir.File("model.json")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("every state input is constant"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("model.json")));
+}
+
 TEST(CliTest, MissingOutputFolderFailsBeforeReading) {
   ScratchDir dir;
   // The log does not exist either: the output folder is checked first.
