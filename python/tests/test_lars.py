@@ -24,7 +24,7 @@ def test_every_knot_satisfies_the_lasso_conditions():
         # Signs where the correlation is above rounding (at the least-squares end c ~ 0).
         signed = (coefs[:, knot] != 0) & (np.abs(c) > KKT * scale)
         assert np.all(np.sign(coefs[signed, knot]) == np.sign(c[signed]))
-    assert path.termination == "all_entered"
+    assert path.termination == "all-entered"
     assert sorted(active) == list(range(15))
     np.testing.assert_allclose(path.rss, [np.sum((y - X @ coefs[:, k]) ** 2) for k in range(len(alphas))],
                                rtol=1e-9)

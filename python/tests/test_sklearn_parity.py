@@ -25,8 +25,9 @@ def test_lars_path_matches_sklearn():
     np.testing.assert_allclose(alphas, ref_alphas, rtol=PATH_AGREEMENT, atol=PATH_AGREEMENT * ref_alphas[0])
     np.testing.assert_allclose(coefs, ref_coefs, rtol=0, atol=PATH_AGREEMENT * np.abs(ref_coefs).max())
     assert sorted(active) == sorted(ref_active)
-    # C order, Fortran order and the Gram form give the same path.
-    np.testing.assert_array_equal(cml.lars_path(np.asfortranarray(X), y)[2], coefs)
+    # C order, Fortran order and the Gram form give the same path (sums in another order).
+    np.testing.assert_allclose(cml.lars_path(np.asfortranarray(X), y)[2], coefs, rtol=0,
+                               atol=1e-12 * np.abs(coefs).max())
     gram_alphas, _, gram_coefs = cml.lars_path_gram(X.T @ y, X.T @ X, n_samples=200, yty=y @ y)
     np.testing.assert_allclose(gram_coefs, coefs, rtol=0, atol=1e-12 * np.abs(coefs).max())
 
