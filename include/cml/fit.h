@@ -30,6 +30,7 @@ struct FitOptions {
 struct OutputPath {
   std::string target;
   std::vector<std::string> features;
+  std::vector<DroppedInput> dropped;  // inputs set aside before the path
   LarsPath path;  // coefficients in original units
   std::vector<double> intercepts;  // per knot, original units
 };

@@ -46,21 +46,14 @@ void RunPath(const PathCommandOptions& o) {
   progress.Finish();
   const OutputPath path = builder.Path(0);
 
-  // Inputs missing from the path's degree-1 features were set aside as constant.
-  std::vector<DroppedInput> dropped;
-  for (const auto& name : o.features) {
-    if (std::find(path.features.begin(), path.features.end(), name) == path.features.end()) {
-      dropped.push_back({name, "constant"});
-    }
-  }
-  io::SavePath(path, o.out, dropped);
+  io::SavePath(path, o.out);
   if (o.quiet) return;
 
   // Summary: size of the path, how it ended, the set-aside inputs and features.
   std::printf("cml path: %s: %ld rows; target %s; degree %d: %zu features\n", o.data.c_str(),
               stats.rows, o.target.c_str(), o.degree, path.features.size());
   std::vector<std::string> names;
-  for (const auto& in : dropped) names.push_back(in.name + " (" + in.reason + ")");
+  for (const auto& in : path.dropped) names.push_back(in.name + " (" + in.reason + ")");
   std::printf("dropped inputs: %s\n", JoinOrNone(names).c_str());
   names.clear();
   for (const auto& s : path.path.set_aside) names.push_back(path.features[s.feature] + " (" + s.reason + ")");

@@ -300,6 +300,7 @@ OutputPath ModelBuilder::Path(int target) const {
   OutputPath out;
   out.target = targets_[target];
   out.features = p.basis->feature_names();
+  out.dropped = p.dropped;
   out.path = LassoPath(p.gram, p.xty.col(i), p.syy(i, i), p.n, options_.lars);
   for (LarsKnot& knot : out.path.knots) {
     knot.coefficients = p.Unscale(knot.coefficients);

@@ -7,7 +7,7 @@
 
 namespace cml::io {
 
-std::string PathToJson(const OutputPath& path, const std::vector<DroppedInput>& dropped) {
+std::string PathToJson(const OutputPath& path) {
   using Json = nlohmann::ordered_json;
   const LarsPath& lars = path.path;
   if (path.intercepts.size() != lars.knots.size()) {
@@ -27,7 +27,7 @@ std::string PathToJson(const OutputPath& path, const std::vector<DroppedInput>& 
   j["target"] = path.target;
   j["features"] = path.features;
   Json dropped_json = Json::array();
-  for (const auto& in : dropped) dropped_json.push_back({{"name", in.name}, {"reason", in.reason}});
+  for (const auto& in : path.dropped) dropped_json.push_back({{"name", in.name}, {"reason", in.reason}});
   j["dropped"] = dropped_json;
   Json set_aside = Json::array();
   for (const auto& s : lars.set_aside) {
@@ -59,9 +59,8 @@ std::string PathToJson(const OutputPath& path, const std::vector<DroppedInput>& 
   return j.dump(2) + "\n";
 }
 
-void SavePath(const OutputPath& path, const std::string& file,
-              const std::vector<DroppedInput>& dropped) {
-  WriteFileAtomically(file, PathToJson(path, dropped));
+void SavePath(const OutputPath& path, const std::string& file) {
+  WriteFileAtomically(file, PathToJson(path));
 }
 
 }  // namespace cml::io

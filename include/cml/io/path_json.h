@@ -14,10 +14,9 @@ namespace cml::io {
 inline constexpr const char* kPathFormat = "cml-lasso-path";
 inline constexpr int kPathVersion = 1;
 
-// The path as JSON text. dropped lists the inputs set aside before the fit (may be empty).
-std::string PathToJson(const OutputPath& path, const std::vector<DroppedInput>& dropped = {});
+// The path as JSON text.
+std::string PathToJson(const OutputPath& path);
 // Writes it to file atomically. Throws cml::Error.
-void SavePath(const OutputPath& path, const std::string& file,
-              const std::vector<DroppedInput>& dropped = {});
+void SavePath(const OutputPath& path, const std::string& file);
 
 }  // namespace cml::io
