@@ -147,7 +147,8 @@ std::string FormatCsv(const ExplorationLog& log) {
   for (std::size_t row = 0; row < log.rows(); ++row) {
     for (std::size_t c = 0; c < columns; ++c) {
       if (c) out += ',';
-      const double value = log.at(row, c);
+      // Negative zero prints as 0.
+      const double value = log.at(row, c) == 0.0 ? 0.0 : log.at(row, c);
       const auto result = c == 1 ? std::to_chars(buffer, buffer + sizeof(buffer),
                                                   static_cast<long long>(value))
                                  : std::to_chars(buffer, buffer + sizeof(buffer), value);

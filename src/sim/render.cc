@@ -47,13 +47,22 @@ std::string TemporaryBeside(const std::string& path) {
       .string();
 }
 
-// Rotates a point or a direction about y by angle.
+// Rotates a direction about y by angle.
 void RotateY(float* v, double angle) {
   const double c = std::cos(angle), s = std::sin(angle);
   const double x = c * v[0] + s * v[2];
   const double z = -s * v[0] + c * v[2];
   v[0] = static_cast<float>(x);
   v[2] = static_cast<float>(z);
+}
+
+// Rotates a point about the y axis through pivot (x and z of the pivot) by angle.
+void RotateYAbout(float* v, const double* pivot, double angle) {
+  float relative[3] = {static_cast<float>(v[0] - pivot[0]), v[1],
+                       static_cast<float>(v[2] - pivot[2])};
+  RotateY(relative, angle);
+  v[0] = static_cast<float>(relative[0] + pivot[0]);
+  v[2] = static_cast<float>(relative[2] + pivot[2]);
 }
 
 // Runs ffmpeg on one raw RGB stream and waits for it; throws on failure.
@@ -160,11 +169,13 @@ const std::vector<unsigned char>& Renderer::Render(const Robot& robot) {
   r.camera.lookat[1] = d->qpos[1];
   r.camera.lookat[2] = 0.35;
   mjv_updateScene(m, d, &r.option, nullptr, &r.camera, mjCAT_ALL, &r.scene);
-  // Tilt the whole scene so that gravity points down: the floor becomes a visible ramp.
+  // Tilt the world (not the camera) about the robot so that gravity points down on screen:
+  // the floor becomes a visible ramp.
   const double tilt = -robot.slope_rad();
+  const double* pivot = r.camera.lookat;
   for (int g = 0; g < r.scene.ngeom; ++g) {
     mjvGeom& geom = r.scene.geoms[g];
-    RotateY(geom.pos, tilt);
+    RotateYAbout(geom.pos, pivot, tilt);
     float columns[3][3];
     for (int row = 0; row < 3; ++row) {
       for (int col = 0; col < 3; ++col) columns[col][row] = geom.mat[3 * row + col];
@@ -175,13 +186,8 @@ const std::vector<unsigned char>& Renderer::Render(const Robot& robot) {
     }
   }
   for (int l = 0; l < r.scene.nlight; ++l) {
-    RotateY(r.scene.lights[l].pos, tilt);
+    RotateYAbout(r.scene.lights[l].pos, pivot, tilt);
     RotateY(r.scene.lights[l].dir, tilt);
-  }
-  for (auto& eye : r.scene.camera) {
-    RotateY(eye.pos, tilt);
-    RotateY(eye.forward, tilt);
-    RotateY(eye.up, tilt);
   }
   // Draw, read back (rows come bottom-up) and flip.
   const mjrRect viewport = {0, 0, r.options.width, r.options.height};

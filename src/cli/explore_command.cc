@@ -1,0 +1,149 @@
+// cml explore: random shoulder exploration of the simulated robot under the default LQR,
+// logged as CSV (design.md section 6); optional mp4 video and png snapshot.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "cli_util.h"
+#include "cml/error.h"
+#include "cml/io/atomic_file.h"
+#include "cml/sim/exploration.h"
+#include "cml/sim/render.h"
+#include "commands.h"
+
+namespace cml::cli {
+namespace {
+
+struct ExploreCommandOptions {
+  sim::ExplorationOptions exploration;
+  std::string out;
+  std::string video;
+  std::string snapshot;
+  double video_fps = 25.0;
+  bool quiet = false;
+};
+
+// A progress bar on stderr ("[#####     ]  50%  120/240 s") when it is a terminal, redrawn
+// only when it changes.
+class ProgressBar {
+ public:
+  ProgressBar(double seconds, bool enabled)
+      : seconds_(seconds), enabled_(enabled && ::isatty(STDERR_FILENO)) {}
+  void Update(double fraction) {
+    constexpr int kWidth = 30;
+    const int percent = static_cast<int>(100.0 * fraction);
+    if (!enabled_ || percent == last_percent_) return;
+    last_percent_ = percent;
+    const int filled = kWidth * percent / 100;
+    std::fprintf(stderr, "\rcml explore: [%s%s] %3d%%  %.0f/%.0f s", std::string(filled, '#').c_str(),
+                 std::string(kWidth - filled, ' ').c_str(), percent, fraction * seconds_, seconds_);
+    if (percent == 100) std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+  }
+
+ private:
+  double seconds_;
+  bool enabled_;
+  int last_percent_ = -1;
+};
+
+void RunExplore(const ExploreCommandOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  // Fail on bad options and unwritable outputs before simulating.
+  o.exploration.Validate();
+  io::CheckOutputPath(o.out);
+  const bool want_frames = !o.video.empty() || !o.snapshot.empty();
+  if (want_frames && !sim::VideoAvailable()) {
+    throw Error("--video/--snapshot: this cml was built without EGL; install libegl-dev and "
+                "reconfigure with -DCML_SIM_VIDEO=ON");
+  }
+  if (!o.video.empty()) io::CheckOutputPath(o.video);
+  if (!o.snapshot.empty()) io::CheckOutputPath(o.snapshot);
+
+  // Frames: a renderer made on the first callback (it needs the robot's model).
+  std::unique_ptr<sim::Renderer> renderer;
+  std::unique_ptr<sim::VideoWriter> video;
+  std::vector<unsigned char> last_frame;
+  const double action_rate = o.exploration.robot.action_rate_hz;
+  const int frame_stride = std::max(1, static_cast<int>(std::lround(action_rate / o.video_fps)));
+  long step = 0;
+  sim::StepCallback on_step;
+  if (want_frames) {
+    on_step = [&](const sim::Robot& robot) {
+      if (!renderer) {
+        renderer = std::make_unique<sim::Renderer>(robot);
+        if (!o.video.empty()) {
+          video = std::make_unique<sim::VideoWriter>(o.video, renderer->width(), renderer->height(),
+                                                     action_rate / frame_stride);
+        }
+      }
+      if (step++ % frame_stride != 0) return;
+      last_frame = renderer->Render(robot);
+      if (video) video->AddFrame(last_frame);
+    };
+  }
+
+  ProgressBar bar(o.exploration.seconds, !o.quiet);
+  const sim::ExplorationLog log =
+      sim::Explore(o.exploration, [&](double fraction) { bar.Update(fraction); }, on_step);
+  io::WriteFileAtomically(o.out, sim::FormatCsv(log));
+  if (video) video->Close();
+  if (!o.snapshot.empty()) {
+    sim::WritePng(o.snapshot, last_frame, renderer->width(), renderer->height());
+  }
+  if (o.quiet) return;
+  std::printf("cml explore: %zu rows at %g Hz (%g s), seed %llu, %d episode(s), %d fall(s)\n",
+              log.rows(), action_rate, o.exploration.seconds,
+              static_cast<unsigned long long>(o.exploration.seed), log.episodes, log.falls);
+  for (const auto& ending : log.episode_endings) std::printf("  episode ended: %s\n", ending.c_str());
+  std::printf("max |pitch| %.3f rad; safety monitor active %d steps, arm bound %d steps\n",
+              log.max_abs_pitch_rad, log.safety_steps, log.limit_steps);
+  std::printf("wrote %s", o.out.c_str());
+  if (!o.video.empty()) std::printf(", %s", o.video.c_str());
+  if (!o.snapshot.empty()) std::printf(", %s", o.snapshot.c_str());
+  std::printf(" in %.2f s\n", SecondsSince(start));
+}
+
+}  // namespace
+
+void AddExploreCommand(CLI::App& app) {
+  auto o = std::make_shared<ExploreCommandOptions>();
+  sim::ExplorationOptions& e = o->exploration;
+  CLI::App* cmd = app.add_subcommand(
+      "explore", "Simulate the robot balancing under the default LQR while its shoulders follow "
+                 "random velocity references; log every action step as CSV");
+  cmd->add_option("--seconds", e.seconds, "Simulated time in s")->capture_default_str();
+  cmd->add_option("--rate", e.robot.action_rate_hz, "Action and log rate in Hz")
+      ->capture_default_str();
+  cmd->add_option("--seed", e.seed, "Random seed (same seed, same log)")->capture_default_str();
+  cmd->add_option("--out", o->out, "Log CSV file to write")->required();
+  cmd->add_option("--video", o->video, "Also write an mp4 video of the run (needs EGL)");
+  cmd->add_option("--video-fps", o->video_fps, "Video frame rate in Hz (at most --rate)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--snapshot", o->snapshot, "Also write a png of the final state (needs EGL)");
+  cmd->add_option("--slope", e.robot.slope_deg, "Floor slope in degrees, 0 to 20")
+      ->capture_default_str();
+  cmd->add_option("--timestep", e.robot.timestep_s, "Physics step in s")->capture_default_str();
+  cmd->add_option("--lqr-rate", e.robot.lqr_rate_hz, "LQR rate in Hz (a whole number of physics "
+                                                      "steps; a whole multiple of --rate)")
+      ->capture_default_str();
+  cmd->add_option("--max-speed", e.max_speed, "Largest shoulder velocity reference in rad/s")
+      ->capture_default_str();
+  cmd->add_option("--min-hold", e.min_hold_steps, "Fewest action steps a reference is held")
+      ->capture_default_str();
+  cmd->add_option("--max-hold", e.max_hold_steps, "Most action steps a reference is held")
+      ->capture_default_str();
+  cmd->add_option("--arm-min", e.arm_min_rad, "Lower shoulder bound of exploration in rad")
+      ->capture_default_str();
+  cmd->add_option("--arm-max", e.arm_max_rad, "Upper shoulder bound of exploration in rad")
+      ->capture_default_str();
+  cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success (no progress bar)");
+  cmd->callback([o] { RunExplore(*o); });
+}
+
+}  // namespace cml::cli
