@@ -24,7 +24,7 @@ struct OutputModel {
   double intercept = 0.0;        // b_i, original units
   Eigen::VectorXd coefficients;  // row i of W (k), original units, 0 where not selected
   std::vector<int> selected;     // feature indices with nonzero coefficients, ascending
-  double criterion_value = 0.0;  // at the chosen knot
+  double criterion_value = 0.0;  // at the chosen knot (NaN for "ols": nothing was chosen)
   double alpha = 0.0;            // penalty at the chosen knot (scikit-learn's scale)
   double rss = 0.0;              // residual sum of squares at the chosen knot
   double r2 = 0.0;               // 1 - RSS / Syy

@@ -240,11 +240,10 @@ ForwardModel ModelBuilder::Fit() const {
     OutputModel out;
     out.target = targets_[p.kept_targets[i]];
     if (options_.criterion == Criterion::kOls) {
-      // No selection: every usable feature, and the paper's BIC of that model for reference.
+      // No selection: every usable feature, and no criterion value.
       beta_chosen.col(i) = beta_ols.col(i);
       out.rss = ols_rss;
-      const int df = static_cast<int>((beta_ols.col(i).array() != 0.0).count());
-      out.criterion_value = n * std::log(std::max(ols_rss, 1e-300) / n) + df * std::log(n);
+      out.criterion_value = std::numeric_limits<double>::quiet_NaN();
       out.knots = 1;
     } else {
       // The lasso path, and the knot the criterion prefers.
