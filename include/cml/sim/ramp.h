@@ -1,0 +1,125 @@
+// The paper's ramp experiment (its Figure 1b): the robot starts at rest at the top of an
+// inclined plane and is run under three conditions from the same start pose:
+//   default_lqr   the velocity-only LQR alone (drifts down at a constant speed),
+//   learned_arms  the same LQR plus the learned arm controller (cml::Controller descending
+//                 the objective, by default both wheel velocities to 0, through the model),
+//   position_lqr  the position-holding LQR alone (the "tuned wheel controller").
+// Each condition yields a time series (one sample per action step) and its metrics.
+// docs/reproduction.md has the definitions and our numbers beside the paper's.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "cml/controller.h"
+#include "cml/forward_model.h"
+#include "cml/objective.h"
+#include "cml/sim/robot.h"
+
+namespace cml::sim {
+
+enum class RampCondition { kDefaultLqr, kLearnedArms, kPositionLqr };
+inline constexpr int kNumRampConditions = 3;
+// "default_lqr", "learned_arms", "position_lqr".
+std::string_view ToString(RampCondition condition);
+
+// The learned arm controller's defaults for the ramp (docs/reproduction.md says why):
+// proportional scheme, gain 0.5, no domain check (ramp states lie outside the flat-ground
+// exploration; the model is global polynomial and the arms stay inside the explored box
+// through the action limits and the robot's joint range).
+ControllerOptions DefaultRampControllerOptions();
+
+struct RampOptions {
+  double slope_deg = 10.0;  // (0, 20]
+  double seconds = 30.0;    // simulated time per condition, > final_window_s
+  // Start at rest at the top of the ramp (ground position 0, upright, arms down).
+  RobotPose start;
+  // Robot parameters; slope_deg and balancer are set per condition by the experiment.
+  RobotOptions robot;
+  ControllerOptions controller = DefaultRampControllerOptions();
+  // Objective over the model's outputs; the paper's: both wheel velocities to 0.
+  ObjectiveSpec objective = ParseObjectiveSpec("wheel_left_vel=0,wheel_right_vel=0");
+  // Action limits: when the controller options give none, the range of the actions in
+  // the model's training data (the model extrapolates outside it).
+  bool limit_actions_to_training_range = true;
+  // Metrics: "settled" means |ground speed| below settle_speed_mps; the final speed is
+  // averaged over the last final_window_s seconds.
+  double settle_speed_mps = 0.01;
+  double final_window_s = 5.0;
+
+  // Throws cml::Error naming the first bad field.
+  void Validate() const;
+};
+
+// One condition's samples, one per action step from t = 0 (the start pose) to the end or
+// the fall. actions are the shoulder velocity references applied from t on (0 without
+// the learned controller); status the controller's status ("" without it).
+struct RampSeries {
+  std::vector<double> t;                 // s
+  std::vector<double> ground_position_m; // along the ramp, > 0 uphill
+  std::vector<double> ground_speed_mps;  // > 0 uphill
+  std::vector<double> pitch_rad;         // from the gravity vertical
+  std::vector<double> wheel_left_vel, wheel_right_vel;        // rad/s
+  std::vector<double> shoulder_left_pos, shoulder_right_pos;  // rad
+  std::vector<double> action_left, action_right;              // rad/s
+  std::vector<std::string> controller_status;
+
+  std::size_t size() const { return t.size(); }
+};
+
+struct RampMetrics {
+  // Mean |ground speed| over the last final_window_s seconds (m/s).
+  double final_speed_mps = 0.0;
+  // Net distance down the ramp, start minus end position (m; > 0 downhill).
+  double rolled_m = 0.0;
+  // Largest distance down the ramp reached at any time (m).
+  double max_rolled_m = 0.0;
+  // The earliest time t_s such that |ground speed| < settle_speed_mps at every sample from
+  // t_s to the end, provided the end is at least final_window_s after t_s and the robot did
+  // not fall; -1 when there is no such time ("never settled").
+  double settle_time_s = -1.0;
+  bool fell = false;
+  std::string end_status;  // the robot's status name at the end ("ok", "fell_pitch", ...)
+  double final_shoulder_left_rad = 0.0, final_shoulder_right_rad = 0.0;
+  // Learned arms only: steps per controller status name.
+  std::vector<std::pair<std::string, int>> controller_status_counts;
+};
+
+struct RampRun {
+  RampCondition condition = RampCondition::kDefaultLqr;
+  RampSeries series;
+  RampMetrics metrics;
+};
+
+struct RampResult {
+  double slope_deg = 0.0;
+  double seconds = 0.0;
+  double rate_hz = 0.0;
+  std::vector<RampRun> runs;  // kNumRampConditions, in RampCondition order
+  const RampRun& run(RampCondition condition) const { return runs[static_cast<int>(condition)]; }
+};
+
+// Called after the reset and after every action step of every condition (video frames).
+using RampStepCallback = std::function<void(RampCondition condition, const Robot& robot)>;
+
+// Checks that the model's state and action names are the robot's (kStateNames,
+// kActionNames) and that the objective's variables are model outputs; builds the
+// controller. Throws cml::Error saying which names do not match.
+Controller MakeRampController(const ForwardModel& model, const RampOptions& options);
+
+// Runs the three conditions. Throws cml::Error on bad options or a model that does not fit
+// the robot (before simulating); a fall is a result (metrics.fell), not an error.
+RampResult RunRampExperiment(const ForwardModel& model, const RampOptions& options,
+                             const RampStepCallback& on_step = {});
+
+// Metrics of a series (exposed for tests).
+RampMetrics ComputeRampMetrics(const RampSeries& series, const RampOptions& options, bool fell);
+
+// One condition's series as CSV: t, ground_position_m, ground_speed_mps, pitch,
+// wheel_left_vel, wheel_right_vel, shoulder_left_pos, shoulder_right_pos,
+// shoulder_left_vel_ref, shoulder_right_vel_ref, controller_status.
+std::string FormatRampCsv(const RampSeries& series);
+
+}  // namespace cml::sim
