@@ -22,6 +22,12 @@ pybind11_add_module(cml_python MODULE NO_EXTRAS
   src/bind_control.cc
 )
 target_link_libraries(cml_python PRIVATE cml::cml cml::io)
+# The simulated robot as cml.sim when cml::sim is built.
+if(TARGET cml_sim)
+  target_sources(cml_python PRIVATE src/bind_sim.cc)
+  target_compile_definitions(cml_python PRIVATE CML_PYTHON_WITH_SIM)
+  target_link_libraries(cml_python PRIVATE cml::sim)
+endif()
 set_target_properties(cml_python PROPERTIES
   OUTPUT_NAME _cml
   LIBRARY_OUTPUT_DIRECTORY ${CML_PYTHON_PACKAGE_DIR})

@@ -17,10 +17,15 @@ from ._control import Controller
 from ._estimator import ForwardModel, NotFittedError, from_json, load
 from ._paths import lars_path, lars_path_gram
 
+# The simulated robot (cml.sim: Robot, explore), when built with CML_BUILD_SIM.
+HAVE_SIM = _cml.HAVE_SIM
+if HAVE_SIM:
+    from ._cml import sim
+
 __version__ = "0.1.0"
 
 __all__ = [
-    "CRITERIA", "Controller", "ControllerOptions", "ControlOutput", "ForwardModel", "LarsPath",
+    "CRITERIA", "HAVE_SIM", "Controller", "ControllerOptions", "ControlOutput", "ForwardModel", "LarsPath",
     "Model", "NotFittedError", "Objective", "ObjectiveSpec", "ObjectiveTerm", "OutputModel",
     "OutputPath", "PolynomialBasis", "from_json", "lars_path", "lars_path_gram", "load",
     "parse_objective_spec",

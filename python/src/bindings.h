@@ -9,5 +9,7 @@ namespace cml::python {
 void BindModel(pybind11::module_& m);
 // Objectives and the controller.
 void BindControl(pybind11::module_& m);
+// The simulated robot, as the submodule sim (only with CML_PYTHON_WITH_SIM).
+void BindSim(pybind11::module_& m);
 
 }  // namespace cml::python

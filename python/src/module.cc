@@ -20,4 +20,10 @@ PYBIND11_MODULE(_cml, m) {
 
   cml::python::BindModel(m);
   cml::python::BindControl(m);
+#ifdef CML_PYTHON_WITH_SIM
+  cml::python::BindSim(m);
+  m.attr("HAVE_SIM") = true;
+#else
+  m.attr("HAVE_SIM") = false;
+#endif
 }
