@@ -31,9 +31,10 @@ enum class ControlStatus {
   kSaturated,       // an action or action-rate limit clipped the step
   kNearSingular,    // sigma_min(J) / sigma_max(J) < singular_ratio (damping active)
   kOutsideDomain,   // [s; a] outside the model's training domain: safe action
+  kFrozenInput,     // a state value repeated exactly for frozen_steps steps (a stuck sensor): safe action
   kNonFiniteInput,  // s or a (or a model value computed from them) not finite: safe action
 };
-// "ok", "saturated", "near_singular", "outside_domain", "non_finite_input".
+// "ok", "saturated", "near_singular", "outside_domain", "frozen_input", "non_finite_input".
 const char* ToString(ControlStatus status);
 
 // How the step becomes the commanded action.
@@ -73,6 +74,10 @@ struct ControllerOptions {
   // each input's training range on each side.
   bool check_domain = true;
   double domain_margin = 0.0;
+  // Safe action while some state value has been bit-for-bit the same in more than
+  // frozen_steps consecutive steps (a frozen sensor; physical states always move a little).
+  // 0 turns the check off.
+  int frozen_steps = 0;
   // Names of the actions the controller may move; empty means all. The others are held
   // at their safe values and their Jacobian columns are left out of J^#.
   std::vector<std::string> effectors;
@@ -175,6 +180,9 @@ class Controller {
   Eigen::VectorXd dir_;       // (m) J^# g
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::MatrixXd gram_eig_;  // (min(m, n_y) square) diagonalized copy of gram_
+  Eigen::VectorXd last_s_;    // (n_s) the state of the previous step
+  Eigen::VectorXi repeats_;   // (n_s) consecutive steps each state value was unchanged
+  bool has_last_s_ = false;
   ControlOutput out_;
 };
 

@@ -83,6 +83,8 @@ const char* ToString(ControlStatus status) {
       return "near_singular";
     case ControlStatus::kOutsideDomain:
       return "outside_domain";
+    case ControlStatus::kFrozenInput:
+      return "frozen_input";
     case ControlStatus::kNonFiniteInput:
       return "non_finite_input";
   }
@@ -126,6 +128,10 @@ void ControllerOptions::Validate() const {
   }
   if (horizon < 1) {
     throw Error("controller options.horizon: expected >= 1 steps, got " + std::to_string(horizon));
+  }
+  if (frozen_steps < 0) {
+    throw Error("controller options.frozen_steps: expected >= 0 steps (0: off), got " +
+                std::to_string(frozen_steps));
   }
   if (!std::isfinite(domain_margin) || domain_margin < 0.0) {
     throw Error("controller options.domain_margin: expected a finite value >= 0, got " +
@@ -283,6 +289,8 @@ Controller::Controller(const ForwardModel& model, Objective objective, Controlle
   dir_ = Eigen::VectorXd::Zero(m);
   llt_ = Eigen::LLT<Eigen::MatrixXd>(p);
   gram_eig_ = Eigen::MatrixXd::Zero(p, p);
+  last_s_ = Eigen::VectorXd::Zero(model.num_state());
+  repeats_ = Eigen::VectorXi::Zero(model.num_state());
   out_.action = options_.safe_action;
   out_.step = Eigen::VectorXd::Zero(n_a);
 }
@@ -329,6 +337,16 @@ const ControlOutput& Controller::Step(const Eigen::Ref<const Eigen::VectorXd>& s
 
   // Untrustworthy input: the safe action
   if (!s.allFinite() || !a.allFinite()) return SafeStep(ControlStatus::kNonFiniteInput);
+
+  // A state value that repeats exactly, step after step, comes from a stuck sensor
+  if (options_.frozen_steps > 0) {
+    for (Eigen::Index j = 0; j < s.size(); ++j) {
+      repeats_[j] = has_last_s_ && s[j] == last_s_[j] ? repeats_[j] + 1 : 0;
+    }
+    last_s_ = s;
+    has_last_s_ = true;
+    if (repeats_.maxCoeff() >= options_.frozen_steps) return SafeStep(ControlStatus::kFrozenInput);
+  }
 
   // The base action the step starts from: 0 (proportional) or a_{t-1} (incremental) for
   // usable effectors, the safe value for held ones

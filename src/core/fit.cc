@@ -131,6 +131,12 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   Problem p;
   p.n = count();
   if (p.n == 0) throw Error("fit: no data rows");
+  // One row makes every input look constant; say what is really missing.
+  if (p.n == 1) {
+    const int k = basis_.num_features();
+    throw Error("fit: 1 sample is too few for " + std::to_string(k) + " features: at least " +
+                std::to_string(k + 1) + " are needed (a longer log, or a lower degree)");
+  }
 
   // Set aside constant inputs, as the paper ignores state variables that remain constant.
   const int n_s = static_cast<int>(state_.size());

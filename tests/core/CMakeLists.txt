@@ -11,3 +11,5 @@ cml_add_test(criterion_test SOURCES criterion_test.cc LIBS cml::cml)
 find_package(nlohmann_json 3.10 REQUIRED)
 cml_add_test(sklearn_parity_test SOURCES sklearn_parity_test.cc
   LIBS cml::cml nlohmann_json::nlohmann_json)
+# Numerical edge cases of the fit and regression tests for fuzz findings (docs/hardening.md).
+cml_add_test(edge_cases_test SOURCES edge_cases_test.cc LIBS cml::cml cml::io)

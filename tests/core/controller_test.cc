@@ -373,6 +373,48 @@ TEST(Controller, UntrustworthyInputGivesTheSafeAction) {
   EXPECT_TRUE(tolerant.last().action.allFinite());
 }
 
+TEST(Controller, FrozenStateValueGivesTheSafeAction) {
+  ForwardModelData data = RampLikeModel().data();
+  data.input_min = VectorXd::Constant(6, -1.0);
+  data.input_max = VectorXd::Constant(6, 1.0);
+  const ForwardModel model(std::move(data));
+  ControllerOptions options;
+  options.safe_action = Eigen::Vector2d(0.1, -0.2);
+  options.frozen_steps = 3;
+  Controller controller(model, ParseObjectiveSpec("s2=0,s3=0"), options);
+  const VectorXd a = VectorXd::Zero(2);
+  VectorXd s = Eigen::Vector4d(0.1, -0.1, 0.2, 0.3);
+  // Moving readings are fine; then s0 sticks while the others move: the third repeat of
+  // the same value (the fourth equal reading) is the frozen sensor, until it moves again.
+  for (int t = 0; t < 5; ++t) {
+    s.array() += 1e-3;
+    EXPECT_NE(controller.Step(s, a).status, ControlStatus::kFrozenInput) << t;
+  }
+  std::vector<ControlStatus> statuses;
+  statuses.reserve(4);
+  g_allocations = 0;
+  g_counting = true;
+  for (int t = 0; t < 4; ++t) {
+    s.tail(3).array() += 1e-3;
+    statuses.push_back(controller.Step(s, a).status);
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocations, 0);
+  EXPECT_NE(statuses[0], ControlStatus::kFrozenInput);
+  EXPECT_NE(statuses[1], ControlStatus::kFrozenInput);
+  EXPECT_EQ(statuses[2], ControlStatus::kFrozenInput);
+  EXPECT_EQ(statuses[3], ControlStatus::kFrozenInput);
+  EXPECT_TRUE(testing::MatrixNear(controller.last().action, options.safe_action, 0.0));
+  EXPECT_STREQ(ToString(ControlStatus::kFrozenInput), "frozen_input");
+  s[0] += 1e-3;
+  EXPECT_NE(controller.Step(s, a).status, ControlStatus::kFrozenInput);
+  // Off by default: a constant state is then never frozen.
+  Controller unchecked(model, ParseObjectiveSpec("s2=0,s3=0"), ControllerOptions{});
+  for (int t = 0; t < 10; ++t) EXPECT_NE(unchecked.Step(s, a).status, ControlStatus::kFrozenInput);
+  options.frozen_steps = -1;
+  EXPECT_NE(ErrorOf([&] { options.Validate(); }).find("frozen_steps"), std::string::npos);
+}
+
 TEST(Controller, HeldEffectorsStayAtTheirSafeValues) {
   const ForwardModel model = RampLikeModel();
   ControllerOptions options;
