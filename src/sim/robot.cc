@@ -405,11 +405,14 @@ struct Robot::Impl {
 
   // Sets status when the robot fell or the simulation diverged.
   void CheckHealth() {
+    static constexpr const char* kWarnings[mjNWARNING] = {
+        "near singular inertia", "contact list full", "constraint list full",
+        "visual geom list full", "bad qpos", "bad qvel", "bad qacc", "bad ctrl"};
     for (int w = 0; w < mjNWARNING; ++w) {
       if (d->warning[w].number > 0) {
         status = Status::kDiverged;
-        status_message = "MuJoCo warning " + std::to_string(w) + " at t = " +
-                         std::to_string(d->time) + " s (see mjtWarning)";
+        status_message = std::string("MuJoCo warning '") + kWarnings[w] + "' at t = " +
+                         std::to_string(d->time) + " s";
         return;
       }
     }

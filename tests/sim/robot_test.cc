@@ -197,15 +197,13 @@ TEST(RobotTest, WeakMotorsFallAndTheRunStopsCleanly) {
 }
 
 TEST(RobotTest, MujocoWarningsCountAsDivergence) {
+  // Room for one contact while the wheels need four points: MuJoCo warns "contact list full".
   RobotOptions options;
   options.model_path = ModifiedModel("nconmax=\"50\"", "nconmax=\"1\"", "cml_nconmax.xml");
-  EXPECT_THROW(
-      {
-        // Linearizing needs both wheel contacts; a full contact list fails the design or the run.
-        Robot robot(options);
-        if (Hold(robot, 1.0) == Status::kDiverged) throw Error(robot.status_message());
-      },
-      Error);
+  Robot robot(options);
+  EXPECT_EQ(Hold(robot, 1.0), Status::kDiverged);
+  EXPECT_NE(robot.status_message().find("contact list full"), std::string::npos)
+      << robot.status_message();
 }
 
 TEST(RobotTest, RejectsBadOptionsAndModels) {
