@@ -109,12 +109,22 @@ ForwardModel::Workspace ForwardModel::MakeWorkspace() const {
 
 namespace {
 
-void CheckSizes(const ForwardModel& model, Eigen::Index s, Eigen::Index a) {
-  if (s != model.num_state() || a != model.num_action()) {
+// z = [s; a] into the workspace, after checking the sizes of the inputs and the result.
+void LoadInput(const ForwardModel& model, const Eigen::Ref<const Eigen::VectorXd>& s,
+               const Eigen::Ref<const Eigen::VectorXd>& a, Eigen::Index rows, Eigen::Index cols,
+               Eigen::Index expected_cols, ForwardModel::Workspace& ws) {
+  if (s.size() != model.num_state() || a.size() != model.num_action()) {
     throw Error("forward model: expected " + std::to_string(model.num_state()) + " states and " +
-                std::to_string(model.num_action()) + " actions, got " + std::to_string(s) +
-                " and " + std::to_string(a));
+                std::to_string(model.num_action()) + " actions, got " + std::to_string(s.size()) +
+                " and " + std::to_string(a.size()));
   }
+  if (rows != model.num_outputs() || cols != expected_cols) {
+    throw Error("forward model: expected a result of " + std::to_string(model.num_outputs()) + "x" +
+                std::to_string(expected_cols) + ", got " + std::to_string(rows) + "x" +
+                std::to_string(cols));
+  }
+  ws.z.head(model.num_state()) = s;
+  ws.z.tail(model.num_action()) = a;
 }
 
 }  // namespace
@@ -122,9 +132,7 @@ void CheckSizes(const ForwardModel& model, Eigen::Index s, Eigen::Index a) {
 void ForwardModel::Predict(const Eigen::Ref<const Eigen::VectorXd>& s,
                            const Eigen::Ref<const Eigen::VectorXd>& a, Eigen::Ref<Eigen::VectorXd> y,
                            Workspace& ws) const {
-  CheckSizes(*this, s.size(), a.size());
-  ws.z.head(num_state()) = s;
-  ws.z.tail(num_action()) = a;
+  LoadInput(*this, s, a, y.size(), 1, 1, ws);
   basis_.Evaluate(ws.z, ws.psi);
   y.noalias() = W_ * ws.psi;
   y += b_;
@@ -136,9 +144,7 @@ void ForwardModel::Predict(const Eigen::Ref<const Eigen::VectorXd>& s,
 void ForwardModel::JacobianAction(const Eigen::Ref<const Eigen::VectorXd>& s,
                                   const Eigen::Ref<const Eigen::VectorXd>& a,
                                   Eigen::Ref<Eigen::MatrixXd> J, Workspace& ws) const {
-  CheckSizes(*this, s.size(), a.size());
-  ws.z.head(num_state()) = s;
-  ws.z.tail(num_action()) = a;
+  LoadInput(*this, s, a, J.rows(), J.cols(), num_action(), ws);
   basis_.Jacobian(ws.z, ws.dpsi_dz);
   // One matrix-vector product per action: no temporaries.
   for (int j = 0; j < num_action(); ++j) J.col(j).noalias() = W_ * ws.dpsi_dz.col(num_state() + j);
@@ -147,9 +153,7 @@ void ForwardModel::JacobianAction(const Eigen::Ref<const Eigen::VectorXd>& s,
 void ForwardModel::JacobianState(const Eigen::Ref<const Eigen::VectorXd>& s,
                                  const Eigen::Ref<const Eigen::VectorXd>& a,
                                  Eigen::Ref<Eigen::MatrixXd> J, Workspace& ws) const {
-  CheckSizes(*this, s.size(), a.size());
-  ws.z.head(num_state()) = s;
-  ws.z.tail(num_action()) = a;
+  LoadInput(*this, s, a, J.rows(), J.cols(), num_state(), ws);
   basis_.Jacobian(ws.z, ws.dpsi_dz);
   for (int j = 0; j < num_state(); ++j) J.col(j).noalias() = W_ * ws.dpsi_dz.col(j);
   for (int i = 0; i < num_outputs(); ++i) {
@@ -159,7 +163,10 @@ void ForwardModel::JacobianState(const Eigen::Ref<const Eigen::VectorXd>& s,
 
 bool ForwardModel::InTrainingDomain(const Eigen::Ref<const Eigen::VectorXd>& s,
                                     const Eigen::Ref<const Eigen::VectorXd>& a, double margin) const {
-  CheckSizes(*this, s.size(), a.size());
+  if (s.size() != num_state() || a.size() != num_action()) {
+    throw Error("forward model: expected " + std::to_string(num_state()) + " states and " +
+                std::to_string(num_action()) + " actions");
+  }
   const int n_s = num_state();
   for (int j = 0; j < basis_.num_inputs(); ++j) {
     const double v = j < n_s ? s[j] : a[j - n_s];
