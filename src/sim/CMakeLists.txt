@@ -12,6 +12,7 @@ add_library(cml_sim
   lqr.cc
   robot.cc
   exploration.cc
+  ramp.cc
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_model.cc
 )
 add_library(cml::sim ALIAS cml_sim)

@@ -27,6 +27,13 @@ std::string Missing(const std::vector<std::string>& a, const std::vector<std::st
   return out;
 }
 
+// "a, b", or "none".
+std::string Join(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& name : names) out += (out.empty() ? "" : ", ") + name;
+  return out.empty() ? "none" : out;
+}
+
 // Appends the shortest text that reads back to the same double.
 void AppendNumber(std::string& out, double value) {
   char buffer[32];
@@ -34,10 +41,10 @@ void AppendNumber(std::string& out, double value) {
   out.append(buffer, result.ptr);
 }
 
-void Record(const Robot& robot, double action_left, double action_right, std::string status,
+void Record(double t, const Robot& robot, double action_left, double action_right, std::string status,
             RampSeries& series) {
   const Eigen::VectorXd& s = robot.state();
-  series.t.push_back(robot.time_s());
+  series.t.push_back(t);
   series.ground_position_m.push_back(robot.ground_position_m());
   series.ground_speed_mps.push_back(robot.ground_speed_mps());
   series.pitch_rad.push_back(s[kPitch]);
@@ -64,8 +71,9 @@ std::string_view ToString(RampCondition condition) {
 ControllerOptions DefaultRampControllerOptions() {
   ControllerOptions options;
   options.scheme = ActionScheme::kProportional;
+  options.evaluate_at = ObjectivePoint::kCurrent;
   options.gain = 0.5;
-  options.check_domain = false;
+  options.horizon = 10;
   return options;
 }
 
@@ -98,7 +106,7 @@ Controller MakeRampController(const ForwardModel& model, const RampOptions& opti
   }
   if (d.action != robot_action) {
     throw Error("model actions must be shoulder_left_vel_ref, shoulder_right_vel_ref in this "
-                "order; the model has: " + (d.action.empty() ? std::string("none") : Missing(d.action, {})));
+                "order; the model has: " + Join(d.action));
   }
   // Action limits from the training data unless the options set them.
   ControllerOptions controller = options.controller;
@@ -174,6 +182,7 @@ RampResult RunRampExperiment(const ForwardModel& model, const RampOptions& optio
   Eigen::VectorXd s_model(model.num_state());
   Eigen::VectorXd a_applied = Eigen::VectorXd::Zero(model.num_action());
   const double max_speed = robot.max_shoulder_speed();
+  const double period = robot.action_period_s();
 
   for (int c = 0; c < kNumRampConditions; ++c) {
     const auto condition = static_cast<RampCondition>(c);
@@ -187,27 +196,24 @@ RampResult RunRampExperiment(const ForwardModel& model, const RampOptions& optio
     run.condition = condition;
     if (on_step) on_step(condition, robot);
     bool fell = false;
+    std::string status;
     for (long k = 0; k < steps; ++k) {
       // The learned controller maps the measured state to shoulder velocity references.
-      std::string status;
       if (learned) {
         state_map.Gather(robot.state(), s_model);
         const ControlOutput& out = controller.Step(s_model, a_applied);
         a_applied = out.action.cwiseMax(-max_speed).cwiseMin(max_speed);
         status = cml::ToString(out.status);
       }
-      Record(robot, a_applied[0], a_applied[1], std::move(status), run.series);
+      Record(k * period, robot, a_applied[0], a_applied[1], status, run.series);
       if (robot.Step(a_applied[0], a_applied[1]) != Status::kOk) {
         fell = true;
         break;
       }
       if (on_step) on_step(condition, robot);
     }
-    // The final sample (its action: the one that would follow, 0 without the controller).
-    if (!fell) Record(robot, 0.0, 0.0, "", run.series);
-    run.series.controller_status.back() = run.series.controller_status.size() > 1 && learned
-                                              ? run.series.controller_status[run.series.size() - 2]
-                                              : run.series.controller_status.back();
+    // The end state; its action and status repeat the last step's.
+    if (!fell) Record(steps * period, robot, a_applied[0], a_applied[1], status, run.series);
     run.metrics = ComputeRampMetrics(run.series, options, fell);
     run.metrics.end_status = std::string(StatusName(robot.status()));
     result.runs.push_back(std::move(run));

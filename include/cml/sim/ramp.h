@@ -26,9 +26,11 @@ inline constexpr int kNumRampConditions = 3;
 std::string_view ToString(RampCondition condition);
 
 // The learned arm controller's defaults for the ramp (docs/reproduction.md says why):
-// proportional scheme, gain 0.5, no domain check (ramp states lie outside the flat-ground
-// exploration; the model is global polynomial and the arms stay inside the explored box
-// through the action limits and the robot's joint range).
+// proportional scheme (arm position integrates the gradient), the gradient at the measured
+// state (evaluate_at = current: the flat-ground model predicts that the LQR alone brings
+// the wheels to rest, so the predicted error vanishes before the real one does), horizon
+// 10 steps (0.4 s; the one-step Jacobian has the opposite sign to an arm's lasting effect
+// on the wheels), gain 0.5, domain check on.
 ControllerOptions DefaultRampControllerOptions();
 
 struct RampOptions {
