@@ -74,10 +74,12 @@ struct ControllerOptions {
   // each input's training range on each side.
   bool check_domain = true;
   double domain_margin = 0.0;
-  // Safe action while some state value has been bit-for-bit the same in more than
-  // frozen_steps consecutive steps (a frozen sensor; physical states always move a little).
-  // 0 turns the check off.
+  // Safe action (status kFrozenInput) once a watched state value has read bit-for-bit the
+  // same in frozen_steps + 1 consecutive steps: a stuck sensor. Watch only variables that
+  // never rest exactly (a balancing robot's pitch rate and wheel velocities; a joint held
+  // at rest by a servo can repeat exactly). 0 turns the check off.
   int frozen_steps = 0;
+  std::vector<std::string> frozen_watch;  // state inputs watched; empty means all
   // Names of the actions the controller may move; empty means all. The others are held
   // at their safe values and their Jacobian columns are left out of J^#.
   std::vector<std::string> effectors;
@@ -182,6 +184,7 @@ class Controller {
   Eigen::MatrixXd gram_eig_;  // (min(m, n_y) square) diagonalized copy of gram_
   Eigen::VectorXd last_s_;    // (n_s) the state of the previous step
   Eigen::VectorXi repeats_;   // (n_s) consecutive steps each state value was unchanged
+  std::vector<int> frozen_index_;  // state indices the frozen check watches
   bool has_last_s_ = false;
   ControlOutput out_;
 };

@@ -226,6 +226,19 @@ Controller::Controller(const ForwardModel& model, Objective objective, Controlle
   if (options_.safe_action.size() == 0) options_.safe_action = Eigen::VectorXd::Zero(n_a);
   options_.Validate();
 
+  // State inputs the frozen-sensor check watches
+  for (const std::string& name : options_.frozen_watch) {
+    const int j = model.StateIndex(name);
+    if (j < 0) {
+      throw Error("controller options.frozen_watch: unknown state '" + name +
+                  "'; the model's states: " + JoinNames(model.data().state));
+    }
+    frozen_index_.push_back(j);
+  }
+  if (options_.frozen_watch.empty()) {
+    for (int j = 0; j < n_s; ++j) frozen_index_.push_back(j);
+  }
+
   // Usable effectors by name, in the model's action order
   if (options_.effectors.empty()) {
     for (int j = 0; j < n_a; ++j) active_.push_back(j);
@@ -340,12 +353,14 @@ const ControlOutput& Controller::Step(const Eigen::Ref<const Eigen::VectorXd>& s
 
   // A state value that repeats exactly, step after step, comes from a stuck sensor
   if (options_.frozen_steps > 0) {
-    for (Eigen::Index j = 0; j < s.size(); ++j) {
+    bool frozen = false;
+    for (const int j : frozen_index_) {
       repeats_[j] = has_last_s_ && s[j] == last_s_[j] ? repeats_[j] + 1 : 0;
+      frozen |= repeats_[j] >= options_.frozen_steps;
     }
     last_s_ = s;
     has_last_s_ = true;
-    if (repeats_.maxCoeff() >= options_.frozen_steps) return SafeStep(ControlStatus::kFrozenInput);
+    if (frozen) return SafeStep(ControlStatus::kFrozenInput);
   }
 
   // The base action the step starts from: 0 (proportional) or a_{t-1} (incremental) for

@@ -411,6 +411,16 @@ TEST(Controller, FrozenStateValueGivesTheSafeAction) {
   // Off by default: a constant state is then never frozen.
   Controller unchecked(model, ParseObjectiveSpec("s2=0,s3=0"), ControllerOptions{});
   for (int t = 0; t < 10; ++t) EXPECT_NE(unchecked.Step(s, a).status, ControlStatus::kFrozenInput);
+  // Only watched variables count: s1 stuck is ignored when only s0 is watched.
+  options.frozen_watch = {"s0"};
+  Controller watching(model, ParseObjectiveSpec("s2=0,s3=0"), options);
+  for (int t = 0; t < 10; ++t) {
+    s[0] += 1e-3;
+    EXPECT_NE(watching.Step(s, a).status, ControlStatus::kFrozenInput) << t;
+  }
+  options.frozen_watch = {"nope"};
+  EXPECT_NE(ErrorOf([&] { Controller(model, ParseObjectiveSpec("s2=0,s3=0"), options); }).find("frozen_watch"),
+            std::string::npos);
   options.frozen_steps = -1;
   EXPECT_NE(ErrorOf([&] { options.Validate(); }).find("frozen_steps"), std::string::npos);
 }

@@ -2,3 +2,4 @@
 cml_add_test(sim_lqr_test SOURCES lqr_test.cc LIBS cml::sim)
 cml_add_test(sim_robot_test SOURCES robot_test.cc LIBS cml::sim)
 cml_add_test(sim_exploration_test SOURCES exploration_test.cc LIBS cml::sim cml::io)
+cml_add_test(sim_fault_test SOURCES fault_test.cc LIBS cml::sim cml::cml)
