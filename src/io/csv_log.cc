@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -13,7 +14,10 @@
 namespace cml::io {
 namespace {
 
-// The read buffer holds at least one whole line of the maximum length plus a chunk.
+// The read buffer starts small (most logs have short lines; small files then cost little)
+// and grows, when a partial line fills it, up to one whole line of the maximum length plus
+// a chunk.
+constexpr std::size_t kInitialBufferBytes = std::size_t{1} << 16;
 constexpr std::size_t kBufferBytes = 2 * kMaxCsvLineBytes;
 constexpr std::string_view kUtf8Bom = "\xEF\xBB\xBF";
 
@@ -64,7 +68,7 @@ CsvReader::CsvReader(std::string path) : path_(std::move(path)) {
   file_ = std::fopen(path_.c_str(), "rb");
   if (!file_) throw Error(Where(path_) + ": cannot open: " + std::strerror(errno));
   file_size_ = static_cast<std::uint64_t>(st.st_size);
-  buffer_.resize(kBufferBytes);
+  buffer_.resize(kInitialBufferBytes);
 
   // The header is the first non-blank line, after an optional byte-order mark.
   std::string_view header;
@@ -189,6 +193,7 @@ bool CsvReader::NextLine(std::string_view& line) {
     std::memmove(buffer_.data(), base, available);
     begin_ = 0;
     end_ = available;
+    if (end_ == buffer_.size()) buffer_.resize(std::min(kBufferBytes, 4 * buffer_.size()));
     const std::size_t n = std::fread(buffer_.data() + end_, 1, buffer_.size() - end_, file_);
     if (n == 0) {
       if (std::ferror(file_)) throw Error(Where(path_) + ": read error: " + std::strerror(errno));

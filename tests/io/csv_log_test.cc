@@ -182,7 +182,7 @@ TEST(CsvReaderTest, LineBeyondTheLimitIsAnErrorNotAnAllocation) {
 }
 
 TEST(CsvReaderTest, LongFileStreamsThroughTheBuffer) {
-  // Rows spanning several refills of the 2 MiB buffer, each value checked.
+  // Rows spanning several refills of the buffer, each value checked.
   ScratchDir dir;
   const std::string path = dir.File("log.csv");
   std::string content = "i,half\n";
@@ -200,6 +200,32 @@ TEST(CsvReaderTest, LongFileStreamsThroughTheBuffer) {
   }
   EXPECT_EQ(i, kRows);
   EXPECT_EQ(reader.line(), kRows + 1);
+}
+
+TEST(CsvReaderTest, LinesLongerThanTheFirstChunkGrowTheBuffer) {
+  // The buffer starts at 64 KiB and grows for longer lines: a 20000-column header and rows
+  // of about 100 and 600 KiB, then short rows again.
+  ScratchDir dir;
+  const std::string path = dir.File("wide.csv");
+  constexpr int kColumns = 20000;
+  std::string header, short_row, long_row;
+  for (int c = 0; c < kColumns; ++c) {
+    header += (c ? ",column_" : "column_") + std::to_string(c);
+    short_row += c ? ",1" : "1";
+    long_row += (c ? "," : "") + std::string(28, '0') + std::to_string(c);
+  }
+  WriteFile(path, header + "\n" + short_row + "\n" + long_row + "\n" + short_row + "\n");
+  CsvReader reader(path);
+  ASSERT_EQ(reader.columns().size(), static_cast<std::size_t>(kColumns));
+  reader.Select({0, kColumns - 1});
+  double row[2];
+  ASSERT_TRUE(reader.ReadRow(row));
+  EXPECT_EQ(row[1], 1.0);
+  ASSERT_TRUE(reader.ReadRow(row));
+  EXPECT_EQ(row[1], kColumns - 1);
+  ASSERT_TRUE(reader.ReadRow(row));
+  EXPECT_EQ(row[0], 1.0);
+  EXPECT_FALSE(reader.ReadRow(row));
 }
 
 }  // namespace
