@@ -13,6 +13,8 @@ void AddInspectCommand(CLI::App& app);
 void AddPredictCommand(CLI::App& app);
 #ifdef CML_WITH_SIM
 void AddExploreCommand(CLI::App& app);
+void AddRampCommand(CLI::App& app);
+void AddReproduceCommand(CLI::App& app);
 #endif
 
 }  // namespace cml::cli

@@ -15,6 +15,8 @@ int main(int argc, char** argv) {
   cml::cli::AddPredictCommand(app);
 #ifdef CML_WITH_SIM
   cml::cli::AddExploreCommand(app);
+  cml::cli::AddRampCommand(app);
+  cml::cli::AddReproduceCommand(app);
 #endif
   try {
     app.parse(argc, argv);

@@ -1,0 +1,68 @@
+// cml ramp: the paper's ramp experiment with a learned model (three conditions from the
+// same start at the top of the ramp); time series, metrics table, ramp.json, videos.
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "cli_util.h"
+#include "cml/error.h"
+#include "cml/io/model_json.h"
+#include "cml/sim/ramp.h"
+#include "commands.h"
+#include "ramp_report.h"
+
+namespace cml::cli {
+namespace {
+
+struct RampCommandOptions {
+  std::string model;
+  std::string out;
+  RampFlags flags;
+  bool force = false;
+  bool video = false;
+  bool quiet = false;
+};
+
+void RunRamp(const RampCommandOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  // Everything is checked before the folder is touched: options, model, names, folder.
+  const sim::RampOptions ramp = o.flags.Resolve();
+  const ForwardModel model = io::LoadModel(o.model);
+  sim::MakeRampController(model, ramp);
+  CheckOutputFolder(o.out, RampResultFiles(), o.force);
+  std::optional<RampVideo> video;
+  if (o.video) video.emplace(o.out);
+
+  // Run the three conditions, then publish the files.
+  CreateOutputFolder(o.out);
+  const sim::RampResult result =
+      sim::RunRampExperiment(model, ramp, video ? video->Callback() : sim::RampStepCallback{});
+  if (video) video->Close();
+  WriteRampFiles(result, ramp, o.out);
+  if (o.quiet) return;
+  PrintRampTable(result);
+  std::printf("wrote %s/{ramp.json, default_lqr.csv, learned_arms.csv, position_lqr.csv}",
+              o.out.c_str());
+  if (video) std::printf(" and %zu video(s)", video->files().size());
+  std::printf(" in %.2f s\n", SecondsSince(start));
+}
+
+}  // namespace
+
+void AddRampCommand(CLI::App& app) {
+  auto o = std::make_shared<RampCommandOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "ramp", "Run the ramp experiment: default LQR, default LQR + learned arm controller, "
+              "position-holding LQR, from the same start at the top of the ramp");
+  cmd->add_option("--model", o->model, "Model JSON fitted on a `cml explore` log")->required();
+  cmd->add_option("--out", o->out, "Output folder (created if missing)")->required();
+  o->flags.Register(*cmd, "--seconds");
+  cmd->add_flag("--force", o->force, "Replace the results of an earlier run in --out");
+  cmd->add_flag("--video", o->video, "Also write one mp4 per condition (needs EGL)");
+  cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");
+  cmd->callback([o] { RunRamp(*o); });
+}
+
+}  // namespace cml::cli

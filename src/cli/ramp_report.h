@@ -1,0 +1,77 @@
+// Shared by `cml ramp` and `cml reproduce`: the output folder check, the ramp's files
+// (one time-series CSV per condition, ramp.json), the printed metrics table and videos.
+#pragma once
+
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "cml/sim/ramp.h"
+
+namespace cml::cli {
+
+// The ramp flags both commands share, and the options they resolve to.
+struct RampFlags {
+  sim::RampOptions ramp;
+  std::string objective = "wheel_left_vel=0,wheel_right_vel=0";
+  std::string scheme = ToString(ramp.controller.scheme);
+  std::string evaluate_at = ToString(ramp.controller.evaluate_at);
+  double start_arms_rad = 0.0;
+  bool no_domain_check = false;
+
+  // Registers --slope, --objective, --scheme, --evaluate-at, --gain, --horizon,
+  // --domain-margin, --no-domain-check, --start-pitch, --start-arms on cmd; seconds_flag names the duration flag.
+  void Register(CLI::App& cmd, const std::string& seconds_flag);
+  // Parses the texts into the options and validates them. Throws cml::Error.
+  sim::RampOptions Resolve() const;
+};
+
+// Checks an output folder before any work. A missing folder is fine when its parent
+// exists (it is created by CreateOutputFolder); an existing one that already holds any of
+// result_files is refused unless force. Throws cml::Error saying what to do.
+void CheckOutputFolder(const std::string& folder, const std::vector<std::string>& result_files,
+                       bool force);
+// Creates the folder if missing. Throws cml::Error.
+void CreateOutputFolder(const std::string& folder);
+
+// "folder/name".
+std::string InFolder(const std::string& folder, const std::string& name);
+
+// The file names the ramp writes into its folder (CSV per condition, ramp.json).
+std::vector<std::string> RampResultFiles();
+
+// The metrics of every condition as JSON: {slope_deg, seconds, rate_hz, settle_speed_mps,
+// final_window_s, conditions: {default_lqr: {...}, learned_arms: {...}, position_lqr: {...}}}.
+nlohmann::json RampToJson(const sim::RampResult& result, const sim::RampOptions& options);
+
+// Writes <condition>.csv for each condition and ramp.json into folder (atomically).
+void WriteRampFiles(const sim::RampResult& result, const sim::RampOptions& options,
+                    const std::string& folder);
+
+// One line per condition: final speed, rolled, max rolled, settle time, fell, arms.
+void PrintRampTable(const sim::RampResult& result);
+
+// Records the ramp as one mp4 per condition (<folder>/<condition>.mp4) while it runs.
+// Throws cml::Error at construction when this build cannot render.
+class RampVideo {
+ public:
+  explicit RampVideo(std::string folder);
+  ~RampVideo();
+  RampVideo(const RampVideo&) = delete;
+  RampVideo& operator=(const RampVideo&) = delete;
+  // The step callback to pass to RunRampExperiment.
+  sim::RampStepCallback Callback();
+  // Finishes the last video. Throws cml::Error when ffmpeg failed.
+  void Close();
+  const std::vector<std::string>& files() const { return files_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::vector<std::string> files_;
+};
+
+}  // namespace cml::cli

@@ -1,0 +1,316 @@
+// cml reproduce: the paper's whole study from nothing. Explore on flat ground, fit the
+// sparse model (degree 2, lasso + BIC), run the ramp experiment with it, then write a
+// summary (JSON and a Markdown table beside the paper's numbers) and the figures.
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cli_util.h"
+#include "cml/error.h"
+#include "cml/fit.h"
+#include "cml/io/atomic_file.h"
+#include "cml/io/model_json.h"
+#include "cml/io/transitions.h"
+#include "cml/sim/exploration.h"
+#include "cml/sim/ramp.h"
+#include "commands.h"
+#include "ramp_report.h"
+
+namespace cml::cli {
+namespace {
+
+// The paper's numbers (Kuindersma et al., "Control model learning for whole-body mobile
+// manipulation"): state and action sizes, features, selected features per wheel model.
+constexpr int kPaperState = 10, kPaperAction = 2, kPaperFeatures = 90;
+constexpr int kPaperSelectedLeft = 62, kPaperSelectedRight = 59;
+constexpr double kPaperRolledM = 0.25;
+
+struct ReproduceCommandOptions {
+  std::string out;
+  sim::ExplorationOptions exploration;
+  RampFlags flags;
+  std::string python = "/usr/bin/python3";
+  bool force = false;
+  bool video = false;
+  bool quiet = false;
+};
+
+// Everything reproduce writes into its folder (videos aside).
+std::vector<std::string> ResultFiles() {
+  std::vector<std::string> files = {"summary.json", "summary.md", "log.csv", "model.json"};
+  for (const auto& name : RampResultFiles()) files.push_back(name);
+  for (const char* name : {"wheel_velocities.png", "distance_rolled.png", "arm_angles.png"}) {
+    files.push_back(name);
+  }
+  return files;
+}
+
+bool IsFile(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+// The plotting script: installed beside the binary (<prefix>/share/cml), else in the
+// source tree this binary was built from; "" when neither exists.
+std::string FindPlotScript() {
+  std::vector<char> self(4096, '\0');
+  const ssize_t n = ::readlink("/proc/self/exe", self.data(), self.size() - 1);
+  if (n > 0) {
+    std::string bin(self.data(), static_cast<std::size_t>(n));
+    bin = bin.substr(0, bin.rfind('/'));
+    const std::string installed = bin + "/../share/cml/plot_results.py";
+    if (IsFile(installed)) return installed;
+  }
+  const std::string source = std::string(CML_SCRIPTS_DIR) + "/plot_results.py";
+  return IsFile(source) ? source : "";
+}
+
+// Runs python script folder; returns "" on success, else why the figures were skipped.
+std::string RunPlotScript(const std::string& python, const std::string& folder) {
+  const std::string script = FindPlotScript();
+  if (script.empty()) return "plot_results.py not found (neither installed nor in the source tree)";
+  if (::access(python.c_str(), X_OK) != 0) return python + " not found";
+  const pid_t pid = ::fork();
+  if (pid < 0) return "cannot start " + python;
+  if (pid == 0) {
+    const char* argv[] = {python.c_str(), script.c_str(), folder.c_str(), nullptr};
+    ::execv(python.c_str(), const_cast<char* const*>(argv));
+    std::_Exit(127);
+  }
+  int status = 0;
+  if (::waitpid(pid, &status, 0) < 0) return "lost the plotting process";
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return "";
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 3) return "matplotlib is not available to " + python;
+  return script + " failed (see its message above)";
+}
+
+// Fits the paper's model from the log: state = the sensed state (constants get dropped),
+// action = the two shoulder velocity references, targets = the next state.
+ForwardModel FitModel(const std::string& log_path, double& seconds) {
+  const auto start = std::chrono::steady_clock::now();
+  io::TransitionSpec spec;
+  spec.state.assign(sim::kStateNames.begin(), sim::kStateNames.end());
+  spec.action.assign(sim::kActionNames.begin(), sim::kActionNames.end());
+  FitOptions options;
+  options.degree = 2;
+  options.criterion = Criterion::kBic;
+  ModelBuilder builder(spec.state, spec.action, spec.TargetNames(), options);
+  io::AddTransitions(log_path, spec, builder);
+  ForwardModel model = builder.Fit();
+  seconds = SecondsSince(start);
+  return model;
+}
+
+nlohmann::json ModelSummary(const ForwardModel& model) {
+  const ForwardModelData& d = model.data();
+  const std::vector<std::string> features = model.basis().feature_names();
+  nlohmann::json selected = nlohmann::json::object();
+  nlohmann::json selected_features = nlohmann::json::object();
+  for (const auto& out : d.outputs) {
+    selected[out.target] = out.selected.size();
+    nlohmann::json names = nlohmann::json::array();
+    for (int j : out.selected) names.push_back(features[j]);
+    selected_features[out.target] = names;
+  }
+  nlohmann::json dropped = nlohmann::json::array();
+  for (const auto& in : d.dropped) dropped.push_back({{"name", in.name}, {"reason", in.reason}});
+  return {{"features", model.num_features()}, {"degree", d.degree},
+          {"criterion", ToString(d.criterion)}, {"state", d.state},
+          {"action", d.action}, {"dropped", dropped},
+          {"samples", d.samples}, {"selected", selected},
+          {"selected_features", selected_features}};
+}
+
+std::string Fixed(double value, int digits) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.*f", digits, value);
+  return text;
+}
+
+std::string SettleText(const sim::RampMetrics& m) {
+  return m.settle_time_s < 0 ? "never" : Fixed(m.settle_time_s, 2) + " s";
+}
+
+// The results table in Markdown, our numbers beside the paper's.
+std::string SummaryMarkdown(const nlohmann::json& summary, const ForwardModel& model,
+                            const sim::RampResult& ramp, const std::vector<std::string>& figures,
+                            const std::string& figures_note) {
+  const auto& e = summary["exploration"];
+  const auto& sel = summary["model"]["selected"];
+  const auto& d = ramp.run(sim::RampCondition::kDefaultLqr).metrics;
+  const auto& l = ramp.run(sim::RampCondition::kLearnedArms).metrics;
+  const auto& p = ramp.run(sim::RampCondition::kPositionLqr).metrics;
+  std::string md = "# cml reproduce: results\n\n";
+  md += "Command: `" + summary["command"].get<std::string>() + "`\n\n";
+  md += "| | paper | ours |\n|---|---|---|\n";
+  md += "| exploration | 4 min at 25 Hz, random shoulder actions, LQR balancing | " +
+        Fixed(e["seconds"].get<double>(), 0) + " s at " + Fixed(e["rate_hz"].get<double>(), 0) +
+        " Hz, " + std::to_string(e["samples"].get<long>()) + " samples, seed " +
+        std::to_string(e["seed"].get<std::uint64_t>()) + " |\n";
+  md += "| state / action dimensions | " + std::to_string(kPaperState) + " / " +
+        std::to_string(kPaperAction) + " | " + std::to_string(model.num_state()) + " / " +
+        std::to_string(model.num_action()) + " |\n";
+  md += "| basis functions (degree 1 and 2) | " + std::to_string(kPaperFeatures) + " | " +
+        std::to_string(model.num_features()) + " |\n";
+  md += "| selected, left wheel velocity model | " + std::to_string(kPaperSelectedLeft) + " | " +
+        std::to_string(sel.value("wheel_left_vel", 0)) + " |\n";
+  md += "| selected, right wheel velocity model | " + std::to_string(kPaperSelectedRight) + " | " +
+        std::to_string(sel.value("wheel_right_vel", 0)) + " |\n";
+  char slope[32];
+  std::snprintf(slope, sizeof slope, "%g", ramp.slope_deg);
+  md += "| ramp | 10 deg | " + std::string(slope) + " deg, " +
+        Fixed(ramp.seconds, 0) + " s per condition |\n";
+  md += "| default LQR | drifts down, eventually at a constant speed | final speed " +
+        Fixed(d.final_speed_mps, 3) + " m/s, rolled " + Fixed(d.rolled_m, 2) + " m, settles " +
+        SettleText(d) + (d.fell ? ", fell" : ", did not fall") + " |\n";
+  md += "| learned arm controller | arms extend, steady after rolling back about " +
+        Fixed(kPaperRolledM * 100, 0) + " cm | rolled " + Fixed(l.rolled_m * 100, 1) +
+        " cm, settled " + SettleText(l) + ", final speed " + Fixed(l.final_speed_mps * 1000, 2) +
+        " mm/s, arms at " + Fixed(l.final_shoulder_left_rad, 2) + " / " +
+        Fixed(l.final_shoulder_right_rad, 2) + " rad" + (l.fell ? ", fell" : "") + " |\n";
+  md += "| position-holding LQR | keeps its position | moved at most " + Fixed(p.max_rolled_m * 100, 1) +
+        " cm, ends " + Fixed(p.rolled_m * 100, 1) + " cm from the start" + (p.fell ? ", fell" : "") +
+        " |\n\n";
+  md += "Selected features per output (of " + std::to_string(model.num_features()) + "):\n\n";
+  md += "| output | selected | R^2 |\n|---|---|---|\n";
+  for (const auto& out : model.data().outputs) {
+    md += "| " + out.target + " | " + std::to_string(out.selected.size()) + " | " + Fixed(out.r2, 6) + " |\n";
+  }
+  md += "\nDropped inputs (constant): ";
+  std::vector<std::string> dropped;
+  for (const auto& in : model.data().dropped) dropped.push_back(in.name);
+  md += JoinOrNone(dropped) + ".\n\n";
+  md += "Metrics: final speed = mean |ground speed| over the last " + Fixed(summary["ramp"]["final_window_s"].get<double>(), 0) +
+        " s; rolled = net distance down the ramp; settled = first time after which |ground speed| "
+        "stays below " + Fixed(summary["ramp"]["settle_speed_mps"].get<double>() * 100, 0) +
+        " cm/s to the end (at least the final window).\n\n";
+  if (figures.empty()) {
+    md += "Figures skipped: " + figures_note + ".\n";
+  } else {
+    for (const auto& name : figures) md += "![" + name + "](" + name + ")\n\n";
+  }
+  return md;
+}
+
+void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_line) {
+  const auto start = std::chrono::steady_clock::now();
+  // Every check before the folder is touched: options, then the folder.
+  o.exploration.Validate();
+  const sim::RampOptions ramp_options = o.flags.Resolve();
+  CheckOutputFolder(o.out, ResultFiles(), o.force);
+  std::optional<RampVideo> video;
+  if (o.video) video.emplace(o.out);
+  CreateOutputFolder(o.out);
+  auto say = [&](const char* format, auto... args) {
+    if (o.quiet) return;
+    std::printf(format, args...);
+    std::fflush(stdout);
+  };
+
+  // 1. Explore on flat ground under the default LQR.
+  say("cml reproduce: exploring %g s at %g Hz (seed %llu)...\n", o.exploration.seconds,
+      o.exploration.robot.action_rate_hz, static_cast<unsigned long long>(o.exploration.seed));
+  auto t0 = std::chrono::steady_clock::now();
+  const sim::ExplorationLog log = sim::Explore(o.exploration);
+  const std::string log_path = InFolder(o.out, "log.csv");
+  io::WriteFileAtomically(log_path, sim::FormatCsv(log));
+  const double explore_s = SecondsSince(t0);
+
+  // 2. Fit the sparse model and report the selected features per output.
+  double fit_s = 0.0;
+  const ForwardModel model = FitModel(log_path, fit_s);
+  io::SaveModel(model, InFolder(o.out, "model.json"));
+  say("fitted %d features over %d state and %d action inputs (dropped %zu constant inputs)\n",
+      model.num_features(), model.num_state(), model.num_action(), model.data().dropped.size());
+  for (const auto& out : model.data().outputs) {
+    say("  %-20s %3zu / %d selected, R^2 %.6f\n", out.target.c_str(), out.selected.size(),
+        model.num_features(), out.r2);
+  }
+
+  // 3. The ramp experiment with the learned model.
+  t0 = std::chrono::steady_clock::now();
+  const sim::RampResult ramp =
+      sim::RunRampExperiment(model, ramp_options, video ? video->Callback() : sim::RampStepCallback{});
+  if (video) video->Close();
+  WriteRampFiles(ramp, ramp_options, o.out);
+  const double ramp_s = SecondsSince(t0);
+  if (!o.quiet) PrintRampTable(ramp);
+
+  // 4. Figures through matplotlib; their absence is reported, not an error.
+  t0 = std::chrono::steady_clock::now();
+  const std::string figures_note = RunPlotScript(o.python, o.out);
+  std::vector<std::string> figures;
+  for (const char* name : {"wheel_velocities.png", "distance_rolled.png", "arm_angles.png"}) {
+    if (figures_note.empty() && IsFile(InFolder(o.out, name))) figures.push_back(name);
+  }
+  const double figures_s = SecondsSince(t0);
+
+  // 5. The summary, JSON and Markdown.
+  nlohmann::json summary = {
+      {"format", "cml-reproduce-summary"},
+      {"version", 1},
+      {"command", command_line},
+      {"exploration", {{"seconds", o.exploration.seconds},
+                       {"rate_hz", o.exploration.robot.action_rate_hz},
+                       {"samples", log.rows()},
+                       {"seed", o.exploration.seed},
+                       {"episodes", log.episodes},
+                       {"falls", log.falls}}},
+      {"model", ModelSummary(model)},
+      {"ramp", RampToJson(ramp, ramp_options)},
+      {"paper", {{"state", kPaperState}, {"action", kPaperAction}, {"features", kPaperFeatures},
+                 {"selected", {{"wheel_left_vel", kPaperSelectedLeft}, {"wheel_right_vel", kPaperSelectedRight}}},
+                 {"learned_arms_rolled_m", kPaperRolledM}}},
+      {"figures", figures},
+      {"videos", video ? video->files() : std::vector<std::string>{}},
+  };
+  if (!figures_note.empty()) summary["figures_skipped"] = figures_note;
+  summary["timing_s"] = {{"explore", explore_s}, {"fit", fit_s}, {"ramp", ramp_s},
+                         {"figures", figures_s}, {"total", SecondsSince(start)}};
+  io::WriteFileAtomically(InFolder(o.out, "summary.json"), summary.dump(2) + "\n");
+  io::WriteFileAtomically(InFolder(o.out, "summary.md"),
+                          SummaryMarkdown(summary, model, ramp, figures, figures_note));
+  if (!figures_note.empty()) say("figures skipped: %s\n", figures_note.c_str());
+  say("results in %s/: summary.md, summary.json, %s%s (%.2f s)\n", o.out.c_str(),
+      figures.empty() ? "" : "*.png, ", "log.csv, model.json, *.csv", SecondsSince(start));
+}
+
+}  // namespace
+
+void AddReproduceCommand(CLI::App& app) {
+  auto o = std::make_shared<ReproduceCommandOptions>();
+  o->flags.ramp.seconds = 30.0;
+  CLI::App* cmd = app.add_subcommand(
+      "reproduce", "The paper's study end to end: explore, fit (degree 2, lasso + BIC), ramp "
+                   "experiment, summary and figures in one folder");
+  cmd->add_option("--out", o->out, "Output folder (created if missing)")->required();
+  cmd->add_option("--seed", o->exploration.seed, "Exploration random seed")->capture_default_str();
+  cmd->add_option("--explore-seconds", o->exploration.seconds, "Exploration time in s")
+      ->capture_default_str();
+  o->flags.Register(*cmd, "--ramp-seconds");
+  cmd->add_option("--python", o->python, "Python with matplotlib for the figures")->capture_default_str();
+  cmd->add_flag("--force", o->force, "Replace the results of an earlier run in --out");
+  cmd->add_flag("--video", o->video, "Also write one mp4 per ramp condition (needs EGL)");
+  cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");
+  cmd->callback([o, cmd] {
+    std::string command_line = "cml reproduce";
+    for (const auto* opt : cmd->get_options()) {
+      if (opt->count() == 0 || opt->get_name() == "--help") continue;
+      command_line += " " + opt->get_name();
+      for (const auto& value : opt->results()) {
+        if (opt->get_type_size() != 0) command_line += " " + value;
+      }
+    }
+    RunReproduce(*o, command_line);
+  });
+}
+
+}  // namespace cml::cli
