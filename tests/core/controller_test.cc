@@ -59,6 +59,11 @@ void* realloc(void* ptr, size_t size) {
 }
 #endif
 
+// These operators replace the global pair (malloc-based new, free-based delete); GCC 12
+// sees free() behind operator delete and takes it for a mismatch.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 void* operator new(std::size_t size) {
   CountAllocation();
   if (void* p = std::malloc(size ? size : 1)) return p;
@@ -245,7 +250,7 @@ TEST(Controller, DampedPseudoinverseMatchesTheSvdFormula) {
   std::mt19937 rng(7);
   std::normal_distribution<double> normal;
   // Both factorization paths (n_a <= n_y and n_a > n_y), well and badly conditioned
-  for (const auto [n_y, n_a] : {std::pair{3, 2}, std::pair{2, 3}}) {
+  for (const auto& [n_y, n_a] : {std::pair{3, 2}, std::pair{2, 3}}) {
     for (const double conditioning : {1.0, 1e-3}) {
       MatrixXd B(n_y, n_a);
       for (double& x : B.reshaped()) x = normal(rng);
