@@ -57,6 +57,15 @@ void PrintSummary(const FitCommandOptions& o, const io::TransitionStats& stats,
   std::printf("wrote %s\n", o.out.c_str());
 }
 
+// The fit; its errors (too few samples, every input constant) name the log they came from.
+ForwardModel FitNamingTheLog(const ModelBuilder& builder, const std::string& log) {
+  try {
+    return builder.Fit();
+  } catch (const Error& e) {
+    throw Error(Where(log) + ": " + e.what());
+  }
+}
+
 void RunFit(const FitCommandOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   // Fail on an unwritable output before reading anything.
@@ -79,7 +88,7 @@ void RunFit(const FitCommandOptions& o) {
   const double read_and_stats = SecondsSince(start);
 
   // Fit; reading time is the pass over the file less the builder's own work in it.
-  const ForwardModel fitted = builder.Fit();
+  const ForwardModel fitted = FitNamingTheLog(builder, o.data);
   ForwardModelData data = fitted.data();
   data.timing.read = std::max(0.0, read_and_stats - data.timing.features - data.timing.gram);
   data.timing.total = SecondsSince(start);

@@ -44,7 +44,14 @@ void RunPath(const PathCommandOptions& o) {
       o.data, spec, builder,
       [&](std::uint64_t bytes, std::uint64_t total) { progress.Update(bytes, total); });
   progress.Finish();
-  const OutputPath path = builder.Path(0);
+  // Its errors (too few samples, every input constant) name the file they came from.
+  const OutputPath path = [&] {
+    try {
+      return builder.Path(0);
+    } catch (const Error& e) {
+      throw Error(Where(o.data) + ": " + e.what());
+    }
+  }();
 
   io::SavePath(path, o.out);
   if (o.quiet) return;

@@ -137,7 +137,8 @@ TEST(CliTest, FewerTransitionsThanFeaturesSaysHowManyAreNeeded) {
   const RunResult r = RunCml(dir, FitArgs(dir.File("short.csv"), dir.File("model.json")));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_EQ(r.err.rfind("cml: error: ", 0), 0u) << r.err;
-  EXPECT_NE(r.err.find("10 samples are too few for 20 features: at least 21 are needed"), std::string::npos)
+  EXPECT_NE(r.err.find("short.csv: fit: 10 samples are too few for 20 features: at least 21 are needed"),
+            std::string::npos)
       << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.File("model.json")));
 }
@@ -148,7 +149,7 @@ TEST(CliTest, AllInputsConstant) {
   const RunResult r = RunCml(dir, {"fit", "--data", dir.File("flat.csv"), "--state", "x", "--action", "u",
                                    "--out", dir.File("model.json")});
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.err.find("every state input is constant"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("flat.csv: fit: every state input is constant"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.File("model.json")));
 }
 
