@@ -45,7 +45,8 @@ struct ReproduceCommandOptions {
 
 // Everything reproduce writes into its folder (videos aside).
 std::vector<std::string> ResultFiles() {
-  std::vector<std::string> files = {"summary.json", "summary.md", "log.csv", "model.json"};
+  std::vector<std::string> files = {"summary.json", "summary.md", "log.csv", "model.json",
+                                    "control_model.json"};
   for (const auto& name : RampResultFiles()) files.push_back(name);
   for (const char* name : {"wheel_velocities.png", "distance_rolled.png", "arm_angles.png"}) {
     files.push_back(name);
@@ -92,12 +93,22 @@ std::string RunPlotScript(const std::string& python, const std::string& folder) 
   return script + " failed (see its message above)";
 }
 
-// Fits the paper's model from the log: state = the sensed state (constants get dropped),
-// action = the two shoulder velocity references, targets = the next state.
-ForwardModel FitModel(const std::string& log_path, double& seconds) {
+// The sensed state, optionally without the absolute wheel angles.
+std::vector<std::string> SensedState(bool with_wheel_positions) {
+  std::vector<std::string> names;
+  for (const auto name : sim::kStateNames) {
+    if (!with_wheel_positions && (name == "wheel_left_pos" || name == "wheel_right_pos")) continue;
+    names.emplace_back(name);
+  }
+  return names;
+}
+
+// Fits a model from the log: the given state (constants get dropped), action = the two
+// shoulder velocity references, targets = the next state; degree 2, lasso + BIC.
+ForwardModel FitModel(const std::string& log_path, std::vector<std::string> state, double& seconds) {
   const auto start = std::chrono::steady_clock::now();
   io::TransitionSpec spec;
-  spec.state.assign(sim::kStateNames.begin(), sim::kStateNames.end());
+  spec.state = std::move(state);
   spec.action.assign(sim::kActionNames.begin(), sim::kActionNames.end());
   FitOptions options;
   options.degree = 2;
@@ -184,6 +195,11 @@ std::string SummaryMarkdown(const nlohmann::json& summary, const ForwardModel& m
   for (const auto& out : model.data().outputs) {
     md += "| " + out.target + " | " + std::to_string(out.selected.size()) + " | " + Fixed(out.r2, 6) + " |\n";
   }
+  md += "\nThe learned arm controller uses control_model.json: the same log and fit without the "
+        "absolute wheel angles (" + std::to_string(summary["control_model"]["features"].get<int>()) +
+        " features; wheel_left_vel " + std::to_string(summary["control_model"]["selected"].value("wheel_left_vel", 0)) +
+        ", wheel_right_vel " + std::to_string(summary["control_model"]["selected"].value("wheel_right_vel", 0)) +
+        " selected); see docs/reproduction.md.\n";
   md += "\nDropped inputs (constant): ";
   std::vector<std::string> dropped;
   for (const auto& in : model.data().dropped) dropped.push_back(in.name);
@@ -205,6 +221,8 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
   // Every check before the folder is touched: options, then the folder.
   o.exploration.Validate();
   const sim::RampOptions ramp_options = o.flags.Resolve();
+  // The objective may name only variables the control model can predict.
+  Objective(ramp_options.objective, SensedState(false));
   CheckOutputFolder(o.out, ResultFiles(), o.force);
   std::optional<RampVideo> video;
   if (o.video) video.emplace(o.out);
@@ -224,10 +242,14 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
   io::WriteFileAtomically(log_path, sim::FormatCsv(log));
   const double explore_s = SecondsSince(t0);
 
-  // 2. Fit the sparse model and report the selected features per output.
-  double fit_s = 0.0;
-  const ForwardModel model = FitModel(log_path, fit_s);
+  // 2. Fit the paper's model (the whole sensed state) and report the selected features per
+  // output; the controller's model leaves out the absolute wheel angles (docs/reproduction.md).
+  double fit_s = 0.0, control_fit_s = 0.0;
+  const ForwardModel model = FitModel(log_path, SensedState(true), fit_s);
   io::SaveModel(model, InFolder(o.out, "model.json"));
+  const ForwardModel control_model = FitModel(log_path, SensedState(false), control_fit_s);
+  io::SaveModel(control_model, InFolder(o.out, "control_model.json"));
+  fit_s += control_fit_s;
   say("fitted %d features over %d state and %d action inputs (dropped %zu constant inputs)\n",
       model.num_features(), model.num_state(), model.num_action(), model.data().dropped.size());
   for (const auto& out : model.data().outputs) {
@@ -235,10 +257,10 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
         model.num_features(), out.r2);
   }
 
-  // 3. The ramp experiment with the learned model.
+  // 3. The ramp experiment with the learned controller model.
   t0 = std::chrono::steady_clock::now();
   const sim::RampResult ramp =
-      sim::RunRampExperiment(model, ramp_options, video ? video->Callback() : sim::RampStepCallback{});
+      sim::RunRampExperiment(control_model, ramp_options, video ? video->Callback() : sim::RampStepCallback{});
   if (video) video->Close();
   WriteRampFiles(ramp, ramp_options, o.out);
   const double ramp_s = SecondsSince(t0);
@@ -265,6 +287,7 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
                        {"episodes", log.episodes},
                        {"falls", log.falls}}},
       {"model", ModelSummary(model)},
+      {"control_model", ModelSummary(control_model)},
       {"ramp", RampToJson(ramp, ramp_options)},
       {"paper", {{"state", kPaperState}, {"action", kPaperAction}, {"features", kPaperFeatures},
                  {"selected", {{"wheel_left_vel", kPaperSelectedLeft}, {"wheel_right_vel", kPaperSelectedRight}}},

@@ -74,6 +74,7 @@ ControllerOptions DefaultRampControllerOptions() {
   options.evaluate_at = ObjectivePoint::kCurrent;
   options.gain = 0.5;
   options.horizon = 10;
+  options.domain_margin = 0.1;
   return options;
 }
 

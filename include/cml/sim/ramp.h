@@ -30,7 +30,8 @@ std::string_view ToString(RampCondition condition);
 // state (evaluate_at = current: the flat-ground model predicts that the LQR alone brings
 // the wheels to rest, so the predicted error vanishes before the real one does), horizon
 // 10 steps (0.4 s; the one-step Jacobian has the opposite sign to an arm's lasting effect
-// on the wheels), gain 0.5, domain check on.
+// on the wheels), gain 0.5, domain check on with a margin of 10 % of each input's range
+// (a 15 deg ramp needs the arms at the edge of the explored box).
 ControllerOptions DefaultRampControllerOptions();
 
 struct RampOptions {

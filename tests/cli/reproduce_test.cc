@@ -1,0 +1,93 @@
+// cml reproduce end to end, shortened (60 s exploration, 20 s ramp): the files, the
+// summary's fields and the three behaviours; and the refusals that write nothing.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+int RunCml(const std::string& args) {
+  const std::string command = std::string(CML_BINARY) + " " + args + " > /dev/null 2>&1";
+  const int status = std::system(command.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+fs::path TempFolder(const std::string& name) {
+  const fs::path folder = fs::temp_directory_path() / ("cml_reproduce_test_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(folder);
+  return folder;
+}
+
+TEST(ReproduceTest, ShortRunWritesTheSummaryAndShowsTheThreeBehaviours) {
+  const fs::path out = TempFolder("short");
+  ASSERT_EQ(RunCml("reproduce --out " + out.string() + " --explore-seconds 60 --ramp-seconds 20 -q"), 0);
+  for (const char* name : {"summary.json", "summary.md", "log.csv", "model.json", "control_model.json",
+                           "ramp.json", "default_lqr.csv", "learned_arms.csv", "position_lqr.csv"}) {
+    EXPECT_TRUE(fs::exists(out / name)) << name;
+  }
+  std::ifstream in(out / "summary.json");
+  const nlohmann::json s = nlohmann::json::parse(in);
+  EXPECT_EQ(s["exploration"]["seconds"], 60.0);
+  EXPECT_EQ(s["exploration"]["rate_hz"], 25.0);
+  EXPECT_EQ(s["exploration"]["samples"], 1500);
+  // The paper's model: 10 states after dropping the constant ones, 2 actions, 90 features.
+  EXPECT_EQ(s["model"]["state"].size(), 10u);
+  EXPECT_EQ(s["model"]["action"].size(), 2u);
+  EXPECT_EQ(s["model"]["features"], 90);
+  EXPECT_GT(s["model"]["selected"]["wheel_left_vel"].get<int>(), 0);
+  EXPECT_LE(s["model"]["selected"]["wheel_left_vel"].get<int>(), 90);
+  const auto& c = s["ramp"]["conditions"];
+  EXPECT_EQ(s["ramp"]["slope_deg"], 10.0);
+  // Default LQR: rolling on, not fallen.
+  EXPECT_FALSE(c["default_lqr"]["fell"].get<bool>());
+  EXPECT_TRUE(c["default_lqr"]["settle_time_s"].is_null());
+  EXPECT_GT(c["default_lqr"]["final_speed_mps"].get<double>(), 0.1);
+  // Learned arms: settled below 1 cm/s after a bounded roll.
+  EXPECT_FALSE(c["learned_arms"]["fell"].get<bool>());
+  EXPECT_TRUE(c["learned_arms"]["settle_time_s"].is_number());
+  EXPECT_LT(c["learned_arms"]["final_speed_mps"].get<double>(), 0.01);
+  EXPECT_GT(c["learned_arms"]["rolled_m"].get<double>(), 0.05);
+  EXPECT_LT(c["learned_arms"]["rolled_m"].get<double>(), 0.6);
+  // Position LQR: within a few centimetres.
+  EXPECT_LT(std::abs(c["position_lqr"]["rolled_m"].get<double>()), 0.03);
+  // A second run into the same folder is refused without --force, accepted with it.
+  EXPECT_EQ(RunCml("reproduce --out " + out.string() + " --explore-seconds 60 --ramp-seconds 20 -q"), 1);
+  EXPECT_EQ(RunCml("reproduce --out " + out.string() + " --explore-seconds 60 --ramp-seconds 20 -q --force"), 0);
+  fs::remove_all(out);
+}
+
+TEST(ReproduceTest, BadInputFailsBeforeWritingAnything) {
+  const fs::path out = TempFolder("bad");
+  EXPECT_EQ(RunCml("reproduce --out " + out.string() + " --explore-seconds -5"), 1);
+  EXPECT_EQ(RunCml("reproduce --out " + out.string() + " --ramp-seconds -1"), 1);
+  EXPECT_EQ(RunCml("reproduce --out " + out.string() + " --objective wheel_vel=0"), 1);
+  EXPECT_EQ(RunCml("reproduce --out " + (out / "missing" / "deeper").string()), 1);
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(RampCommandTest, RejectsModelsThatDoNotMatchTheRobotAndWritesNothing) {
+  const fs::path work = TempFolder("ramp");
+  fs::create_directories(work);
+  // A model over variables the robot does not have (fit on a small planted log).
+  {
+    std::ofstream log(work / "log.csv");
+    log << "x,u\n";
+    for (int i = 0; i < 40; ++i) log << 0.1 * i << "," << (i % 3) << "\n";
+  }
+  ASSERT_EQ(RunCml("fit --data " + (work / "log.csv").string() + " --state x --action u --out " +
+                (work / "model.json").string()), 0);
+  EXPECT_EQ(RunCml("ramp --model " + (work / "model.json").string() + " --out " + (work / "r").string()), 1);
+  EXPECT_EQ(RunCml("ramp --model " + (work / "missing.json").string() + " --out " + (work / "r").string()), 1);
+  EXPECT_FALSE(fs::exists(work / "r"));
+  fs::remove_all(work);
+}
+
+}  // namespace
