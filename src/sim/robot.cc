@@ -22,15 +22,21 @@ constexpr double kLinearizationEps = 1e-6;
 // Vertical contact settling before the linearization: 0.4 s is 20 contact time constants.
 constexpr double kSettleSeconds = 0.4;
 
-// LQR weights by Bryson's rule, 1 / (acceptable excursion)^2: pitch 0.05 rad, pitch rate
-// 0.5 rad/s, wheel rate 1 rad/s (0.1 m/s), wheel angle 0.01 rad (1 mm), its time
-// integral 0.005 rad s; torque 5 N m.
-constexpr double kWeightPitch = 1.0 / (0.05 * 0.05);
-constexpr double kWeightPitchRate = 1.0 / (0.5 * 0.5);
-constexpr double kWeightWheelVel = 1.0 / (1.0 * 1.0);
-constexpr double kWeightWheelPos = 1.0 / (0.01 * 0.01);
-constexpr double kWeightWheelPosIntegral = 1.0 / (0.005 * 0.005);
-constexpr double kWeightTorque = 1.0 / (5.0 * 5.0);
+// One LQR's weights by Bryson's rule, 1 / (acceptable excursion)^2 per state and input.
+struct BrysonExcursions {
+  double pitch_rad, pitch_rate_rad_s, wheel_vel_rad_s, wheel_pos_rad, wheel_pos_integral_rad_s;
+  double torque_nm;
+};
+double Bryson(double excursion) { return 1.0 / (excursion * excursion); }
+
+// Default LQR: pitch 0.05 rad, pitch rate 0.5 rad/s, wheel rate 1 rad/s (0.1 m/s); torque
+// 5 N m (no wheel angle states).
+constexpr BrysonExcursions kDefaultExcursions = {0.05, 0.5, 1.0, 0.0, 0.0, 5.0};
+// Position LQR, sized so that the largest start error (pitch 0.05 rad) plus the 20 degree
+// slope load (3.2 N m a wheel) stays inside the 12 N m motors: pitch 0.5 rad (the fall
+// limit), pitch rate 5 rad/s, wheel rate 10 rad/s (1 m/s), wheel angle 0.5 rad (5 cm),
+// its integral 0.2 rad s (5 cm for 0.4 s); torque 5 N m. Pitch gain 184 N m/rad.
+constexpr BrysonExcursions kPositionExcursions = {0.5, 5.0, 10.0, 0.5, 0.2, 5.0};
 
 // MuJoCo prints warnings by default; the library never prints, it reads d->warning instead.
 void SilenceMujocoWarnings() {
@@ -279,6 +285,7 @@ struct Robot::Impl {
     const Eigen::MatrixXd b_k = sum * b_wheels;
     for (Balancer which : {Balancer::kDefault, Balancer::kPositionHolding}) {
       const bool position = which == Balancer::kPositionHolding;
+      const BrysonExcursions& excursions = position ? kPositionExcursions : kDefaultExcursions;
       BalancerDesign& design = designs[static_cast<int>(which)];
       design.states = {"pitch", "pitch_rate"};
       if (position) design.states.insert(design.states.end(), {"wheel_left_pos", "wheel_right_pos"});
@@ -291,17 +298,17 @@ struct Robot::Impl {
       // Pitch: rotate the body about the axle (local y at upright).
       lift(root_dof + 4, col) = 1.0;
       read(col, root_dof + 4) = 1.0;
-      weights[col++] = kWeightPitch;
+      weights[col++] = Bryson(excursions.pitch_rad);
       // Pitch rate: the wheels turn with the body, so the axle moves at r * rate.
       lift(nv + root_dof + 4, col) = 1.0;
       lift(nv + root_dof + 0, col) = wheel_radius;
       read(col, nv + root_dof + 4) = 1.0;
-      weights[col++] = kWeightPitchRate;
+      weights[col++] = Bryson(excursions.pitch_rate_rad_s);
       if (position) {
         for (int side = 0; side < 2; ++side) {
           lift(wheel_dof[side], col) = 1.0;
           read(col, wheel_dof[side]) = 1.0;
-          weights[col++] = kWeightWheelPos;
+          weights[col++] = Bryson(excursions.wheel_pos_rad);
         }
       }
       // Wheel rates: the axle moves and the robot yaws as rolling without slip dictates.
@@ -311,7 +318,7 @@ struct Robot::Impl {
         lift(nv + root_dof + 0, col) = 0.5 * wheel_radius;
         lift(nv + root_dof + 5, col) = yaw_sign * wheel_radius / (2.0 * half_track);
         read(col, nv + wheel_dof[side]) = 1.0;
-        weights[col++] = kWeightWheelVel;
+        weights[col++] = Bryson(excursions.wheel_vel_rad_s);
       }
       design.a = read * a_k * lift;
       design.b = read * b_k;
@@ -330,10 +337,10 @@ struct Robot::Impl {
         design.a = a_aug;
         design.b = b_aug;
         weights.conservativeResize(n + 2);
-        weights.tail(2).setConstant(kWeightWheelPosIntegral);
+        weights.tail(2).setConstant(Bryson(excursions.wheel_pos_integral_rad_s));
       }
       design.q = weights.asDiagonal();
-      design.r = kWeightTorque * Eigen::MatrixXd::Identity(2, 2);
+      design.r = Bryson(excursions.torque_nm) * Eigen::MatrixXd::Identity(2, 2);
       design.lqr = DesignDiscreteLqr(design.a, design.b, design.q, design.r);
     }
   }

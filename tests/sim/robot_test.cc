@@ -144,6 +144,39 @@ TEST(RobotTest, PositionLqrHoldsItsPlaceOnTheRamp) {
   EXPECT_LT(std::abs(robot.ground_speed_mps()), 1e-3);
 }
 
+TEST(RobotTest, PositionLqrHoldsFromPerturbedStartsAndOnSteepRamps) {
+  struct Start {
+    double slope_deg, shoulders_rad, pitch_rad;
+  };
+  const Start starts[] = {{15.0, 0.0, 0.0},  {20.0, 0.0, 0.0},  {10.0, -0.3, 0.0}, {10.0, 0.3, 0.0},
+                          {10.0, 0.6, 0.0},  {10.0, 0.0, 0.05}, {10.0, 0.0, -0.05}};
+  for (const Start& start : starts) {
+    SCOPED_TRACE(testing::Message() << start.slope_deg << " deg, shoulders " << start.shoulders_rad
+                                    << " rad, pitch " << start.pitch_rad << " rad");
+    RobotOptions options;
+    options.slope_deg = start.slope_deg;
+    options.balancer = Balancer::kPositionHolding;
+    Robot robot(options);
+    RobotPose pose;
+    pose.pitch_rad = start.pitch_rad;
+    pose.shoulder_left_rad = pose.shoulder_right_rad = start.shoulders_rad;
+    robot.Reset(pose);
+    const double x0 = robot.ground_position_m();
+    double max_excursion = 0.0;
+    for (int i = 0; i < 30 * 25; ++i) {
+      ASSERT_EQ(robot.Step(0.0, 0.0), Status::kOk) << robot.status_message();
+      max_excursion = std::max(max_excursion, std::abs(robot.ground_position_m() - x0));
+    }
+    // The lean-in transient grows with the lean the slope needs (measured 12.6 cm at 20 deg,
+    // 9.9 cm at 10 deg with the arms back by 0.3 rad); 15 cm bounds every start. At the end
+    // the integral has zeroed the wheel angle: the lean times r plus creep, under 2.5 cm
+    // (measured at most 1.9 cm), and still (creep 0.24 mm/s at 20 deg).
+    EXPECT_LT(max_excursion, 0.15);
+    EXPECT_LT(std::abs(robot.ground_position_m() - x0), 0.025);
+    EXPECT_LT(std::abs(robot.ground_speed_mps()), 1e-3);
+  }
+}
+
 TEST(RobotTest, ShouldersFollowVelocityReferencesAndHoldWithoutSag) {
   Robot robot;
   // 0.4 s at +-0.5 rad/s moves the arms by 0.2 rad (servo lag and gravity sag < 0.03 rad).
