@@ -148,8 +148,8 @@ TEST(RobotTest, PositionLqrHoldsFromPerturbedStartsAndOnSteepRamps) {
   struct Start {
     double slope_deg, shoulders_rad, pitch_rad;
   };
-  const Start starts[] = {{15.0, 0.0, 0.0},  {20.0, 0.0, 0.0},  {10.0, -0.3, 0.0}, {10.0, 0.3, 0.0},
-                          {10.0, 0.6, 0.0},  {10.0, 0.0, 0.05}, {10.0, 0.0, -0.05}};
+  const Start starts[] = {{15.0, 0.0, 0.0}, {20.0, 0.0, 0.0},  {10.0, -0.3, 0.0}, {10.0, 0.3, 0.0},
+                          {10.0, 0.6, 0.0}, {10.0, 0.0, 0.05}, {10.0, 0.0, -0.05}};
   for (const Start& start : starts) {
     SCOPED_TRACE(testing::Message() << start.slope_deg << " deg, shoulders " << start.shoulders_rad
                                     << " rad, pitch " << start.pitch_rad << " rad");
