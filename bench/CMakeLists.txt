@@ -13,4 +13,6 @@ cml_add_benchmark(bench_control SOURCES control_bench.cc LIBS cml::cml)
 
 if(TARGET cml_sim)
   cml_add_benchmark(bench_sim SOURCES sim_bench.cc LIBS cml::sim)
+  target_link_libraries(bench_fit PRIVATE cml::sim)
+  target_compile_definitions(bench_fit PRIVATE CML_WITH_SIM)
 endif()

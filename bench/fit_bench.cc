@@ -1,12 +1,18 @@
 // The paper's claim: the whole lasso path costs about one least-squares fit. Both fits
 // below do the same work up to the solve (features, one shared Gram for 10 outputs); the
 // lasso fit then runs 10 LARS paths and BIC, the OLS fit one factorization.
-// Paper-sized problem: 12 inputs (10 states, 2 actions), degree 2, 90 features, 10 outputs.
+// Paper-sized problem: 12 inputs (10 states, 2 actions), degree 2, 90 features, 10 outputs,
+// on two data sets: synthetic correlated inputs with sparse quadratic outputs, and (when
+// built with the simulation) the robot's own exploration log, the paper's data.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <random>
 
 #include "cml/fit.h"
+#ifdef CML_WITH_SIM
+#include "cml/sim/exploration.h"
+#endif
 
 namespace {
 
@@ -28,8 +34,34 @@ Data MakeData(int rows) {
   return d;
 }
 
-void Fit(benchmark::State& state, cml::Criterion criterion) {
+#ifdef CML_WITH_SIM
+// The paper's 10 varying states and 2 actions from a seeded exploration of rows / 25 s.
+Data RobotData(int rows) {
+  cml::sim::ExplorationOptions options;
+  options.seconds = rows / options.robot.action_rate_hz + 1.0 / options.robot.action_rate_hz;
+  const cml::sim::ExplorationLog log = cml::sim::Explore(options);
+  const std::vector<std::string> inputs = {
+      "pitch", "pitch_rate", "wheel_left_pos", "wheel_right_pos", "wheel_left_vel", "wheel_right_vel",
+      "shoulder_left_pos", "shoulder_right_pos", "shoulder_left_vel", "shoulder_right_vel",
+      "shoulder_left_vel_ref", "shoulder_right_vel_ref"};
+  Data d{Eigen::MatrixXd(rows, 12), Eigen::MatrixXd(rows, 10)};
+  for (int c = 0; c < 12; ++c) {
+    const auto column = std::find(log.columns.begin(), log.columns.end(), inputs[c]) - log.columns.begin();
+    for (int r = 0; r < rows; ++r) {
+      d.Z(r, c) = log.at(r, column);
+      if (c < 10) d.Y(r, c) = log.at(r + 1, column);
+    }
+  }
+  return d;
+}
+#endif
+
+void Fit(benchmark::State& state, cml::Criterion criterion, bool robot) {
+#ifdef CML_WITH_SIM
+  const Data d = robot ? RobotData(static_cast<int>(state.range(0))) : MakeData(static_cast<int>(state.range(0)));
+#else
   const Data d = MakeData(static_cast<int>(state.range(0)));
+#endif
   std::vector<std::string> states, actions = {"u0", "u1"}, targets;
   for (int i = 0; i < 10; ++i) states.push_back("s" + std::to_string(i));
   cml::FitOptions options;
@@ -42,8 +74,12 @@ void Fit(benchmark::State& state, cml::Criterion criterion) {
   state.counters["rows"] = static_cast<double>(state.range(0));
 }
 
-void BM_FitLassoBic(benchmark::State& state) { Fit(state, cml::Criterion::kBic); }
-void BM_FitOls(benchmark::State& state) { Fit(state, cml::Criterion::kOls); }
+void BM_FitLassoBic(benchmark::State& state) { Fit(state, cml::Criterion::kBic, false); }
+void BM_FitOls(benchmark::State& state) { Fit(state, cml::Criterion::kOls, false); }
+#ifdef CML_WITH_SIM
+void BM_FitLassoBicRobot(benchmark::State& state) { Fit(state, cml::Criterion::kBic, true); }
+void BM_FitOlsRobot(benchmark::State& state) { Fit(state, cml::Criterion::kOls, true); }
+#endif
 
 // The 10 lasso paths alone, from prepared sufficient statistics.
 void BM_LassoPaths(benchmark::State& state) {
@@ -70,4 +106,8 @@ void BM_LassoPaths(benchmark::State& state) {
 BENCHMARK(BM_FitLassoBic)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FitOls)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LassoPaths)->Arg(6000)->Unit(benchmark::kMillisecond);
+#ifdef CML_WITH_SIM
+BENCHMARK(BM_FitLassoBicRobot)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FitOlsRobot)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
+#endif
 BENCHMARK_MAIN();
