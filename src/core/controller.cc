@@ -300,7 +300,9 @@ Controller::Controller(const ForwardModel& model, Objective objective, Controlle
   gram_ = Eigen::MatrixXd::Zero(p, p);
   rhs_ = Eigen::VectorXd::Zero(p);
   dir_ = Eigen::VectorXd::Zero(m);
-  llt_ = Eigen::LLT<Eigen::MatrixXd>(p);
+  // Sized by a first factorization: Eigen's LLT(size) leaves its status uninitialized
+  // (UBSan reports the copy of that enum).
+  llt_.compute(Eigen::MatrixXd::Identity(p, p));
   gram_eig_ = Eigen::MatrixXd::Zero(p, p);
   last_s_ = Eigen::VectorXd::Zero(model.num_state());
   repeats_ = Eigen::VectorXi::Zero(model.num_state());

@@ -609,13 +609,16 @@ TEST(Controller, StepAllocatesNothing) {
     EXPECT_EQ(finite_steps, 10);
     EXPECT_EQ(controller.Step(far, a).status, ControlStatus::kOutsideDomain);
   }
-  // The counter works: a heap vector is counted
+  // The counter works: a heap vector is counted (through malloc, which is hooked only
+  // without AddressSanitizer; with it, Eigen's own check above catches Eigen's allocations)
+#if CML_TEST_HOOK_MALLOC
   g_allocations = 0;
   g_counting = true;
   VectorXd heap = VectorXd::Zero(100);
   g_counting = false;
   EXPECT_GE(g_allocations, 1);
   EXPECT_EQ(heap.size(), 100);
+#endif
 }
 
 }  // namespace
