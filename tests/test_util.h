@@ -1,4 +1,4 @@
-// Shared test helpers: matrix comparison that prints both sides, seeded data.
+// Shared test helpers: matrix comparison that prints both sides, the message of an error.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -7,6 +7,8 @@
 #include <cmath>
 #include <sstream>
 #include <string>
+
+#include "cml/error.h"
 
 namespace cml::testing {
 
@@ -25,6 +27,17 @@ inline ::testing::AssertionResult MatrixNear(const Eigen::MatrixXd& a, const Eig
      << b << "\na - b =\n"
      << (a - b);
   return ::testing::AssertionFailure() << os.str();
+}
+
+// The message of the cml::Error thrown by f, or "" when nothing is thrown.
+template <typename F>
+std::string ErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
 }
 
 }  // namespace cml::testing

@@ -102,15 +102,7 @@ constexpr double kSolveTol = 1e-10;
 constexpr double kJacobianFdStep = 1e-6;
 constexpr double kJacobianFdTol = 1e-6;
 
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using ::cml::testing::ErrorOf;
 
 std::vector<std::string> Names(const std::string& prefix, int n) {
   std::vector<std::string> names;

@@ -15,16 +15,7 @@ namespace {
 constexpr double kFiniteDifferenceStep = 1e-5;
 constexpr double kFiniteDifferenceTol = 1e-8;
 
-// The message of the cml::Error thrown by f, or "" when nothing is thrown.
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using ::cml::testing::ErrorOf;
 
 TEST(ParseObjectiveSpec, ReadsTermsWithDefaultWeightAndSpaces) {
   const ObjectiveSpec spec = ParseObjectiveSpec(" wheel_left_vel = 0 : 2 ,wheel_right_vel=+1.5e-1");
