@@ -2,6 +2,7 @@
 # Install the Debian 12 packages cml needs, only those that are missing.
 #   scripts/install-deps.sh build   compilers, libraries, test and benchmark frameworks
 #   scripts/install-deps.sh demo    build + what the reproduction uses (plots, video)
+#   scripts/install-deps.sh fuzz    build + clang and its libFuzzer/sanitizer runtime
 set -euo pipefail
 
 build_packages=(
@@ -13,9 +14,15 @@ build_packages=(
   python3 python3-dev pybind11-dev python3-numpy python3-pytest
 )
 demo_packages=(python3-matplotlib ffmpeg)
+fuzz_packages=(clang libclang-rt-14-dev)
 
 packages=("${build_packages[@]}")
-[[ "${1:-build}" == demo ]] && packages+=("${demo_packages[@]}")
+case "${1:-build}" in
+  build) ;;
+  demo) packages+=("${demo_packages[@]}") ;;
+  fuzz) packages+=("${fuzz_packages[@]}") ;;
+  *) echo "usage: scripts/install-deps.sh [build|demo|fuzz]" >&2; exit 2 ;;
+esac
 
 missing=()
 for p in "${packages[@]}"; do

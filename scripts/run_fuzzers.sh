@@ -18,7 +18,8 @@ if [ ${#targets[@]} -eq 0 ]; then
 fi
 build=build-fuzz
 
-# Configure and build the targets only.
+# clang and its fuzzer runtime when missing, then configure and build the targets only.
+scripts/install-deps.sh fuzz
 cmake --preset fuzz >/dev/null
 cmake --build --preset fuzz --target "${targets[@]}"
 
