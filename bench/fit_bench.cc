@@ -94,11 +94,19 @@ void BM_LassoPaths(benchmark::State& state) {
   const Eigen::VectorXd inv = (stats.sxx().diagonal() / d.Z.rows()).cwiseSqrt().cwiseInverse();
   const Eigen::MatrixXd gram = inv.asDiagonal() * stats.sxx() * inv.asDiagonal();
   const Eigen::MatrixXd xty = inv.asDiagonal() * stats.sxy();
+  long steps = 0, drops = 0;
   for (auto _ : state) {
+    steps = drops = 0;
     for (int i = 0; i < 10; ++i) {
-      benchmark::DoNotOptimize(cml::LassoPath(gram, xty.col(i), stats.syy()(i, i), d.Z.rows()));
+      const cml::LarsPath path = cml::LassoPath(gram, xty.col(i), stats.syy()(i, i), d.Z.rows());
+      steps += path.steps;
+      drops += std::count_if(path.events.begin(), path.events.end(),
+                             [](const cml::LarsEvent& e) { return e.kind == cml::LarsEvent::Kind::kDrop; });
+      benchmark::DoNotOptimize(path);
     }
   }
+  state.counters["steps"] = static_cast<double>(steps);
+  state.counters["drops"] = static_cast<double>(drops);
 }
 
 }  // namespace

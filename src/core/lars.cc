@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -95,6 +96,7 @@ class LarsSolver {
         k_(static_cast<int>(gram.rows())),
         max_steps_(options.max_steps > 0 ? options.max_steps : 8 * std::max(k_, 1)),
         chol_(Eigen::MatrixXd::Zero(k_, k_)),
+        new_row_(k_),
         active_columns_(k_, k_),
         signs_(k_),
         half_solved_signs_(k_),
@@ -159,11 +161,11 @@ class LarsSolver {
       }
       const int m = static_cast<int>(active_.size());
 
-      // Equiangular direction: d = G_AA^{-1} s_A = R^{-1} w from the Cholesky factor
-      // G_AA = R^T R, with w = R^{-T} s_A kept up to date on every add and drop.
+      // Equiangular direction: d = G_AA^{-1} s_A = L^{-T} w from the Cholesky factor
+      // G_AA = L L^T, with w = L^{-1} s_A kept up to date on every add and drop.
       auto d = direction_.head(m);
       d = half_solved_signs_.head(m);
-      chol_.topLeftCorner(m, m).triangularView<Eigen::Upper>().solveInPlace(d);
+      chol_.topLeftCorner(m, m).triangularView<Eigen::Lower>().transpose().solveInPlace(d);
 
       // Rate of change of every correlation along d: a = G_{:,A} d (one gemv).
       direction_correlations_.noalias() = active_columns_.leftCols(m) * d;
@@ -284,61 +286,69 @@ class LarsSolver {
     });
   }
 
-  // Cholesky update: appends column j to R (G_AA = R^T R) by one triangular solve,
-  // r = R^{-T} G_Aj, R_jj = sqrt(G_jj - |r|^2). A feature whose orthogonal residual is
+  // Cholesky update: appends row j to L (G_AA = L L^T) by one triangular solve,
+  // l = L^{-1} G_Aj, L_jj = sqrt(G_jj - |l|^2). A feature whose orthogonal residual is
   // negligible relative to G_jj is collinear with A and is set aside for good.
   bool AddToActiveSet(int j) {
     const int m = static_cast<int>(active_.size());
-    auto column = chol_.col(m).head(m);
-    for (int i = 0; i < m; ++i) column(i) = gram_(active_[i], j);
-    chol_.topLeftCorner(m, m).triangularView<Eigen::Upper>().transpose().solveInPlace(column);
-    const double residual = gram_(j, j) - column.squaredNorm();
+    auto row = new_row_.head(m);
+    for (int i = 0; i < m; ++i) row(i) = gram_(active_[i], j);
+    chol_.topLeftCorner(m, m).triangularView<Eigen::Lower>().solveInPlace(row);
+    const double residual = gram_(j, j) - row.squaredNorm();
     if (!(residual > options_.collinearity_tolerance * gram_(j, j))) {
-      column.setZero();
       SetAside(j, "collinear with active features");
       return false;
     }
+    chol_.row(m).head(m) = row.transpose();
     chol_(m, m) = std::sqrt(residual);
     active_columns_.col(m) = gram_.col(j);
     signs_(m) = correlations_(j) >= 0.0 ? 1.0 : -1.0;
-    // w = R^{-T} s_A gains one entry: w_m = (s_m - r^T w) / R_mm.
-    half_solved_signs_(m) = (signs_(m) - column.dot(half_solved_signs_.head(m))) / chol_(m, m);
+    // w = L^{-1} s_A gains one entry: w_m = (s_m - l^T w) / L_mm.
+    half_solved_signs_(m) = (signs_(m) - row.dot(half_solved_signs_.head(m))) / chol_(m, m);
     active_.push_back(j);
     is_active_[j] = true;
     return true;
   }
 
-  // Cholesky downdate: deletes column p of R, then Givens rotations on rows (q, q + 1)
-  // restore the upper triangle of the remaining (m - 1) x (m - 1) factor. O(m^2).
+  // Cholesky downdate: deletes row p of L, which leaves one nonzero above the diagonal
+  // in each of columns p + 1 .. m - 1; Givens rotations on the column pairs (q, q + 1),
+  // contiguous in memory, restore the lower triangle of the (m - 1) x (m - 1) factor.
+  // The same rotations carry w = L^{-1} s_A over to the new factor. O(m^2).
   void RemoveFromActiveSet(int p) {
     const int m = static_cast<int>(active_.size());
-    for (int q = p; q + 1 < m; ++q) chol_.col(q).head(m) = chol_.col(q + 1).head(m);
-    chol_.col(m - 1).head(m).setZero();
+    const int below = m - 1 - p;  // rows under the deleted one
+    for (int c = 0; c < m; ++c) {
+      auto column = chol_.col(c);
+      for (int r = p; r < p + below; ++r) column(r) = column(r + 1);
+      column(m - 1) = 0.0;
+    }
     for (int q = p; q + 1 < m; ++q) {
       const double x = chol_(q, q);
-      const double y = chol_(q + 1, q);
-      const double rho = std::hypot(x, y);
+      const double y = chol_(q, q + 1);
+      const double rho = std::sqrt(x * x + y * y);
       const double cs = x / rho;
       const double sn = y / rho;
-      for (int t = q; t + 1 < m; ++t) {
-        const double upper = chol_(q, t);
-        const double lower = chol_(q + 1, t);
-        chol_(q, t) = cs * upper + sn * lower;
-        chol_(q + 1, t) = cs * lower - sn * upper;
+      const int rows = m - 1 - q;
+      auto left = chol_.col(q).segment(q, rows);
+      auto right = chol_.col(q + 1).segment(q, rows);
+      for (int r = 0; r < rows; ++r) {
+        const double a = left(r);
+        const double b = right(r);
+        left(r) = cs * a + sn * b;
+        right(r) = cs * b - sn * a;
       }
-      chol_(q + 1, q) = 0.0;
+      const double wa = half_solved_signs_(q);
+      const double wb = half_solved_signs_(q + 1);
+      half_solved_signs_(q) = cs * wa + sn * wb;
+      half_solved_signs_(q + 1) = cs * wb - sn * wa;
     }
-    chol_.row(m - 1).head(m).setZero();
+    chol_.col(m - 1).head(m).setZero();
     is_active_[active_[p]] = false;
-    for (int q = p; q + 1 < m; ++q) {
-      signs_(q) = signs_(q + 1);
-      active_columns_.col(q) = active_columns_.col(q + 1);
-    }
+    for (int q = p; q + 1 < m; ++q) signs_(q) = signs_(q + 1);
+    // Columns p + 1 .. m - 1 of G_{:,A} move left by one, one contiguous block.
+    std::memmove(active_columns_.col(p).data(), active_columns_.col(p + 1).data(),
+                 sizeof(double) * static_cast<size_t>(k_) * static_cast<size_t>(below));
     active_.erase(active_.begin() + p);
-    // The rotations changed R: recompute w = R^{-T} s_A (O(m^2), drops are rare).
-    auto w = half_solved_signs_.head(m - 1);
-    w = signs_.head(m - 1);
-    chol_.topLeftCorner(m - 1, m - 1).triangularView<Eigen::Upper>().transpose().solveInPlace(w);
   }
 
   void SetAside(int j, const char* reason) {
@@ -370,10 +380,11 @@ class LarsSolver {
   const int k_;
   const int max_steps_;
 
-  Eigen::MatrixXd chol_;                    // R (upper), G_AA = R^T R, top-left |A| x |A|
+  Eigen::MatrixXd chol_;                    // L (lower), G_AA = L L^T, top-left |A| x |A|
+  Eigen::VectorXd new_row_;                 // the row an entering feature adds to L
   Eigen::MatrixXd active_columns_;          // G_{:,A}, column i = G.col(active_[i]) (k x k)
   Eigen::VectorXd signs_;                   // s_A, by position in active_
-  Eigen::VectorXd half_solved_signs_;       // w = R^{-T} s_A, by position
+  Eigen::VectorXd half_solved_signs_;       // w = L^{-1} s_A, by position
   Eigen::VectorXd direction_;               // d = G_AA^{-1} s_A, by position
   Eigen::VectorXd coefficients_;            // b (k)
   Eigen::VectorXd correlations_;            // c = X^T y - G b (k)
