@@ -90,11 +90,12 @@ void RunExplore(const ExploreCommandOptions& o) {
   ProgressBar bar(o.exploration.seconds, !o.quiet);
   const sim::ExplorationLog log =
       sim::Explore(o.exploration, [&](double fraction) { bar.Update(fraction); }, on_step);
-  io::WriteFileAtomically(o.out, sim::FormatCsv(log));
+  // The pictures first (ffmpeg may fail), the log last: a failure publishes no new log.
   if (video) video->Close();
   if (!o.snapshot.empty()) {
     sim::WritePng(o.snapshot, last_frame, renderer->width(), renderer->height());
   }
+  io::WriteFileAtomically(o.out, sim::FormatCsv(log));
   if (o.quiet) return;
   std::printf("cml explore: %zu rows at %g Hz (%g s), seed %llu, %d episode(s), %d fall(s)\n",
               log.rows(), action_rate, o.exploration.seconds,

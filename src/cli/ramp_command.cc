@@ -8,6 +8,7 @@
 
 #include "cli_util.h"
 #include "cml/error.h"
+#include "cml/io/atomic_file.h"
 #include "cml/io/model_json.h"
 #include "cml/sim/ramp.h"
 #include "commands.h"
@@ -33,14 +34,18 @@ void RunRamp(const RampCommandOptions& o) {
   sim::MakeRampController(model, ramp);
   CheckOutputFolder(o.out, RampResultFiles(), o.force);
   std::optional<RampVideo> video;
-  if (o.video) video.emplace(o.out);
+  if (o.video) video.emplace();
 
-  // Run the three conditions, then publish the files.
+  // Run the three conditions into a staging folder, then publish the files together.
   CreateOutputFolder(o.out);
-  const sim::RampResult result =
-      sim::RunRampExperiment(model, ramp, video ? video->Callback() : sim::RampStepCallback{});
+  io::StagedFolder staged(o.out);
+  const sim::RampResult result = sim::RunRampExperiment(
+      model, ramp, video ? video->Callback(staged.path()) : sim::RampStepCallback{});
   if (video) video->Close();
-  WriteRampFiles(result, ramp, o.out);
+  WriteRampFiles(result, ramp, staged.path());
+  std::vector<std::string> replaced = RampResultFiles();
+  for (const std::string& name : RampVideoFiles()) replaced.push_back(name);
+  staged.Commit(replaced);
   if (o.quiet) return;
   PrintRampTable(result);
   std::printf("wrote %s/{ramp.json, default_lqr.csv, learned_arms.csv, position_lqr.csv}",

@@ -197,17 +197,25 @@ struct RampVideo::Impl {
   int condition = -1;
 };
 
-RampVideo::RampVideo(std::string folder) : impl_(std::make_unique<Impl>()) {
+std::vector<std::string> RampVideoFiles() {
+  std::vector<std::string> files;
+  for (int c = 0; c < sim::kNumRampConditions; ++c) {
+    files.push_back(std::string(sim::ToString(static_cast<sim::RampCondition>(c))) + ".mp4");
+  }
+  return files;
+}
+
+RampVideo::RampVideo() : impl_(std::make_unique<Impl>()) {
   if (!sim::VideoAvailable()) {
     throw Error("--video: this cml was built without EGL; install libegl-dev and reconfigure "
                 "with -DCML_SIM_VIDEO=ON");
   }
-  impl_->folder = std::move(folder);
 }
 
 RampVideo::~RampVideo() = default;
 
-sim::RampStepCallback RampVideo::Callback() {
+sim::RampStepCallback RampVideo::Callback(const std::string& folder) {
+  impl_->folder = folder;
   return [this](sim::RampCondition condition, const sim::Robot& robot) {
     Impl& v = *impl_;
     if (!v.renderer) v.renderer = std::make_unique<sim::Renderer>(robot);
@@ -215,10 +223,10 @@ sim::RampStepCallback RampVideo::Callback() {
     if (static_cast<int>(condition) != v.condition) {
       if (v.writer) v.writer->Close();
       v.condition = static_cast<int>(condition);
-      const std::string path = InFolder(v.folder, std::string(sim::ToString(condition)) + ".mp4");
-      v.writer = std::make_unique<sim::VideoWriter>(path, v.renderer->width(), v.renderer->height(),
-                                                    robot.options().action_rate_hz);
-      files_.push_back(path);
+      const std::string name = std::string(sim::ToString(condition)) + ".mp4";
+      v.writer = std::make_unique<sim::VideoWriter>(InFolder(v.folder, name), v.renderer->width(),
+                                                    v.renderer->height(), robot.options().action_rate_hz);
+      files_.push_back(name);
     }
     v.writer->AddFrame(v.renderer->Render(robot));
   };

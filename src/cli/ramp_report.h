@@ -54,18 +54,22 @@ void WriteRampFiles(const sim::RampResult& result, const sim::RampOptions& optio
 // One line per condition: final speed, rolled, max rolled, settle time, fell, arms.
 void PrintRampTable(const sim::RampResult& result);
 
-// Records the ramp as one mp4 per condition (<folder>/<condition>.mp4) while it runs.
+// The video file names of the ramp, one per condition: <condition>.mp4.
+std::vector<std::string> RampVideoFiles();
+
+// Records the ramp as one mp4 per condition while it runs.
 // Throws cml::Error at construction when this build cannot render.
 class RampVideo {
  public:
-  explicit RampVideo(std::string folder);
+  RampVideo();
   ~RampVideo();
   RampVideo(const RampVideo&) = delete;
   RampVideo& operator=(const RampVideo&) = delete;
-  // The step callback to pass to RunRampExperiment.
-  sim::RampStepCallback Callback();
+  // The step callback to pass to RunRampExperiment; the videos go into folder.
+  sim::RampStepCallback Callback(const std::string& folder);
   // Finishes the last video. Throws cml::Error when ffmpeg failed.
   void Close();
+  // The names of the videos written so far.
   const std::vector<std::string>& files() const { return files_; }
 
  private:

@@ -225,8 +225,12 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
   Objective(ramp_options.objective, SensedState(false));
   CheckOutputFolder(o.out, ResultFiles(), o.force);
   std::optional<RampVideo> video;
-  if (o.video) video.emplace(o.out);
+  if (o.video) video.emplace();
+  // Every file goes to a staging folder inside --out and is published at the very end,
+  // so a run that fails part way leaves an earlier run's results as they were.
   CreateOutputFolder(o.out);
+  io::StagedFolder staged(o.out);
+  const std::string& folder = staged.path();
   auto say = [&](const char* format, auto... args) {
     if (o.quiet) return;
     std::printf(format, args...);
@@ -238,7 +242,7 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
       o.exploration.robot.action_rate_hz, static_cast<unsigned long long>(o.exploration.seed));
   auto t0 = std::chrono::steady_clock::now();
   const sim::ExplorationLog log = sim::Explore(o.exploration);
-  const std::string log_path = InFolder(o.out, "log.csv");
+  const std::string log_path = InFolder(folder, "log.csv");
   io::WriteFileAtomically(log_path, sim::FormatCsv(log));
   const double explore_s = SecondsSince(t0);
 
@@ -246,9 +250,9 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
   // output; the controller's model leaves out the absolute wheel angles (docs/reproduction.md).
   double fit_s = 0.0, control_fit_s = 0.0;
   const ForwardModel model = FitModel(log_path, SensedState(true), fit_s);
-  io::SaveModel(model, InFolder(o.out, "model.json"));
+  io::SaveModel(model, InFolder(folder, "model.json"));
   const ForwardModel control_model = FitModel(log_path, SensedState(false), control_fit_s);
-  io::SaveModel(control_model, InFolder(o.out, "control_model.json"));
+  io::SaveModel(control_model, InFolder(folder, "control_model.json"));
   fit_s += control_fit_s;
   say("fitted %d features over %d state and %d action inputs (dropped %zu constant inputs)\n",
       model.num_features(), model.num_state(), model.num_action(), model.data().dropped.size());
@@ -260,18 +264,18 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
   // 3. The ramp experiment with the learned controller model.
   t0 = std::chrono::steady_clock::now();
   const sim::RampResult ramp =
-      sim::RunRampExperiment(control_model, ramp_options, video ? video->Callback() : sim::RampStepCallback{});
+      sim::RunRampExperiment(control_model, ramp_options, video ? video->Callback(folder) : sim::RampStepCallback{});
   if (video) video->Close();
-  WriteRampFiles(ramp, ramp_options, o.out);
+  WriteRampFiles(ramp, ramp_options, folder);
   const double ramp_s = SecondsSince(t0);
   if (!o.quiet) PrintRampTable(ramp);
 
   // 4. Figures through matplotlib; their absence is reported, not an error.
   t0 = std::chrono::steady_clock::now();
-  const std::string figures_note = RunPlotScript(o.python, o.out);
+  const std::string figures_note = RunPlotScript(o.python, folder);
   std::vector<std::string> figures;
   for (const char* name : {"wheel_velocities.png", "distance_rolled.png", "arm_angles.png"}) {
-    if (figures_note.empty() && IsFile(InFolder(o.out, name))) figures.push_back(name);
+    if (figures_note.empty() && IsFile(InFolder(folder, name))) figures.push_back(name);
   }
   const double figures_s = SecondsSince(t0);
 
@@ -298,9 +302,12 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
   if (!figures_note.empty()) summary["figures_skipped"] = figures_note;
   summary["timing_s"] = {{"explore", explore_s}, {"fit", fit_s}, {"ramp", ramp_s},
                          {"figures", figures_s}, {"total", SecondsSince(start)}};
-  io::WriteFileAtomically(InFolder(o.out, "summary.json"), summary.dump(2) + "\n");
-  io::WriteFileAtomically(InFolder(o.out, "summary.md"),
+  io::WriteFileAtomically(InFolder(folder, "summary.json"), summary.dump(2) + "\n");
+  io::WriteFileAtomically(InFolder(folder, "summary.md"),
                           SummaryMarkdown(summary, model, ramp, figures, figures_note));
+  std::vector<std::string> replaced = ResultFiles();
+  for (const std::string& name : RampVideoFiles()) replaced.push_back(name);
+  staged.Commit(replaced);
   if (!figures_note.empty()) say("figures skipped: %s\n", figures_note.c_str());
   say("results in %s/: summary.md, summary.json, %s%s (%.2f s)\n", o.out.c_str(),
       figures.empty() ? "" : "*.png, ", "log.csv, model.json, *.csv", SecondsSince(start));

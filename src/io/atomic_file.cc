@@ -6,6 +6,8 @@
 
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
+#include <set>
 #include <vector>
 
 #include "cml/error.h"
@@ -142,6 +144,46 @@ void WriteFileAtomically(const std::string& path, std::string_view content) {
   AtomicFile file(path);
   file.Write(content);
   file.Commit();
+}
+
+StagedFolder::StagedFolder(std::string folder) : folder_(std::move(folder)) {
+  if (folder_.empty()) folder_ = ".";
+  std::string pattern = folder_ + (folder_.back() == '/' ? "" : "/") + ".cml-staging-XXXXXX";
+  std::vector<char> name(pattern.begin(), pattern.end());
+  name.push_back('\0');
+  if (::mkdtemp(name.data()) == nullptr) {
+    ThrowErrno(folder_, "cannot create a staging folder for the results", errno);
+  }
+  staging_ = name.data();
+}
+
+StagedFolder::~StagedFolder() {
+  std::error_code ignored;
+  std::filesystem::remove_all(staging_, ignored);
+}
+
+void StagedFolder::Commit(const std::vector<std::string>& replaced) {
+  namespace fs = std::filesystem;
+  if (committed_) throw Error(Where(folder_) + ": results already published");
+  // List first, then move: a folder changed while it is read may list entries twice.
+  std::set<std::string> written;
+  std::error_code error;
+  for (const fs::directory_entry& entry : fs::directory_iterator(staging_, error)) {
+    written.insert(entry.path().filename().string());
+  }
+  if (error) ThrowErrno(staging_, "cannot list the staged results", error.value());
+  for (const std::string& name : written) {
+    const fs::path target = fs::path(folder_) / name;
+    fs::rename(fs::path(staging_) / name, target, error);
+    if (error) {
+      throw Error(Where(target.string()) + ": cannot move the new result into place: " +
+                  error.message());
+    }
+  }
+  committed_ = true;
+  for (const std::string& name : replaced) {
+    if (!written.count(name)) fs::remove(fs::path(folder_) / name, error);
+  }
 }
 
 }  // namespace cml::io

@@ -1,12 +1,17 @@
 // cml reproduce end to end, shortened (60 s exploration, 20 s ramp): the files, the
-// summary's fields and the three behaviours; and the refusals that write nothing.
+// summary's fields and the three behaviours; the refusals that write nothing, and a failure
+// part way that leaves the earlier results intact.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -61,6 +66,41 @@ TEST(ReproduceTest, ShortRunWritesTheSummaryAndShowsTheThreeBehaviours) {
   // A second run into the same folder is refused without --force, accepted with it.
   EXPECT_EQ(RunCml("reproduce --out " + out.string() + " --explore-seconds 60 --ramp-seconds 20 -q"), 1);
   EXPECT_EQ(RunCml("reproduce --out " + out.string() + " --explore-seconds 60 --ramp-seconds 20 -q --force"), 0);
+  fs::remove_all(out);
+}
+
+// Every entry of a folder by name, with its bytes.
+std::map<std::string, std::string> ReadFolder(const fs::path& folder) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : fs::directory_iterator(folder)) {
+    std::ifstream in(entry.path(), std::ios::binary);
+    files[entry.path().filename().string()] =
+        std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  return files;
+}
+
+// A run that fails part way leaves the earlier results exactly as they were. The failure:
+// a 100 KiB file size limit (as a full disk would), which the short log and the models
+// pass and the 30 s ramp time series do not.
+TEST(ReproduceTest, FailurePartWayLeavesTheEarlierResultsIntact) {
+  const fs::path out = TempFolder("part_way");
+  ASSERT_EQ(RunCml("reproduce --out " + out.string() + " --explore-seconds 60 --ramp-seconds 20 -q"), 0);
+  const auto before = ReadFolder(out);
+  rlimit saved{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &saved), 0);
+  rlimit limited = saved;
+  limited.rlim_cur = 100 * 1024;
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);  // writes fail with EFBIG instead
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &limited), 0);
+  const int code = RunCml("reproduce --out " + out.string() + " --explore-seconds 10 --ramp-seconds 30 -q --force");
+  ::setrlimit(RLIMIT_FSIZE, &saved);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_EQ(code, 1);
+  // The same files with the same bytes, and no staging folder left behind.
+  const auto after = ReadFolder(out);
+  EXPECT_EQ(after.size(), before.size());
+  EXPECT_TRUE(after == before);
   fs::remove_all(out);
 }
 

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <csignal>
+#include <filesystem>
 #include <string>
 
 #include "cml/error.h"
@@ -120,6 +121,52 @@ TEST(AtomicFileTest, FileNameWithoutFolderUsesTheWorkingDirectory) {
   WriteFileAtomically("plain.txt", "abc");
   EXPECT_EQ(ReadFile("plain.txt"), "abc");
   ASSERT_EQ(::chdir(previous), 0);
+}
+
+// A set of files appears together on Commit(): until then the folder holds the earlier
+// run's results only; after it, the new files, with the earlier run's stale ones removed
+// and unrelated files kept.
+TEST(StagedFolderTest, CommitPublishesTheFilesTogetherAndRemovesStaleResults) {
+  ScratchDir dir;
+  WriteFile(dir.File("a.csv"), "old a");
+  WriteFile(dir.File("stale.png"), "old figure");
+  WriteFile(dir.File("notes.txt"), "the user's");
+  StagedFolder staged(dir.path());
+  WriteFileAtomically(staged.path() + "/a.csv", "new a");
+  WriteFileAtomically(staged.path() + "/b.json", "new b");
+  EXPECT_EQ(ReadFile(dir.File("a.csv")), "old a");
+  EXPECT_FALSE(std::filesystem::exists(dir.File("b.json")));
+  staged.Commit({"a.csv", "b.json", "stale.png"});
+  EXPECT_EQ(ReadFile(dir.File("a.csv")), "new a");
+  EXPECT_EQ(ReadFile(dir.File("b.json")), "new b");
+  EXPECT_FALSE(std::filesystem::exists(dir.File("stale.png")));
+  EXPECT_EQ(ReadFile(dir.File("notes.txt")), "the user's");
+  EXPECT_THROW(staged.Commit(), Error);
+}
+
+// A run that fails part way (here: destroyed without Commit) leaves the earlier results
+// exactly as they were and no staging folder behind.
+TEST(StagedFolderTest, WithoutCommitTheEarlierResultsAreIntact) {
+  ScratchDir dir;
+  WriteFile(dir.File("a.csv"), "old a");
+  {
+    StagedFolder staged(dir.path());
+    WriteFileAtomically(staged.path() + "/a.csv", "new a");
+    WriteFileAtomically(staged.path() + "/b.json", "new b");
+    EXPECT_EQ(CountEntries(dir.path()), 2);  // a.csv and the staging folder
+  }
+  EXPECT_EQ(ReadFile(dir.File("a.csv")), "old a");
+  EXPECT_EQ(CountEntries(dir.path()), 1);
+}
+
+TEST(StagedFolderTest, MissingFolderIsAnError) {
+  ScratchDir dir;
+  try {
+    StagedFolder staged(dir.File("missing"));
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(dir.File("missing")), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace cml::io {
 
@@ -44,5 +45,31 @@ class AtomicFile {
 
 // Writes content to path atomically. Throws cml::Error.
 void WriteFileAtomically(const std::string& path, std::string_view content);
+
+// Files published together: written into a hidden staging folder inside the destination
+// folder and moved into place by Commit(), one rename per file, once every file is
+// complete. Destroyed without Commit(), it removes the staging folder and leaves the
+// destination as it was, so a command that fails part way loses no earlier result and
+// publishes none of its own. Not copyable.
+class StagedFolder {
+ public:
+  // Creates "<folder>/.cml-staging-XXXXXX"; folder must exist. Throws cml::Error.
+  explicit StagedFolder(std::string folder);
+  ~StagedFolder();
+  StagedFolder(const StagedFolder&) = delete;
+  StagedFolder& operator=(const StagedFolder&) = delete;
+
+  // Where to write the files.
+  const std::string& path() const { return staging_; }
+  // Moves every staged file into the folder, replacing files of the same name, then
+  // removes the files named in `replaced` that this run did not write (an earlier run's
+  // results that would otherwise sit beside the new ones). Throws cml::Error.
+  void Commit(const std::vector<std::string>& replaced = {});
+
+ private:
+  std::string folder_;
+  std::string staging_;
+  bool committed_ = false;
+};
 
 }  // namespace cml::io
