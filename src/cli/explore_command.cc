@@ -127,6 +127,8 @@ void AddExploreCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   cmd->add_option("--snapshot", o->snapshot, "Also write a png of the final state (needs EGL)");
+  cmd->add_option("--robot", e.robot.model_path,
+                  "MJCF file of the robot (default: the built-in copy of models/ubot5.xml)");
   cmd->add_option("--slope", e.robot.slope_deg, "Floor slope in degrees, 0 to 20")
       ->capture_default_str();
   cmd->add_option("--timestep", e.robot.timestep_s, "Physics step in s")->capture_default_str();

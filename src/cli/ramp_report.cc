@@ -60,6 +60,8 @@ void RampFlags::Register(CLI::App& cmd, const std::string& seconds_flag) {
       ->capture_default_str();
   cmd.add_flag("--no-domain-check", no_domain_check,
                "Let the controller act outside the model's training domain");
+  cmd.add_option("--robot", ramp.robot.model_path,
+                 "MJCF file of the robot (default: the built-in copy of models/ubot5.xml)");
   cmd.add_option("--start-pitch", ramp.start.pitch_rad, "Start pitch in rad")->capture_default_str();
   cmd.add_option("--start-arms", start_arms_rad, "Start angle of both shoulders in rad")
       ->capture_default_str();
@@ -73,6 +75,7 @@ sim::RampOptions RampFlags::Resolve() const {
   options.start.shoulder_left_rad = options.start.shoulder_right_rad = start_arms_rad;
   if (no_domain_check) options.controller.check_domain = false;
   options.Validate();
+  sim::Robot{options.robot};  // loads and checks the MJCF before any file is touched
   return options;
 }
 

@@ -23,9 +23,11 @@ struct RampFlags {
   bool no_domain_check = false;
 
   // Registers --slope, --objective, --scheme, --evaluate-at, --gain, --horizon,
-  // --domain-margin, --no-domain-check, --start-pitch, --start-arms on cmd; seconds_flag names the duration flag.
+  // --domain-margin, --no-domain-check, --robot, --start-pitch, --start-arms on cmd;
+  // seconds_flag names the duration flag.
   void Register(CLI::App& cmd, const std::string& seconds_flag);
-  // Parses the texts into the options and validates them. Throws cml::Error.
+  // Parses the texts into the options and validates them, the robot's MJCF included.
+  // Throws cml::Error.
   sim::RampOptions Resolve() const;
 };
 

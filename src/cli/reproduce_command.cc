@@ -219,8 +219,11 @@ std::string SummaryMarkdown(const nlohmann::json& summary, const ForwardModel& m
 void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_line) {
   const auto start = std::chrono::steady_clock::now();
   // Every check before the folder is touched: options, then the folder.
-  o.exploration.Validate();
   const sim::RampOptions ramp_options = o.flags.Resolve();
+  // One robot for both parts: --robot applies to the exploration too.
+  sim::ExplorationOptions exploration = o.exploration;
+  exploration.robot.model_path = ramp_options.robot.model_path;
+  exploration.Validate();
   // The objective may name only variables the control model can predict.
   Objective(ramp_options.objective, SensedState(false));
   CheckOutputFolder(o.out, ResultFiles(), o.force);
@@ -238,10 +241,10 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
   };
 
   // 1. Explore on flat ground under the default LQR.
-  say("cml reproduce: exploring %g s at %g Hz (seed %llu)...\n", o.exploration.seconds,
-      o.exploration.robot.action_rate_hz, static_cast<unsigned long long>(o.exploration.seed));
+  say("cml reproduce: exploring %g s at %g Hz (seed %llu)...\n", exploration.seconds,
+      exploration.robot.action_rate_hz, static_cast<unsigned long long>(exploration.seed));
   auto t0 = std::chrono::steady_clock::now();
-  const sim::ExplorationLog log = sim::Explore(o.exploration);
+  const sim::ExplorationLog log = sim::Explore(exploration);
   const std::string log_path = InFolder(folder, "log.csv");
   io::WriteFileAtomically(log_path, sim::FormatCsv(log));
   const double explore_s = SecondsSince(t0);
@@ -284,10 +287,10 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
       {"format", "cml-reproduce-summary"},
       {"version", 1},
       {"command", command_line},
-      {"exploration", {{"seconds", o.exploration.seconds},
-                       {"rate_hz", o.exploration.robot.action_rate_hz},
+      {"exploration", {{"seconds", exploration.seconds},
+                       {"rate_hz", exploration.robot.action_rate_hz},
                        {"samples", log.rows()},
-                       {"seed", o.exploration.seed},
+                       {"seed", exploration.seed},
                        {"episodes", log.episodes},
                        {"falls", log.falls}}},
       {"model", ModelSummary(model)},

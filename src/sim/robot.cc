@@ -3,10 +3,13 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <mutex>
 #include <numbers>
+#include <sstream>
+#include <string>
 #include <utility>
 
 #include "builtin_model.h"
@@ -44,6 +47,20 @@ void SilenceMujocoWarnings() {
   std::call_once(once, [] { mju_user_warning = [](const char*) {}; });
 }
 
+// MuJoCo's load error on one line: its non-empty lines joined by "; " (by a space after a
+// line that ends in ':').
+std::string OneLine(const std::string& text) {
+  std::string out, line;
+  std::istringstream lines(text);
+  while (std::getline(lines, line)) {
+    while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+    if (line.empty()) continue;
+    if (!out.empty()) out += out.back() == ':' ? " " : "; ";
+    out += line;
+  }
+  return out;
+}
+
 // Loads an MJCF file, or the built-in model through a virtual file system.
 mjModel* LoadModel(const std::string& path) {
   char error[1024] = "";
@@ -65,7 +82,7 @@ mjModel* LoadModel(const std::string& path) {
   model = mj_loadXML(path.c_str(), nullptr, error, sizeof(error));
   if (!model) {
     throw Error(Where(path) + ": cannot load the MJCF model: " +
-                (error[0] ? error : "unreadable file") + "; give a valid MJCF file");
+                (error[0] ? OneLine(error) : "unreadable file") + "; give a valid MJCF file");
   }
   return model;
 }

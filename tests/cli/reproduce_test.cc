@@ -130,4 +130,28 @@ TEST(RampCommandTest, RejectsModelsThatDoNotMatchTheRobotAndWritesNothing) {
   fs::remove_all(work);
 }
 
+// --robot takes the MJCF from a file: the repository's copy gives the built-in robot's log
+// byte for byte; a missing file is an error of every command before anything is written.
+TEST(RobotFlagTest, ExploreReadsTheMjcfFileAndRejectsAMissingOne) {
+  const fs::path work = TempFolder("robot_flag");
+  fs::create_directories(work);
+  const std::string robot = std::string(CML_SOURCE_DIR) + "/models/ubot5.xml";
+  ASSERT_EQ(RunCml("explore --seconds 4 -q --out " + (work / "builtin.csv").string()), 0);
+  ASSERT_EQ(RunCml("explore --seconds 4 -q --robot " + robot + " --out " + (work / "file.csv").string()), 0);
+  const auto files = ReadFolder(work);
+  EXPECT_EQ(files.at("builtin.csv"), files.at("file.csv"));
+  const std::string missing = (work / "missing.xml").string();
+  EXPECT_EQ(RunCml("explore --seconds 4 -q --robot " + missing + " --out " + (work / "x.csv").string()), 1);
+  EXPECT_EQ(RunCml("reproduce -q --robot " + missing + " --out " + (work / "r").string()), 1);
+  EXPECT_EQ(RunCml("fit --data " + (work / "file.csv").string() +
+                   " --state pitch,pitch_rate,wheel_left_vel,wheel_right_vel --action "
+                   "shoulder_left_vel_ref,shoulder_right_vel_ref --degree 1 -q --out " +
+                   (work / "m.json").string()), 0);
+  EXPECT_EQ(RunCml("ramp -q --model " + (work / "m.json").string() + " --robot " + missing +
+                   " --out " + (work / "r").string()), 1);
+  EXPECT_FALSE(fs::exists(work / "x.csv"));
+  EXPECT_FALSE(fs::exists(work / "r"));
+  fs::remove_all(work);
+}
+
 }  // namespace
