@@ -10,6 +10,7 @@ configure_file(builtin_model.cc.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_model.cc 
 
 add_library(cml_sim
   lqr.cc
+  mujoco_errors.cc
   robot.cc
   exploration.cc
   ramp.cc

@@ -14,6 +14,7 @@
 #include <filesystem>
 
 #include "cml/error.h"
+#include "mujoco_errors.h"
 
 namespace cml::sim {
 namespace {
@@ -140,12 +141,12 @@ Renderer::Renderer(const Robot& robot, RenderOptions options) : impl_(std::make_
   }
   // MuJoCo scene and offscreen buffer.
   mjv_defaultScene(&r.scene);
-  mjv_makeScene(m, &r.scene, kMaxSceneGeoms);
+  CallMujoco("renderer", "mjv_makeScene", [&] { mjv_makeScene(m, &r.scene, kMaxSceneGeoms); });
   r.scene_made = true;
   mjv_defaultCamera(&r.camera);
   mjv_defaultOption(&r.option);
   mjr_defaultContext(&r.gl);
-  mjr_makeContext(m, &r.gl, mjFONTSCALE_100);
+  CallMujoco("renderer", "mjr_makeContext", [&] { mjr_makeContext(m, &r.gl, mjFONTSCALE_100); });
   r.gl_made = true;
   mjr_setBuffer(mjFB_OFFSCREEN, &r.gl);
   if (r.gl.currentBuffer != mjFB_OFFSCREEN) throw Error("MuJoCo: offscreen buffer unavailable");
@@ -168,7 +169,9 @@ const std::vector<unsigned char>& Renderer::Render(const Robot& robot) {
   r.camera.lookat[0] = d->qpos[0];
   r.camera.lookat[1] = d->qpos[1];
   r.camera.lookat[2] = 0.35;
-  mjv_updateScene(m, d, &r.option, nullptr, &r.camera, mjCAT_ALL, &r.scene);
+  CallMujoco("renderer", "mjv_updateScene", [&] {
+    mjv_updateScene(m, d, &r.option, nullptr, &r.camera, mjCAT_ALL, &r.scene);
+  });
   // Tilt the world (not the camera) about the robot so that gravity points down on screen:
   // the floor becomes a visible ramp.
   const double tilt = -robot.slope_rad();
@@ -191,8 +194,9 @@ const std::vector<unsigned char>& Renderer::Render(const Robot& robot) {
   }
   // Draw, read back (rows come bottom-up) and flip.
   const mjrRect viewport = {0, 0, r.options.width, r.options.height};
-  mjr_render(viewport, &r.scene, &r.gl);
-  mjr_readPixels(r.flipped.data(), nullptr, viewport, &r.gl);
+  CallMujoco("renderer", "mjr_render", [&] { mjr_render(viewport, &r.scene, &r.gl); });
+  CallMujoco("renderer", "mjr_readPixels",
+             [&] { mjr_readPixels(r.flipped.data(), nullptr, viewport, &r.gl); });
   const std::size_t row_bytes = static_cast<std::size_t>(r.options.width) * 3;
   for (int row = 0; row < r.options.height; ++row) {
     std::memcpy(r.rgb.data() + row * row_bytes,

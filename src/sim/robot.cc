@@ -6,7 +6,6 @@
 #include <cctype>
 #include <cmath>
 #include <cstring>
-#include <mutex>
 #include <numbers>
 #include <sstream>
 #include <string>
@@ -14,6 +13,7 @@
 
 #include "builtin_model.h"
 #include "cml/error.h"
+#include "mujoco_errors.h"
 
 namespace cml::sim {
 namespace {
@@ -42,11 +42,6 @@ constexpr BrysonExcursions kDefaultExcursions = {0.05, 0.5, 1.0, 0.0, 0.0, 5.0};
 constexpr BrysonExcursions kPositionExcursions = {0.5, 5.0, 10.0, 0.5, 0.2, 5.0};
 
 // MuJoCo prints warnings by default; the library never prints, it reads d->warning instead.
-void SilenceMujocoWarnings() {
-  static std::once_flag once;
-  std::call_once(once, [] { mju_user_warning = [](const char*) {}; });
-}
-
 // MuJoCo's load error on one line: its non-empty lines joined by "; " (by a space after a
 // line that ends in ':').
 std::string OneLine(const std::string& text) {
@@ -174,13 +169,14 @@ struct Robot::Impl {
   Eigen::Vector2d shoulder_targets = Eigen::Vector2d::Zero();
   Status status = Status::kOk;
   std::string status_message;
+  std::string where;  // the model's name in messages: its file, or "built-in model"
 
   ~Impl() {
     if (d) mj_deleteData(d);
     if (m) mj_deleteModel(m);
   }
 
-  void FindIndices(const std::string& where) {
+  void FindIndices() {
     const int root = RequireId(m, mjOBJ_JOINT, "root", where);
     if (m->jnt_type[root] != mjJNT_FREE) throw Error(where + ": joint 'root' must be free");
     root_qpos = m->jnt_qposadr[root];
@@ -237,7 +233,7 @@ struct Robot::Impl {
 
   // The pose at rest: body angle in the floor frame = pitch + slope (pitch is from vertical).
   void WritePose(const RobotPose& pose, double height) {
-    mj_resetData(m, d);
+    CallMujoco(where, "mj_resetData", [&] { mj_resetData(m, d); });
     double* q = d->qpos + root_qpos;
     q[0] = pose.ground_position_m;
     q[1] = 0.0;
@@ -267,7 +263,7 @@ struct Robot::Impl {
     WritePose({}, wheel_radius);
     const int steps = static_cast<int>(kSettleSeconds / m->opt.timestep);
     for (int i = 0; i < steps; ++i) {
-      mj_step(m, d);
+      CallMujoco(where, "mj_step", [&] { mj_step(m, d); });
       const double z = d->qpos[root_qpos + 2];
       const double vz = d->qvel[root_dof + 2];
       WritePose({}, z);
@@ -275,7 +271,7 @@ struct Robot::Impl {
     }
     settled_height = d->qpos[root_qpos + 2];
     WritePose({}, settled_height);
-    mj_forward(m, d);
+    CallMujoco(where, "mj_forward", [&] { mj_forward(m, d); });
   }
 
   // The reduced discrete model at the LQR rate from the per-step linearization:
@@ -287,7 +283,9 @@ struct Robot::Impl {
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> a(nx, nx), b(nx, m->nu);
     const int noslip = m->opt.noslip_iterations;
     m->opt.noslip_iterations = 0;
-    mjd_transitionFD(m, d, kLinearizationEps, 1, a.data(), b.data(), nullptr, nullptr);
+    CallMujoco(where, "mjd_transitionFD", [&] {
+      mjd_transitionFD(m, d, kLinearizationEps, 1, a.data(), b.data(), nullptr, nullptr);
+    });
     m->opt.noslip_iterations = noslip;
     if (!a.allFinite() || !b.allFinite()) throw Error("linearization: non-finite A or B");
     // Discretize over one LQR period (zero-order hold on the torques).
@@ -482,15 +480,14 @@ struct Robot::Impl {
 
 Robot::Robot(RobotOptions options) : impl_(std::make_unique<Impl>()) {
   options.Validate();
-  SilenceMujocoWarnings();
+  InstallMujocoHandlers();
   Impl& s = *impl_;
   s.options = std::move(options);
-  const std::string where =
-      s.options.model_path.empty() ? std::string("built-in model") : Where(s.options.model_path);
+  s.where = s.options.model_path.empty() ? std::string("built-in model") : Where(s.options.model_path);
   s.m = LoadModel(s.options.model_path);
-  s.d = mj_makeData(s.m);
-  if (!s.d) throw Error(where + ": cannot allocate mjData");
-  s.FindIndices(where);
+  CallMujoco(s.where, "mj_makeData", [&] { s.d = mj_makeData(s.m); });
+  if (!s.d) throw Error(s.where + ": cannot allocate mjData");
+  s.FindIndices();
   s.m->opt.timestep = s.options.timestep_s;
   s.physics_per_lqr = WholeRatio(1.0 / s.options.lqr_rate_hz, s.options.timestep_s, "lqr_rate_hz");
   s.lqr_per_action = WholeRatio(s.options.lqr_rate_hz / s.options.action_rate_hz, 1.0,
@@ -526,7 +523,7 @@ void Robot::Reset(const RobotPose& pose) {
                 " rad must be finite and below fall_pitch_rad in magnitude");
   }
   s.WritePose(pose, s.settled_height);
-  mj_forward(s.m, s.d);
+  CallMujoco(s.where, "mj_forward", [&] { mj_forward(s.m, s.d); });
   s.status = Status::kOk;
   s.status_message.clear();
   s.locked_previous.setZero();
@@ -553,7 +550,12 @@ Status Robot::Step(double shoulder_left_vel_ref, double shoulder_right_vel_ref) 
                                               s.shoulder_range[0], s.shoulder_range[1]);
       }
       s.WriteControls(refs);
-      mj_step(s.m, s.d);
+      const std::string error = GuardMujoco([&] { mj_step(s.m, s.d); });
+      if (!error.empty()) {
+        s.status = Status::kDiverged;
+        s.status_message = "MuJoCo error '" + error + "' at t = " + std::to_string(s.d->time) + " s";
+        return s.status;
+      }
       s.CheckHealth();
       if (s.status != Status::kOk) return s.status;
     }

@@ -6,7 +6,6 @@ target_compile_definitions(cli_test PRIVATE CML_BINARY="$<TARGET_FILE:cml_cli>")
 add_dependencies(cli_test cml_cli)
 if(TARGET cml_sim)
   cml_add_test(cli_reproduce_test SOURCES reproduce_test.cc LIBS nlohmann_json::nlohmann_json)
-  target_compile_definitions(cli_reproduce_test PRIVATE CML_BINARY="$<TARGET_FILE:cml_cli>"
-                                                        CML_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_definitions(cli_reproduce_test PRIVATE CML_BINARY="$<TARGET_FILE:cml_cli>")
   add_dependencies(cli_reproduce_test cml_cli)
 endif()

@@ -275,6 +275,18 @@ TEST(RobotTest, RejectsBadOptionsAndModels) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("wheel_left"), std::string::npos) << e.what();
   }
+  // An arena too small for the linearization: MuJoCo's fatal error, which its own handler
+  // answers by waiting for Enter and exiting, is an error naming the file and the reason.
+  const std::string small_arena = ModifiedModel("<size nconmax=\"50\" njmax=\"200\"/>",
+                                                "<size nconmax=\"50\" njmax=\"200\" nstack=\"1000\"/>",
+                                                "cml_small_arena.xml");
+  try {
+    make([&](RobotOptions& o) { o.model_path = small_arena; });
+    FAIL() << "no error for a model whose arena is too small";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(small_arena + ": MuJoCo error in "), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("Stack overflow"), std::string::npos) << e.what();
+  }
   // Poses outside the limits.
   Robot robot;
   RobotPose pose;
