@@ -50,6 +50,8 @@ void Record(double t, const Robot& robot, double action_left, double action_righ
   series.pitch_rad.push_back(s[kPitch]);
   series.wheel_left_vel.push_back(s[kWheelLeftVel]);
   series.wheel_right_vel.push_back(s[kWheelRightVel]);
+  series.wheel_left_torque.push_back(robot.wheel_torques_nm()[0]);
+  series.wheel_right_torque.push_back(robot.wheel_torques_nm()[1]);
   series.shoulder_left_pos.push_back(s[kShoulderLeftPos]);
   series.shoulder_right_pos.push_back(s[kShoulderRightPos]);
   series.action_left.push_back(action_left);
@@ -225,11 +227,12 @@ RampResult RunRampExperiment(const ForwardModel& model, const RampOptions& optio
 std::string FormatRampCsv(const RampSeries& series) {
   std::string out =
       "t,ground_position_m,ground_speed_mps,pitch,wheel_left_vel,wheel_right_vel,"
-      "shoulder_left_pos,shoulder_right_pos,shoulder_left_vel_ref,shoulder_right_vel_ref,"
+      "wheel_left_torque,wheel_right_torque,shoulder_left_pos,shoulder_right_pos,shoulder_left_vel_ref,shoulder_right_vel_ref,"
       "controller_status\n";
   for (std::size_t i = 0; i < series.size(); ++i) {
     for (double value : {series.t[i], series.ground_position_m[i], series.ground_speed_mps[i],
                          series.pitch_rad[i], series.wheel_left_vel[i], series.wheel_right_vel[i],
+                         series.wheel_left_torque[i], series.wheel_right_torque[i],
                          series.shoulder_left_pos[i], series.shoulder_right_pos[i],
                          series.action_left[i], series.action_right[i]}) {
       AppendNumber(out, value);

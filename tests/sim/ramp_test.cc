@@ -27,8 +27,9 @@ RampSeries MakeSeries(double seconds, double (*speed)(double t)) {
     s.ground_speed_mps.push_back(speed(t));
     s.ground_position_m.push_back(x);
     x += speed(t) * dt;
-    for (auto* v : {&s.pitch_rad, &s.wheel_left_vel, &s.wheel_right_vel, &s.shoulder_left_pos,
-                    &s.shoulder_right_pos, &s.action_left, &s.action_right}) {
+    for (auto* v : {&s.pitch_rad, &s.wheel_left_vel, &s.wheel_right_vel, &s.wheel_left_torque,
+                    &s.wheel_right_torque, &s.shoulder_left_pos, &s.shoulder_right_pos,
+                    &s.action_left, &s.action_right}) {
       v->push_back(0.0);
     }
     s.controller_status.push_back("ok");

@@ -65,6 +65,7 @@ struct RampSeries {
   std::vector<double> ground_speed_mps;  // > 0 uphill
   std::vector<double> pitch_rad;         // from the gravity vertical
   std::vector<double> wheel_left_vel, wheel_right_vel;        // rad/s
+  std::vector<double> wheel_left_torque, wheel_right_torque;  // N m, the LQR's saturated output
   std::vector<double> shoulder_left_pos, shoulder_right_pos;  // rad
   std::vector<double> action_left, action_right;              // rad/s
   std::vector<std::string> controller_status;
