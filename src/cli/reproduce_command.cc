@@ -338,9 +338,8 @@ void AddReproduceCommand(CLI::App& app) {
     for (const auto* opt : cmd->get_options()) {
       if (opt->count() == 0 || opt->get_name() == "--help") continue;
       command_line += " " + opt->get_name();
-      for (const auto& value : opt->results()) {
-        if (opt->get_type_size() != 0) command_line += " " + value;
-      }
+      if (opt->get_expected_max() == 0) continue;  // a flag: its name says it all
+      for (const auto& value : opt->results()) command_line += " " + value;
     }
     RunReproduce(*o, command_line);
   });

@@ -40,6 +40,8 @@ TEST(ReproduceTest, ShortRunWritesTheSummaryAndShowsTheThreeBehaviours) {
   }
   std::ifstream in(out / "summary.json");
   const nlohmann::json s = nlohmann::json::parse(in);
+  // The command as given, flags by name only.
+  EXPECT_EQ(s["command"], "cml reproduce --out " + out.string() + " --explore-seconds 60 --ramp-seconds 20 --quiet");
   EXPECT_EQ(s["exploration"]["seconds"], 60.0);
   EXPECT_EQ(s["exploration"]["rate_hz"], 25.0);
   EXPECT_EQ(s["exploration"]["samples"], 1500);
