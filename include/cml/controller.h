@@ -8,8 +8,9 @@
 //   J^#    = (J^T J + lambda^2 I)^-1 J^T  or  J^T (J J^T + lambda^2 I)^-1, the smaller system
 //   delta  = -eta J^# g
 //   a_t    = a_base + delta
-// then rate limits and action limits. Either way delta is a damped Gauss-Newton step on
-// phi(f(s_t, a)) from a_base. kProportional makes a velocity reference proportional to the
+// then rate limits and action limits. J is the Jacobian of every output (the paper's J^#);
+// for an objective over every output with unit weights, delta is a damped Gauss-Newton step
+// on phi(f(s_t, a)) from a_base (docs/control.md). kProportional makes a velocity reference proportional to the
 // descent direction (arm position integrates the gradient: integral action); kIncremental
 // reads the paper's formula as an update of the previous action. Lifecycle as OSQP's: the constructor is the setup
 // (resolves names, allocates every buffer); Step allocates nothing.
