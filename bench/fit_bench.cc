@@ -56,7 +56,7 @@ Data RobotData(int rows) {
 }
 #endif
 
-void Fit(benchmark::State& state, cml::Criterion criterion, bool robot) {
+void Fit(benchmark::State& state, cml::Criterion criterion, [[maybe_unused]] bool robot) {
 #ifdef CML_WITH_SIM
   const Data d = robot ? RobotData(static_cast<int>(state.range(0))) : MakeData(static_cast<int>(state.range(0)));
 #else

@@ -33,6 +33,10 @@ struct OutputPath {
   std::vector<DroppedInput> dropped;  // inputs set aside before the path
   LarsPath path;  // coefficients in original units
   std::vector<double> intercepts;  // per knot, original units
+  // The builder's criterion at every knot, as Fit() evaluates it, and the knot it picks;
+  // empty and -1 for the "ols" criterion.
+  std::vector<double> criterion;
+  int chosen = -1;
 };
 
 // Streams (z, y) rows into sufficient statistics, then fits. z = [s; a] (n_z) are the

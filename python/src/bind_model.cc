@@ -32,13 +32,6 @@ using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen:
 // Rows copied from the caller's arrays into each block a fit streams (bounded memory).
 constexpr Eigen::Index kBlockRows = 4096;
 
-// The lasso path of one output with the criterion value at every knot.
-struct PathResult {
-  OutputPath path;                // coefficients and intercepts in original units
-  std::vector<double> criterion;  // per knot; empty for the "ols" criterion
-  int chosen = -1;                // the knot the criterion picks; -1 for "ols"
-};
-
 FitOptions MakeFitOptions(int degree, const std::string& criterion, bool standardize,
                           const std::string& target_mode, int max_steps) {
   FitOptions options;
@@ -51,31 +44,13 @@ FitOptions MakeFitOptions(int degree, const std::string& criterion, bool standar
   return options;
 }
 
-// The criterion at every knot, as ModelBuilder::Fit evaluates it: y^T y is the empty
-// model's RSS, and the least-squares RSS is the last knot's (the path ends at the
-// least-squares fit unless max_steps cut it short).
-void EvaluateCriterion(PathResult& result, Criterion criterion, long num_samples) {
-  if (criterion == Criterion::kOls) return;
-  const LarsPath& lars = result.path.path;
-  const int constant = static_cast<int>(std::count_if(
-      lars.set_aside.begin(), lars.set_aside.end(), [](const SetAsideFeature& f) { return f.reason == "constant"; }));
-  const int usable = static_cast<int>(result.path.features.size()) - constant;
-  const Selection selection = SelectKnot(lars, criterion, num_samples, lars.knots.front().rss,
-                                         lars.knots.back().rss, usable);
-  result.criterion = selection.values;
-  result.chosen = selection.knot;
-}
-
 // The path of every output the model has (constant state targets were dropped).
-std::vector<PathResult> OutputPaths(const ModelBuilder& builder, const ForwardModel& model,
+std::vector<OutputPath> OutputPaths(const ModelBuilder& builder, const ForwardModel& model,
                                     const std::vector<std::string>& targets) {
-  std::vector<PathResult> paths;
+  std::vector<OutputPath> paths;
   for (const OutputModel& out : model.data().outputs) {
     const auto it = std::find(targets.begin(), targets.end(), out.target);
-    PathResult result;
-    result.path = builder.Path(static_cast<int>(it - targets.begin()));
-    EvaluateCriterion(result, builder.options().criterion, builder.count());
-    paths.push_back(std::move(result));
+    paths.push_back(builder.Path(static_cast<int>(it - targets.begin())));
   }
   return paths;
 }
@@ -97,7 +72,7 @@ py::tuple FitArrays(const DoubleArray& S, const DoubleArray& A, const DoubleArra
                        MakeFitOptions(degree, criterion, standardize, target_mode, max_steps));
 
   std::optional<ForwardModel> model;
-  std::vector<PathResult> paths;
+  std::vector<OutputPath> paths;
   {
     py::gil_scoped_release release;
     // Blocks of z = [s, a] and y, copied from the caller's arrays, into the statistics.
@@ -132,7 +107,7 @@ py::tuple FitLog(const std::string& path, const std::vector<std::string>& state,
                        MakeFitOptions(degree, criterion, standardize, target_mode, max_steps));
   io::TransitionStats stats;
   std::optional<ForwardModel> model;
-  std::vector<PathResult> paths;
+  std::vector<OutputPath> paths;
   {
     py::gil_scoped_release release;
     stats = io::AddTransitions(path, spec, builder);
@@ -357,24 +332,22 @@ void BindPaths(py::module_& m) {
         return "<cml.LarsPath: " + std::to_string(p.knots.size()) + " knots, ended " + ToString(p.termination) + ">";
       });
 
-  py::class_<PathResult>(m, "OutputPath",
+  py::class_<OutputPath>(m, "OutputPath",
                          "The lasso path of one output of a fit, in original units, with the criterion")
-      .def_property_readonly("target", [](const PathResult& r) { return r.path.target; })
-      .def_property_readonly("features", [](const PathResult& r) { return r.path.features; })
-      .def_property_readonly("lars", [](const PathResult& r) { return r.path.path; })
-      .def_property_readonly("alphas", [](const PathResult& r) { return Alphas(r.path.path); })
-      .def_property_readonly("coefs", [](const PathResult& r) { return Coefs(r.path.path); })
-      .def_property_readonly("active", [](const PathResult& r) { return Active(r.path.path); })
-      .def_property_readonly("rss", [](const PathResult& r) { return Rss(r.path.path); })
-      .def_property_readonly("df", [](const PathResult& r) { return Df(r.path.path); })
-      .def_property_readonly("events", [](const PathResult& r) { return Events(r.path.path); })
-      .def_property_readonly("intercepts", [](const PathResult& r) { return r.path.intercepts; })
-      .def_property_readonly("criterion", [](const PathResult& r) { return r.criterion; },
-                             "criterion value at every knot (empty for 'ols')")
-      .def_property_readonly("chosen", [](const PathResult& r) { return r.chosen; },
-                             "index of the knot the criterion chose (-1 for 'ols')")
-      .def("__repr__", [](const PathResult& r) {
-        return "<cml.OutputPath " + r.path.target + ": " + std::to_string(r.path.path.knots.size()) +
+      .def_readonly("target", &OutputPath::target)
+      .def_readonly("features", &OutputPath::features)
+      .def_readonly("lars", &OutputPath::path)
+      .def_property_readonly("alphas", [](const OutputPath& r) { return Alphas(r.path); })
+      .def_property_readonly("coefs", [](const OutputPath& r) { return Coefs(r.path); })
+      .def_property_readonly("active", [](const OutputPath& r) { return Active(r.path); })
+      .def_property_readonly("rss", [](const OutputPath& r) { return Rss(r.path); })
+      .def_property_readonly("df", [](const OutputPath& r) { return Df(r.path); })
+      .def_property_readonly("events", [](const OutputPath& r) { return Events(r.path); })
+      .def_readonly("intercepts", &OutputPath::intercepts)
+      .def_readonly("criterion", &OutputPath::criterion, "criterion value at every knot (empty for 'ols')")
+      .def_readonly("chosen", &OutputPath::chosen, "index of the knot the criterion chose (-1 for 'ols')")
+      .def("__repr__", [](const OutputPath& r) {
+        return "<cml.OutputPath " + r.target + ": " + std::to_string(r.path.knots.size()) +
                " knots, chosen " + std::to_string(r.chosen) + ">";
       });
 

@@ -30,6 +30,16 @@ bool IsConstant(double spread, double magnitude, double tolerance) {
   return spread <= tolerance * magnitude;
 }
 
+// The full least-squares fit of every output from one factorization of the shared Gram:
+// the "ols" criterion's answer and the noise variance of the fixed-variance criteria.
+Eigen::MatrixXd LeastSquares(const Eigen::MatrixXd& gram, const Eigen::MatrixXd& xty) {
+  return Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(gram).solve(xty);
+}
+
+double ResidualSumOfSquares(double yty, const Eigen::VectorXd& beta, const Eigen::VectorXd& xty) {
+  return std::max(yty - beta.dot(xty), 0.0);
+}
+
 }  // namespace
 
 void FitOptions::Validate() const {
@@ -224,11 +234,7 @@ ForwardModel ModelBuilder::Fit() const {
   const int k = p.basis->num_features();
   const int n_y = static_cast<int>(p.kept_targets.size());
   const double n = static_cast<double>(p.n);
-
-  // The full least-squares fit of every output from one factorization of the shared Gram:
-  // the "ols" criterion's answer and the noise variance of the fixed-variance criteria.
-  const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(p.gram);
-  const Eigen::MatrixXd beta_ols = cod.solve(p.xty);
+  const Eigen::MatrixXd beta_ols = LeastSquares(p.gram, p.xty);
 
   ForwardModelData data;
   data.state = p.state;
@@ -242,7 +248,7 @@ ForwardModel ModelBuilder::Fit() const {
   Eigen::MatrixXd beta_chosen(k, n_y);
   for (int i = 0; i < n_y; ++i) {
     const double yty = p.syy(i, i);
-    const double ols_rss = std::max(yty - beta_ols.col(i).dot(p.xty.col(i)), 0.0);
+    const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
     OutputModel out;
     out.target = targets_[p.kept_targets[i]];
     if (options_.criterion == Criterion::kOls) {
@@ -306,7 +312,15 @@ OutputPath ModelBuilder::Path(int target) const {
   out.target = targets_[target];
   out.features = p.basis->feature_names();
   out.dropped = p.dropped;
-  out.path = LassoPath(p.gram, p.xty.col(i), p.syy(i, i), p.n, options_.lars);
+  const double yty = p.syy(i, i);
+  out.path = LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars);
+  if (options_.criterion != Criterion::kOls) {
+    const Eigen::VectorXd beta_ols = LeastSquares(p.gram, p.xty.col(i));
+    const double ols_rss = ResidualSumOfSquares(yty, beta_ols, p.xty.col(i));
+    Selection sel = SelectKnot(out.path, options_.criterion, p.n, yty, ols_rss, p.usable_features);
+    out.criterion = std::move(sel.values);
+    out.chosen = sel.knot;
+  }
   for (LarsKnot& knot : out.path.knots) {
     knot.coefficients = p.Unscale(knot.coefficients);
     out.intercepts.push_back(p.Intercept(i, knot.coefficients));

@@ -206,5 +206,39 @@ TEST(Fit, PathEndsAtLeastSquaresInOriginalUnits) {
   EXPECT_NEAR(path.intercepts.back(), full.b()[0], 1e-8);
 }
 
+// Path() evaluates the criterion as Fit() does: its chosen knot is the fitted model, for
+// every criterion; "ols" chooses no knot. A step limit cuts the path short of the
+// least-squares end, where a criterion taken from the last knot would differ.
+TEST(Fit, PathChoosesTheKnotTheFitSelects) {
+  const Planted p = MakePlanted(600, 0.2, 10);
+  for (Criterion criterion : {Criterion::kBic, Criterion::kBicFixedVariance, Criterion::kAic,
+                              Criterion::kAicFixedVariance}) {
+    for (int max_steps : {0, 6}) {
+      FitOptions options;
+      options.criterion = criterion;
+      options.lars.max_steps = max_steps;
+      ModelBuilder builder = Builder(options);
+      builder.AddRows(p.Z, p.Y);
+      const ForwardModel model = builder.Fit();
+      for (int output = 0; output < 2; ++output) {
+        const OutputPath path = builder.Path(output);
+        ASSERT_EQ(path.criterion.size(), path.path.knots.size());
+        ASSERT_GE(path.chosen, 0);
+        EXPECT_TRUE(MatrixNear(path.path.knots[path.chosen].coefficients,
+                               model.W().row(output).transpose(), 1e-12))
+            << ToString(criterion) << " max_steps " << max_steps << " output " << output;
+        const double value = model.data().outputs[output].criterion_value;
+        EXPECT_NEAR(path.criterion[path.chosen], value, 1e-12 * std::abs(value));
+      }
+    }
+  }
+  FitOptions ols;
+  ols.criterion = Criterion::kOls;
+  ModelBuilder builder = Builder(ols);
+  builder.AddRows(p.Z, p.Y);
+  EXPECT_TRUE(builder.Path(0).criterion.empty());
+  EXPECT_EQ(builder.Path(0).chosen, -1);
+}
+
 }  // namespace
 }  // namespace cml
