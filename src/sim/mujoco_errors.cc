@@ -3,6 +3,7 @@
 #include <mujoco/mujoco.h>
 
 #include <array>
+#include <csetjmp>
 #include <cstdio>
 #include <cstdlib>
 #include <mutex>
@@ -10,12 +11,17 @@
 namespace cml::sim {
 namespace {
 
-thread_local std::jmp_buf* error_jump = nullptr;
+// The innermost guarded call of this thread; frames chain to the outer ones.
+struct GuardFrame {
+  std::jmp_buf jump;
+  GuardFrame* outer;
+};
+thread_local GuardFrame* innermost = nullptr;
 thread_local std::array<char, 1024> error_text{};
 
 [[noreturn]] void OnMujocoError(const char* message) {
   std::snprintf(error_text.data(), error_text.size(), "%s", message);
-  if (error_jump) std::longjmp(*error_jump, 1);
+  if (innermost) std::longjmp(innermost->jump, 1);
   // Outside a guarded call: MuJoCo's contract is that the handler never returns.
   std::fprintf(stderr, "cml: MuJoCo fatal error: %s\n", message);
   std::_Exit(3);
@@ -24,8 +30,22 @@ thread_local std::array<char, 1024> error_text{};
 }  // namespace
 
 namespace detail {
-std::jmp_buf*& MujocoErrorJump() { return error_jump; }
+
+bool RunGuarded(void (*fn)(const void*), const void* arg) {
+  GuardFrame frame;
+  frame.outer = innermost;
+  innermost = &frame;
+  if (setjmp(frame.jump) != 0) {
+    innermost = frame.outer;
+    return false;
+  }
+  fn(arg);
+  innermost = frame.outer;
+  return true;
+}
+
 const char* MujocoErrorText() { return error_text.data(); }
+
 }  // namespace detail
 
 void InstallMujocoHandlers() {

@@ -5,7 +5,6 @@
 // lambda's, so nothing with a destructor is skipped: a guarded lambda makes one MuJoCo call.
 #pragma once
 
-#include <csetjmp>
 #include <string>
 
 #include "cml/error.h"
@@ -17,23 +16,17 @@ namespace cml::sim {
 void InstallMujocoHandlers();
 
 namespace detail {
-std::jmp_buf*& MujocoErrorJump();  // of the calling thread; null outside GuardMujoco
-const char* MujocoErrorText();     // the last fatal error of the calling thread
+// Runs fn(arg) with a jump target for the handler; false when MuJoCo raised a fatal error.
+// Kept out of line and free of objects, so nothing lives across its setjmp.
+bool RunGuarded(void (*fn)(const void*), const void* arg);
+const char* MujocoErrorText();  // the last fatal error of the calling thread
 }  // namespace detail
 
 // Runs call(), a lambda around one MuJoCo call; returns MuJoCo's fatal error, or "".
 template <typename Call>
 std::string GuardMujoco(const Call& call) {
-  std::jmp_buf jump;
-  std::jmp_buf* const outer = detail::MujocoErrorJump();
-  detail::MujocoErrorJump() = &jump;
-  if (setjmp(jump) != 0) {
-    detail::MujocoErrorJump() = outer;
-    return detail::MujocoErrorText();
-  }
-  call();
-  detail::MujocoErrorJump() = outer;
-  return {};
+  const auto run = [](const void* c) { (*static_cast<const Call*>(c))(); };
+  return detail::RunGuarded(run, &call) ? std::string() : std::string(detail::MujocoErrorText());
 }
 
 // Runs call() as GuardMujoco does; a fatal error becomes
