@@ -315,8 +315,9 @@ OutputPath ModelBuilder::Path(int target) const {
   const double yty = p.syy(i, i);
   out.path = LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars);
   if (options_.criterion != Criterion::kOls) {
-    const Eigen::VectorXd beta_ols = LeastSquares(p.gram, p.xty.col(i));
-    const double ols_rss = ResidualSumOfSquares(yty, beta_ols, p.xty.col(i));
+    // All outputs at once, as Fit() solves them, so that the values agree to the last bit.
+    const Eigen::MatrixXd beta_ols = LeastSquares(p.gram, p.xty);
+    const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
     Selection sel = SelectKnot(out.path, options_.criterion, p.n, yty, ols_rss, p.usable_features);
     out.criterion = std::move(sel.values);
     out.chosen = sel.knot;

@@ -227,8 +227,7 @@ TEST(Fit, PathChoosesTheKnotTheFitSelects) {
         EXPECT_TRUE(MatrixNear(path.path.knots[path.chosen].coefficients,
                                model.W().row(output).transpose(), 1e-12))
             << ToString(criterion) << " max_steps " << max_steps << " output " << output;
-        const double value = model.data().outputs[output].criterion_value;
-        EXPECT_NEAR(path.criterion[path.chosen], value, 1e-12 * std::abs(value));
+        EXPECT_EQ(path.criterion[path.chosen], model.data().outputs[output].criterion_value);
       }
     }
   }
