@@ -64,10 +64,14 @@ class ModelBuilder {
 
   // The whole path of one target (index into the constructor's targets), original units.
   OutputPath Path(int target) const;
+  // The paths of every target Fit() fits (constant state targets left out), in its order.
+  std::vector<OutputPath> Paths() const;
 
  private:
   struct Problem;  // the (standardized) regression over the kept inputs, in fit.cc
   Problem Prepare() const;
+  // The path of kept target i; beta_ols: the least squares of every kept target.
+  OutputPath PathOf(const Problem& p, const Eigen::MatrixXd& beta_ols, int i) const;
 
   std::vector<std::string> state_, action_, targets_;
   FitOptions options_;

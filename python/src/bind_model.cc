@@ -44,17 +44,6 @@ FitOptions MakeFitOptions(int degree, const std::string& criterion, bool standar
   return options;
 }
 
-// The path of every output the model has (constant state targets were dropped).
-std::vector<OutputPath> OutputPaths(const ModelBuilder& builder, const ForwardModel& model,
-                                    const std::vector<std::string>& targets) {
-  std::vector<OutputPath> paths;
-  for (const OutputModel& out : model.data().outputs) {
-    const auto it = std::find(targets.begin(), targets.end(), out.target);
-    paths.push_back(builder.Path(static_cast<int>(it - targets.begin())));
-  }
-  return paths;
-}
-
 // Fits from arrays S (n x n_s), A (n x n_a), Y (n x n_y): read in place, streamed in blocks.
 py::tuple FitArrays(const DoubleArray& S, const DoubleArray& A, const DoubleArray& Y,
                     const std::vector<std::string>& state, const std::vector<std::string>& action,
@@ -91,7 +80,7 @@ py::tuple FitArrays(const DoubleArray& S, const DoubleArray& A, const DoubleArra
     }
     // The fit, then (optionally) every output's whole path.
     model.emplace(builder.Fit());
-    if (with_paths) paths = OutputPaths(builder, *model, targets);
+    if (with_paths) paths = builder.Paths();
   }
   return py::make_tuple(std::move(*model), std::move(paths));
 }
@@ -112,7 +101,7 @@ py::tuple FitLog(const std::string& path, const std::vector<std::string>& state,
     py::gil_scoped_release release;
     stats = io::AddTransitions(path, spec, builder);
     model.emplace(builder.Fit());
-    if (with_paths) paths = OutputPaths(builder, *model, names);
+    if (with_paths) paths = builder.Paths();
   }
   py::dict info("rows"_a = stats.rows, "transitions"_a = stats.transitions,
                 "episodes"_a = stats.episodes, "next_columns"_a = stats.next_columns);

@@ -43,9 +43,7 @@ void RunRamp(const RampCommandOptions& o) {
       model, ramp, video ? video->Callback(staged.path()) : sim::RampStepCallback{});
   if (video) video->Close();
   WriteRampFiles(result, ramp, staged.path());
-  std::vector<std::string> replaced = RampResultFiles();
-  for (const std::string& name : RampVideoFiles()) replaced.push_back(name);
-  staged.Commit(replaced);
+  staged.Commit(RampResultFiles());
   if (o.quiet) return;
   PrintRampTable(result);
   std::printf("wrote %s", InFolder(o.out, "{ramp.json, default_lqr.csv, learned_arms.csv, position_lqr.csv}").c_str());

@@ -117,7 +117,9 @@ void CreateOutputFolder(const std::string& folder) {
 std::vector<std::string> RampResultFiles() {
   std::vector<std::string> files = {"ramp.json"};
   for (int c = 0; c < sim::kNumRampConditions; ++c) {
-    files.push_back(std::string(sim::ToString(static_cast<sim::RampCondition>(c))) + ".csv");
+    const std::string condition(sim::ToString(static_cast<sim::RampCondition>(c)));
+    files.push_back(condition + ".csv");
+    files.push_back(condition + ".mp4");
   }
   return files;
 }
@@ -199,14 +201,6 @@ struct RampVideo::Impl {
   std::unique_ptr<sim::VideoWriter> writer;
   int condition = -1;
 };
-
-std::vector<std::string> RampVideoFiles() {
-  std::vector<std::string> files;
-  for (int c = 0; c < sim::kNumRampConditions; ++c) {
-    files.push_back(std::string(sim::ToString(static_cast<sim::RampCondition>(c))) + ".mp4");
-  }
-  return files;
-}
 
 RampVideo::RampVideo() : impl_(std::make_unique<Impl>()) {
   if (!sim::VideoAvailable()) {

@@ -42,7 +42,8 @@ void CreateOutputFolder(const std::string& folder);
 // "folder/name".
 std::string InFolder(const std::string& folder, const std::string& name);
 
-// The file names the ramp writes into its folder (CSV per condition, ramp.json).
+// The file names the ramp writes into its folder: ramp.json, then per condition its CSV
+// and its video (written only with --video).
 std::vector<std::string> RampResultFiles();
 
 // The metrics of every condition as JSON: {slope_deg, seconds, rate_hz, settle_speed_mps,
@@ -55,9 +56,6 @@ void WriteRampFiles(const sim::RampResult& result, const sim::RampOptions& optio
 
 // One line per condition: final speed, rolled, max rolled, settle time, fell, arms.
 void PrintRampTable(const sim::RampResult& result);
-
-// The video file names of the ramp, one per condition: <condition>.mp4.
-std::vector<std::string> RampVideoFiles();
 
 // Records the ramp as one mp4 per condition while it runs.
 // Throws cml::Error at construction when this build cannot render.

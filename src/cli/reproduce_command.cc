@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <iterator>
 #include <memory>
 #include <optional>
 #include <string>
@@ -27,8 +28,7 @@
 namespace cml::cli {
 namespace {
 
-// The paper's numbers (Kuindersma et al., "Control model learning for whole-body mobile
-// manipulation"): state and action sizes, features, selected features per wheel model.
+// The paper's numbers ("Control model learning for whole-body mobile manipulation"): state and action sizes, features, selected features per wheel model.
 constexpr int kPaperState = 10, kPaperAction = 2, kPaperFeatures = 90;
 constexpr int kPaperSelectedLeft = 62, kPaperSelectedRight = 59;
 constexpr double kPaperRolledM = 0.25;
@@ -43,14 +43,15 @@ struct ReproduceCommandOptions {
   bool quiet = false;
 };
 
-// Everything reproduce writes into its folder (videos aside).
+// The figures scripts/plot_results.py writes.
+constexpr const char* kFigures[] = {"wheel_velocities.png", "distance_rolled.png", "arm_angles.png"};
+
+// Everything reproduce writes into its folder.
 std::vector<std::string> ResultFiles() {
   std::vector<std::string> files = {"summary.json", "summary.md", "log.csv", "model.json",
                                     "control_model.json"};
   for (const auto& name : RampResultFiles()) files.push_back(name);
-  for (const char* name : {"wheel_velocities.png", "distance_rolled.png", "arm_angles.png"}) {
-    files.push_back(name);
-  }
+  files.insert(files.end(), std::begin(kFigures), std::end(kFigures));
   return files;
 }
 
@@ -277,7 +278,7 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
   t0 = std::chrono::steady_clock::now();
   const std::string figures_note = RunPlotScript(o.python, folder);
   std::vector<std::string> figures;
-  for (const char* name : {"wheel_velocities.png", "distance_rolled.png", "arm_angles.png"}) {
+  for (const char* name : kFigures) {
     if (figures_note.empty() && IsFile(InFolder(folder, name))) figures.push_back(name);
   }
   const double figures_s = SecondsSince(t0);
@@ -308,9 +309,7 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
   io::WriteFileAtomically(InFolder(folder, "summary.json"), summary.dump(2) + "\n");
   io::WriteFileAtomically(InFolder(folder, "summary.md"),
                           SummaryMarkdown(summary, model, ramp, figures, figures_note));
-  std::vector<std::string> replaced = ResultFiles();
-  for (const std::string& name : RampVideoFiles()) replaced.push_back(name);
-  staged.Commit(replaced);
+  staged.Commit(ResultFiles());
   if (!figures_note.empty()) say("figures skipped: %s\n", figures_note.c_str());
   say("results in %s/: summary.md, summary.json, %s%s (%.2f s)\n", o.out.c_str(),
       figures.empty() ? "" : "*.png, ", "log.csv, model.json, *.csv", SecondsSince(start));

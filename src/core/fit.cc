@@ -305,18 +305,29 @@ OutputPath ModelBuilder::Path(int target) const {
   if (it == p.kept_targets.end()) {
     throw Error("path: target '" + targets_[target] + "' is a constant state variable");
   }
-  const int i = static_cast<int>(it - p.kept_targets.begin());
+  // All targets' least squares at once, as Fit() solves them, so that the criterion
+  // values agree to the last bit.
+  return PathOf(p, LeastSquares(p.gram, p.xty), static_cast<int>(it - p.kept_targets.begin()));
+}
 
-  // The path in the scaled problem, then every knot back in original units.
+std::vector<OutputPath> ModelBuilder::Paths() const {
+  const Problem p = Prepare();
+  const Eigen::MatrixXd beta_ols = LeastSquares(p.gram, p.xty);
+  std::vector<OutputPath> paths;
+  for (int i = 0; i < static_cast<int>(p.kept_targets.size()); ++i) paths.push_back(PathOf(p, beta_ols, i));
+  return paths;
+}
+
+OutputPath ModelBuilder::PathOf(const Problem& p, const Eigen::MatrixXd& beta_ols, int i) const {
+  // The path in the scaled problem, its criterion as Fit() evaluates it, then every knot
+  // back in original units.
   OutputPath out;
-  out.target = targets_[target];
+  out.target = targets_[p.kept_targets[i]];
   out.features = p.basis->feature_names();
   out.dropped = p.dropped;
   const double yty = p.syy(i, i);
   out.path = LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars);
   if (options_.criterion != Criterion::kOls) {
-    // All outputs at once, as Fit() solves them, so that the values agree to the last bit.
-    const Eigen::MatrixXd beta_ols = LeastSquares(p.gram, p.xty);
     const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
     Selection sel = SelectKnot(out.path, options_.criterion, p.n, yty, ols_rss, p.usable_features);
     out.criterion = std::move(sel.values);

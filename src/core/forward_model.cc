@@ -109,15 +109,19 @@ ForwardModel::Workspace ForwardModel::MakeWorkspace() const {
 
 namespace {
 
+void CheckSizes(const ForwardModel& model, Eigen::Index s, Eigen::Index a) {
+  if (s != model.num_state() || a != model.num_action()) {
+    throw Error("forward model: expected " + std::to_string(model.num_state()) + " states and " +
+                std::to_string(model.num_action()) + " actions, got " + std::to_string(s) +
+                " and " + std::to_string(a));
+  }
+}
+
 // z = [s; a] into the workspace, after checking the sizes of the inputs and the result.
 void LoadInput(const ForwardModel& model, const Eigen::Ref<const Eigen::VectorXd>& s,
                const Eigen::Ref<const Eigen::VectorXd>& a, Eigen::Index rows, Eigen::Index cols,
                Eigen::Index expected_cols, ForwardModel::Workspace& ws) {
-  if (s.size() != model.num_state() || a.size() != model.num_action()) {
-    throw Error("forward model: expected " + std::to_string(model.num_state()) + " states and " +
-                std::to_string(model.num_action()) + " actions, got " + std::to_string(s.size()) +
-                " and " + std::to_string(a.size()));
-  }
+  CheckSizes(model, s.size(), a.size());
   if (rows != model.num_outputs() || cols != expected_cols) {
     throw Error("forward model: expected a result of " + std::to_string(model.num_outputs()) + "x" +
                 std::to_string(expected_cols) + ", got " + std::to_string(rows) + "x" +
@@ -163,10 +167,7 @@ void ForwardModel::JacobianState(const Eigen::Ref<const Eigen::VectorXd>& s,
 
 bool ForwardModel::InTrainingDomain(const Eigen::Ref<const Eigen::VectorXd>& s,
                                     const Eigen::Ref<const Eigen::VectorXd>& a, double margin) const {
-  if (s.size() != num_state() || a.size() != num_action()) {
-    throw Error("forward model: expected " + std::to_string(num_state()) + " states and " +
-                std::to_string(num_action()) + " actions");
-  }
+  CheckSizes(*this, s.size(), a.size());
   const int n_s = num_state();
   for (int j = 0; j < basis_.num_inputs(); ++j) {
     const double v = j < n_s ? s[j] : a[j - n_s];

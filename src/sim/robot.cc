@@ -41,7 +41,6 @@ constexpr BrysonExcursions kDefaultExcursions = {0.05, 0.5, 1.0, 0.0, 0.0, 5.0};
 // its integral 0.2 rad s (5 cm for 0.4 s); torque 5 N m. Pitch gain 184 N m/rad.
 constexpr BrysonExcursions kPositionExcursions = {0.5, 5.0, 10.0, 0.5, 0.2, 5.0};
 
-// MuJoCo prints warnings by default; the library never prints, it reads d->warning instead.
 // MuJoCo's load error on one line: its non-empty lines joined by "; " (by a space after a
 // line that ends in ':').
 std::string OneLine(const std::string& text) {

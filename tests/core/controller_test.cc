@@ -339,11 +339,16 @@ TEST(Controller, ActionAndRateLimitsHold) {
   EXPECT_GT(saturated, 10);  // the unreachable targets keep the limits busy
 }
 
-TEST(Controller, UntrustworthyInputGivesTheSafeAction) {
+// The ramp-like model with the training domain [-1, 1] on every input.
+ForwardModel RampLikeModelOnUnitBox() {
   ForwardModelData data = RampLikeModel().data();
   data.input_min = VectorXd::Constant(6, -1.0);
   data.input_max = VectorXd::Constant(6, 1.0);
-  const ForwardModel model(std::move(data));
+  return ForwardModel(std::move(data));
+}
+
+TEST(Controller, UntrustworthyInputGivesTheSafeAction) {
+  const ForwardModel model = RampLikeModelOnUnitBox();
   ControllerOptions options;
   options.safe_action = Eigen::Vector2d(0.1, -0.2);
   options.max_rate = Eigen::Vector2d(0.01, 0.01);  // not applied to the safe action
@@ -371,10 +376,7 @@ TEST(Controller, UntrustworthyInputGivesTheSafeAction) {
 }
 
 TEST(Controller, FrozenStateValueGivesTheSafeAction) {
-  ForwardModelData data = RampLikeModel().data();
-  data.input_min = VectorXd::Constant(6, -1.0);
-  data.input_max = VectorXd::Constant(6, 1.0);
-  const ForwardModel model(std::move(data));
+  const ForwardModel model = RampLikeModelOnUnitBox();
   ControllerOptions options;
   options.safe_action = Eigen::Vector2d(0.1, -0.2);
   options.frozen_steps = 3;

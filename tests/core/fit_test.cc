@@ -206,7 +206,7 @@ TEST(Fit, PathEndsAtLeastSquaresInOriginalUnits) {
   EXPECT_NEAR(path.intercepts.back(), full.b()[0], 1e-8);
 }
 
-// Path() evaluates the criterion as Fit() does: its chosen knot is the fitted model, for
+// Path() and Paths() evaluate the criterion as Fit() does: the chosen knot is the fitted model, for
 // every criterion; "ols" chooses no knot. A step limit cuts the path short of the
 // least-squares end, where a criterion taken from the last knot would differ.
 TEST(Fit, PathChoosesTheKnotTheFitSelects) {
@@ -220,8 +220,12 @@ TEST(Fit, PathChoosesTheKnotTheFitSelects) {
       ModelBuilder builder = Builder(options);
       builder.AddRows(p.Z, p.Y);
       const ForwardModel model = builder.Fit();
+      const std::vector<OutputPath> paths = builder.Paths();  // one preparation for all
+      ASSERT_EQ(paths.size(), 2u);
       for (int output = 0; output < 2; ++output) {
-        const OutputPath path = builder.Path(output);
+        const OutputPath& path = paths[output];
+        EXPECT_EQ(path.target, model.data().outputs[output].target);
+        EXPECT_EQ(path.criterion, builder.Path(output).criterion);
         ASSERT_EQ(path.criterion.size(), path.path.knots.size());
         ASSERT_GE(path.chosen, 0);
         EXPECT_TRUE(MatrixNear(path.path.knots[path.chosen].coefficients,

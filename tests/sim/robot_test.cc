@@ -124,24 +124,39 @@ TEST(RobotTest, ArmsRaisedForwardStopTheDrift) {
   EXPECT_LT(std::abs(speeds[1]), 0.1 * std::abs(speeds[0]));
 }
 
-TEST(RobotTest, PositionLqrHoldsItsPlaceOnTheRamp) {
+// 30 s of the position LQR from a pose on a slope, with zero arm references.
+struct PositionHold {
+  double max_excursion_m = 0.0;  // largest |x - x0|
+  double end_offset_m = 0.0;     // |x - x0| at the end
+  double end_speed_mps = 0.0;    // |ground speed| at the end
+};
+PositionHold HoldPosition(double slope_deg, const RobotPose& pose) {
   RobotOptions options;
-  options.slope_deg = 10.0;
+  options.slope_deg = slope_deg;
   options.balancer = Balancer::kPositionHolding;
   Robot robot(options);
-  const double start = robot.ground_position_m();
-  double max_excursion = 0.0;
+  robot.Reset(pose);
+  const double x0 = robot.ground_position_m();
+  PositionHold hold;
   for (int i = 0; i < 30 * 25; ++i) {
-    ASSERT_EQ(robot.Step(0.0, 0.0), Status::kOk) << robot.status_message();
-    max_excursion = std::max(max_excursion, std::abs(robot.ground_position_m() - start));
+    EXPECT_EQ(robot.Step(0.0, 0.0), Status::kOk) << robot.status_message();
+    if (robot.status() != Status::kOk) break;
+    hold.max_excursion_m = std::max(hold.max_excursion_m, std::abs(robot.ground_position_m() - x0));
   }
+  hold.end_offset_m = std::abs(robot.ground_position_m() - x0);
+  hold.end_speed_mps = std::abs(robot.ground_speed_mps());
+  return hold;
+}
+
+TEST(RobotTest, PositionLqrHoldsItsPlaceOnTheRamp) {
+  const PositionHold hold = HoldPosition(10.0, RobotPose{});
   // "Within a few centimetres". On the way: starting upright, the wheels must first roll
   // under the centre of mass to lean uphill by 0.11 rad (0.11 rad x 0.25 m = 2.7 cm) and
   // overshoot; 7 cm bounds it. At the end 2 cm: the integral zeroes the wheel angle, leaving
   // the lean times r (about 1 cm) plus contact creep (~0.1 mm/s).
-  EXPECT_LT(max_excursion, 0.07);
-  EXPECT_LT(std::abs(robot.ground_position_m() - start), 0.02);
-  EXPECT_LT(std::abs(robot.ground_speed_mps()), 1e-3);
+  EXPECT_LT(hold.max_excursion_m, 0.07);
+  EXPECT_LT(hold.end_offset_m, 0.02);
+  EXPECT_LT(hold.end_speed_mps, 1e-3);
 }
 
 TEST(RobotTest, PositionLqrHoldsFromPerturbedStartsAndOnSteepRamps) {
@@ -153,27 +168,17 @@ TEST(RobotTest, PositionLqrHoldsFromPerturbedStartsAndOnSteepRamps) {
   for (const Start& start : starts) {
     SCOPED_TRACE(testing::Message() << start.slope_deg << " deg, shoulders " << start.shoulders_rad
                                     << " rad, pitch " << start.pitch_rad << " rad");
-    RobotOptions options;
-    options.slope_deg = start.slope_deg;
-    options.balancer = Balancer::kPositionHolding;
-    Robot robot(options);
     RobotPose pose;
     pose.pitch_rad = start.pitch_rad;
     pose.shoulder_left_rad = pose.shoulder_right_rad = start.shoulders_rad;
-    robot.Reset(pose);
-    const double x0 = robot.ground_position_m();
-    double max_excursion = 0.0;
-    for (int i = 0; i < 30 * 25; ++i) {
-      ASSERT_EQ(robot.Step(0.0, 0.0), Status::kOk) << robot.status_message();
-      max_excursion = std::max(max_excursion, std::abs(robot.ground_position_m() - x0));
-    }
+    const PositionHold hold = HoldPosition(start.slope_deg, pose);
     // The lean-in transient grows with the lean the slope needs (measured 12.6 cm at 20 deg,
     // 9.9 cm at 10 deg with the arms back by 0.3 rad); 15 cm bounds every start. At the end
     // the integral has zeroed the wheel angle: the lean times r plus creep, under 2.5 cm
     // (measured at most 1.9 cm), and still (creep 0.24 mm/s at 20 deg).
-    EXPECT_LT(max_excursion, 0.15);
-    EXPECT_LT(std::abs(robot.ground_position_m() - x0), 0.025);
-    EXPECT_LT(std::abs(robot.ground_speed_mps()), 1e-3);
+    EXPECT_LT(hold.max_excursion_m, 0.15);
+    EXPECT_LT(hold.end_offset_m, 0.025);
+    EXPECT_LT(hold.end_speed_mps, 1e-3);
   }
 }
 
