@@ -12,7 +12,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -82,7 +81,8 @@ void ValidateInputs(const Eigen::Ref<const Eigen::MatrixXd>& gram,
   }
 }
 
-// The path's working state, allocated once at size k; one LARS step costs O(k |A|).
+// The path's working state, allocated once at size k. One step costs O(|A|^2) for the
+// direction and O((k - |A|) |A|) for the inactive correlations; a drop O(k |A|) more.
 class LarsSolver {
  public:
   LarsSolver(const Eigen::Ref<const Eigen::MatrixXd>& gram,
@@ -97,7 +97,9 @@ class LarsSolver {
         max_steps_(options.max_steps > 0 ? options.max_steps : 8 * std::max(k_, 1)),
         chol_(Eigen::MatrixXd::Zero(k_, k_)),
         new_row_(k_),
-        active_columns_(k_, k_),
+        cross_gram_(k_, k_),
+        rotated_(k_),
+        inverse_diagonal_(k_),
         signs_(k_),
         half_solved_signs_(k_),
         direction_(k_),
@@ -106,18 +108,19 @@ class LarsSolver {
         direction_correlations_(k_),
         entry_steps_(k_),
         drop_steps_(k_),
-        usable_(k_, true),
-        is_active_(k_, false),
         dropped_now_(k_, false) {
     active_.reserve(k_);
     entrants_.reserve(k_);
+    inactive_.reserve(k_);
   }
 
   LarsPath Run() {
     // Constant features (no variance after centring) can never enter: set them aside.
     const double max_diag = k_ > 0 ? gram_.diagonal().maxCoeff() : 0.0;
     for (int j = 0; j < k_; ++j) {
-      if (!(gram_(j, j) > options_.constant_tolerance * max_diag)) {
+      if (gram_(j, j) > options_.constant_tolerance * max_diag) {
+        inactive_.push_back(j);
+      } else {
         SetAside(j, "constant");
       }
     }
@@ -129,7 +132,7 @@ class LarsSolver {
     initial_max_ = max_correlation_;
     correlation_scale_ = initial_max_;
     RecordKnot();
-    if (initial_max_ == 0.0 || !AnyInactiveUsable()) {
+    if (initial_max_ == 0.0 || inactive_.empty()) {
       path_.termination = FinalReason();
       return std::move(path_);
     }
@@ -165,10 +168,11 @@ class LarsSolver {
       // G_AA = L L^T, with w = L^{-1} s_A kept up to date on every add and drop.
       auto d = direction_.head(m);
       d = half_solved_signs_.head(m);
-      chol_.topLeftCorner(m, m).triangularView<Eigen::Lower>().transpose().solveInPlace(d);
+      SolveFactorTransposed(d);
 
-      // Rate of change of every correlation along d: a = G_{:,A} d (one gemv).
-      direction_correlations_.noalias() = active_columns_.leftCols(m) * d;
+      // Rate of change of the inactive correlations along d: a_j = G_{jA} d, one contiguous
+      // dot product each. The active ones need none: G_AA d = s_A.
+      for (int j : inactive_) direction_correlations_(j) = cross_gram_.col(j).head(m).dot(d);
 
       // Step to the next entry (eq. 2.13): the smallest gamma > 0 with
       // c_j - gamma a_j = +-(C - gamma) for an inactive j; none once N - 1 are active.
@@ -176,10 +180,8 @@ class LarsSolver {
       // leaves; it can only come back on the opposite one.
       const double big_c = max_correlation_;
       double gamma_enter = kInfinity;
-      entry_steps_.setConstant(kInfinity);
       if (static_cast<long>(m) < num_samples_ - 1) {
-        for (int j = 0; j < k_; ++j) {
-          if (!usable_[j] || is_active_[j]) continue;
+        for (int j : inactive_) {
           const double c = correlations_(j);
           const double a = direction_correlations_(j);
           const bool upper_allowed = !dropped_now_[j] || c < 0.0;
@@ -208,10 +210,22 @@ class LarsSolver {
       // Step length: the first of entry, drop, or the least-squares fit of A (gamma = C).
       const double gamma = std::min({gamma_enter, gamma_drop, big_c});
       const bool reaches_least_squares = gamma == big_c;
-      // Move along d: b_A += gamma d, and every correlation c -= gamma a.
-      for (int i = 0; i < m; ++i) coefficients_(active_[i]) += gamma * d(i);
-      correlations_.noalias() -= gamma * direction_correlations_;
+      // Move along d: b_A += gamma d, the active correlations shrink together to
+      // (C - gamma) s_A, and every inactive one moves by -gamma a_j.
+      for (int i = 0; i < m; ++i) {
+        coefficients_(active_[i]) += gamma * d(i);
+        correlations_(active_[i]) = (big_c - gamma) * signs_(i);
+      }
+      for (int j : inactive_) correlations_(j) -= gamma * direction_correlations_(j);
       ++path_.steps;
+
+      // The features that could enter at this step, before the drops join the inactive.
+      next_entrants_.clear();
+      if (gamma_enter <= gamma + tie_margin) {
+        for (int j : inactive_) {
+          if (entry_steps_(j) <= gamma + tie_margin) next_entrants_.push_back(j);
+        }
+      }
 
       // Every active coefficient that reaches zero at this step leaves (several may),
       // from the last position down so that earlier positions stay valid.
@@ -238,13 +252,8 @@ class LarsSolver {
       // Next entrants: those whose entry step was this one, and any others now tied at C
       // (a feature dropped here does not re-enter at the same knot).
       CollectTiedEntrants(tie_margin);
-      if (gamma_enter <= gamma + tie_margin) {
-        for (int j = 0; j < k_; ++j) {
-          if (entry_steps_(j) <= gamma + tie_margin &&
-              std::find(entrants_.begin(), entrants_.end(), j) == entrants_.end()) {
-            entrants_.push_back(j);
-          }
-        }
+      for (int j : next_entrants_) {
+        if (std::find(entrants_.begin(), entrants_.end(), j) == entrants_.end()) entrants_.push_back(j);
       }
     }
     return std::move(path_);
@@ -255,11 +264,14 @@ class LarsSolver {
   // C_0 + max_j G_jj ||b||_1 (since |G_jl| <= max_j G_jj for a Gram matrix).
   void UpdateMaxCorrelation() {
     double largest = 0.0;
-    for (int j = 0; j < k_; ++j) {
-      if (usable_[j]) largest = std::max(largest, std::abs(correlations_(j)));
+    double l1_norm = 0.0;
+    for (int j : active_) {
+      largest = std::max(largest, std::abs(correlations_(j)));
+      l1_norm += std::abs(coefficients_(j));
     }
+    for (int j : inactive_) largest = std::max(largest, std::abs(correlations_(j)));
     max_correlation_ = largest;
-    correlation_scale_ = initial_max_ + max_diag_ * coefficients_.lpNorm<1>();
+    correlation_scale_ = initial_max_ + max_diag_ * l1_norm;
   }
 
   // Appends the knot at the current coefficients; RSS = yty - b^T (X^T y + c).
@@ -269,7 +281,8 @@ class LarsSolver {
     knot.active = active_;
     knot.coefficients = coefficients_;
     knot.rss = std::max(0.0, yty_ - coefficients_.dot(xty_ + correlations_));
-    knot.df = static_cast<int>((coefficients_.array() != 0.0).count());
+    knot.df = static_cast<int>(std::count_if(active_.begin(), active_.end(),
+                                             [this](int j) { return coefficients_(j) != 0.0; }));
     path_.knots.push_back(std::move(knot));
   }
 
@@ -277,13 +290,34 @@ class LarsSolver {
   // margin of C, in decreasing |c_j| (lowest index first among equals).
   void CollectTiedEntrants(double tie_margin) {
     entrants_.clear();
-    for (int j = 0; j < k_; ++j) {
-      if (!usable_[j] || is_active_[j] || dropped_now_[j]) continue;
-      if (std::abs(correlations_(j)) >= max_correlation_ - tie_margin) entrants_.push_back(j);
+    for (int j : inactive_) {
+      const double size = std::abs(correlations_(j));
+      if (dropped_now_[j] || size < max_correlation_ - tie_margin) continue;
+      // Insertion in order: a tie is rarely more than a few features.
+      auto place = entrants_.end();
+      while (place != entrants_.begin() && std::abs(correlations_(*(place - 1))) < size) --place;
+      entrants_.insert(place, j);
     }
-    std::stable_sort(entrants_.begin(), entrants_.end(), [this](int a, int b) {
-      return std::abs(correlations_(a)) > std::abs(correlations_(b));
-    });
+  }
+
+  // The two triangular solves with the leading |x| x |x| block of L, on contiguous
+  // columns of L. They multiply by 1 / L_ii, which keeps divisions out of the chain of
+  // dependent operations (Eigen's triangular solver divides at every row).
+  //   L x = b, in place: forward substitution, one axpy per column.
+  void SolveFactor(Eigen::Ref<Eigen::VectorXd> x) const {
+    const int m = static_cast<int>(x.size());
+    for (int i = 0; i < m; ++i) {
+      x(i) *= inverse_diagonal_(i);
+      x.tail(m - 1 - i) -= x(i) * chol_.col(i).segment(i + 1, m - 1 - i);
+    }
+  }
+  //   L^T x = b, in place: back substitution, one dot product per column.
+  void SolveFactorTransposed(Eigen::Ref<Eigen::VectorXd> x) const {
+    const int m = static_cast<int>(x.size());
+    for (int i = m - 1; i >= 0; --i) {
+      const int rest = m - 1 - i;
+      x(i) = (x(i) - chol_.col(i).segment(i + 1, rest).dot(x.tail(rest))) * inverse_diagonal_(i);
+    }
   }
 
   // Cholesky update: appends row j to L (G_AA = L L^T) by one triangular solve,
@@ -292,8 +326,8 @@ class LarsSolver {
   bool AddToActiveSet(int j) {
     const int m = static_cast<int>(active_.size());
     auto row = new_row_.head(m);
-    for (int i = 0; i < m; ++i) row(i) = gram_(active_[i], j);
-    chol_.topLeftCorner(m, m).triangularView<Eigen::Lower>().solveInPlace(row);
+    row = cross_gram_.col(j).head(m);
+    SolveFactor(row);
     const double residual = gram_(j, j) - row.squaredNorm();
     if (!(residual > options_.collinearity_tolerance * gram_(j, j))) {
       SetAside(j, "collinear with active features");
@@ -301,12 +335,13 @@ class LarsSolver {
     }
     chol_.row(m).head(m) = row.transpose();
     chol_(m, m) = std::sqrt(residual);
-    active_columns_.col(m) = gram_.col(j);
+    inverse_diagonal_(m) = 1.0 / chol_(m, m);
     signs_(m) = correlations_(j) >= 0.0 ? 1.0 : -1.0;
     // w = L^{-1} s_A gains one entry: w_m = (s_m - l^T w) / L_mm.
     half_solved_signs_(m) = (signs_(m) - row.dot(half_solved_signs_.head(m))) / chol_(m, m);
     active_.push_back(j);
-    is_active_[j] = true;
+    inactive_.erase(std::find(inactive_.begin(), inactive_.end(), j));
+    for (int c : inactive_) cross_gram_(m, c) = gram_(j, c);
     return true;
   }
 
@@ -316,11 +351,13 @@ class LarsSolver {
   // The same rotations carry w = L^{-1} s_A over to the new factor. O(m^2).
   void RemoveFromActiveSet(int p) {
     const int m = static_cast<int>(active_.size());
-    const int below = m - 1 - p;  // rows under the deleted one
+    // Column c keeps its rows from max(c, p + 1) on, one up (column c > p then has its
+    // old diagonal entry just above the diagonal).
     for (int c = 0; c < m; ++c) {
-      auto column = chol_.col(c);
-      for (int r = p; r < p + below; ++r) column(r) = column(r + 1);
-      column(m - 1) = 0.0;
+      double* column = chol_.col(c).data();
+      const int first = std::max(c, p + 1);
+      std::copy(column + first, column + m, column + first - 1);
+      column[m - 1] = 0.0;
     }
     for (int q = p; q + 1 < m; ++q) {
       const double x = chol_(q, q);
@@ -328,44 +365,44 @@ class LarsSolver {
       const double rho = std::sqrt(x * x + y * y);
       const double cs = x / rho;
       const double sn = y / rho;
-      const int rows = m - 1 - q;
-      auto left = chol_.col(q).segment(q, rows);
-      auto right = chol_.col(q + 1).segment(q, rows);
-      for (int r = 0; r < rows; ++r) {
-        const double a = left(r);
-        const double b = right(r);
-        left(r) = cs * a + sn * b;
-        right(r) = cs * b - sn * a;
-      }
+      // (left, right) <- (cs left + sn right, cs right - sn left) on rows q .. m - 2, in
+      // whole-vector operations so that they vectorize.
+      auto left = chol_.col(q).segment(q, m - 1 - q);
+      auto right = chol_.col(q + 1).segment(q, m - 1 - q);
+      auto saved = rotated_.head(m - 1 - q);
+      saved = left;
+      left = cs * left + sn * right;
+      right = cs * right - sn * saved;
       const double wa = half_solved_signs_(q);
       const double wb = half_solved_signs_(q + 1);
       half_solved_signs_(q) = cs * wa + sn * wb;
       half_solved_signs_(q + 1) = cs * wb - sn * wa;
     }
     chol_.col(m - 1).head(m).setZero();
-    is_active_[active_[p]] = false;
+    for (int q = p; q + 1 < m; ++q) inverse_diagonal_(q) = 1.0 / chol_(q, q);
     for (int q = p; q + 1 < m; ++q) signs_(q) = signs_(q + 1);
-    // Columns p + 1 .. m - 1 of G_{:,A} move left by one, one contiguous block.
-    std::memmove(active_columns_.col(p).data(), active_columns_.col(p + 1).data(),
-                 sizeof(double) * static_cast<size_t>(k_) * static_cast<size_t>(below));
-    active_.erase(active_.begin() + p);
-  }
-
-  void SetAside(int j, const char* reason) {
-    usable_[j] = false;
-    path_.set_aside.push_back({j, reason});
-  }
-
-  bool AnyInactiveUsable() const {
-    for (int j = 0; j < k_; ++j) {
-      if (usable_[j] && !is_active_[j]) return true;
+    // In G_{A,I} the rows under p move up by one, and the leaving feature's column is
+    // gathered afresh.
+    for (int c : inactive_) {
+      double* column = cross_gram_.col(c).data();
+      std::copy(column + p + 1, column + m, column + p);
     }
-    return false;
+    const int j = active_[p];
+    active_.erase(active_.begin() + p);
+    for (int i = 0; i < m - 1; ++i) cross_gram_(i, j) = gram_(active_[i], j);
+    inactive_.insert(std::lower_bound(inactive_.begin(), inactive_.end(), j), j);
+  }
+
+  // Never to enter: off the inactive list for good.
+  void SetAside(int j, const char* reason) {
+    const auto it = std::find(inactive_.begin(), inactive_.end(), j);
+    if (it != inactive_.end()) inactive_.erase(it);
+    path_.set_aside.push_back({j, reason});
   }
 
   // Why a path that reached a zero correlation ended there.
   LarsTermination FinalReason() const {
-    if (!AnyInactiveUsable()) return LarsTermination::kAllEntered;
+    if (inactive_.empty()) return LarsTermination::kAllEntered;
     if (static_cast<long>(active_.size()) >= num_samples_ - 1) {
       return LarsTermination::kSampleLimit;
     }
@@ -382,20 +419,22 @@ class LarsSolver {
 
   Eigen::MatrixXd chol_;                    // L (lower), G_AA = L L^T, top-left |A| x |A|
   Eigen::VectorXd new_row_;                 // the row an entering feature adds to L
-  Eigen::MatrixXd active_columns_;          // G_{:,A}, column i = G.col(active_[i]) (k x k)
+  Eigen::MatrixXd cross_gram_;              // G_{A,I}: column j = G_{A,j} for inactive j (k x k)
+  Eigen::VectorXd rotated_;                 // a column segment saved during a rotation
+  Eigen::VectorXd inverse_diagonal_;        // 1 / L_ii
   Eigen::VectorXd signs_;                   // s_A, by position in active_
   Eigen::VectorXd half_solved_signs_;       // w = L^{-1} s_A, by position
   Eigen::VectorXd direction_;               // d = G_AA^{-1} s_A, by position
   Eigen::VectorXd coefficients_;            // b (k)
   Eigen::VectorXd correlations_;            // c = X^T y - G b (k)
-  Eigen::VectorXd direction_correlations_;  // a = G_{:,A} d (k)
+  Eigen::VectorXd direction_correlations_;  // a_j = G_{jA} d of the inactive features (k)
   Eigen::VectorXd entry_steps_;             // eq. 2.13 step of each inactive feature
   Eigen::VectorXd drop_steps_;              // section 3.1 step, by position in active_
   std::vector<int> active_;                 // A in entry order
+  std::vector<int> inactive_;               // usable features off A, in increasing index
   std::vector<int> entrants_;               // features entering at the current knot
-  std::vector<bool> usable_;                // not set aside
-  std::vector<bool> is_active_;
-  std::vector<bool> dropped_now_;   // dropped at the current knot
+  std::vector<int> next_entrants_;          // those whose entry step was the last step
+  std::vector<char> dropped_now_;   // dropped at the current knot
   double max_correlation_ = 0.0;    // C
   double initial_max_ = 0.0;        // C_0
   double correlation_scale_ = 0.0;  // rounding scale of c
