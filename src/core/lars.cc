@@ -103,7 +103,7 @@ class LarsSolver {
         signs_(k_),
         half_solved_signs_(k_),
         direction_(k_),
-        coefficients_(Eigen::VectorXd::Zero(k_)),
+        active_coefficients_(k_),
         correlations_(k_),
         direction_correlations_(k_),
         entry_steps_(k_),
@@ -200,22 +200,17 @@ class LarsSolver {
 
       // Lasso modification (section 3.1): the step at which an active coefficient
       // would cross zero, -b_j / d_j where b_j and d_j have opposite signs.
-      double gamma_drop = kInfinity;
-      for (int i = 0; i < m; ++i) {
-        const double b = coefficients_(active_[i]);
-        drop_steps_(i) = b * d(i) < 0.0 ? -b / d(i) : kInfinity;
-        gamma_drop = std::min(gamma_drop, drop_steps_(i));
-      }
+      const auto b = active_coefficients_.head(m).array();
+      drop_steps_.head(m) = (b * d.array() < 0.0).select(-b / d.array(), kInfinity);
+      const double gamma_drop = drop_steps_.head(m).minCoeff();
 
       // Step length: the first of entry, drop, or the least-squares fit of A (gamma = C).
       const double gamma = std::min({gamma_enter, gamma_drop, big_c});
       const bool reaches_least_squares = gamma == big_c;
       // Move along d: b_A += gamma d, the active correlations shrink together to
       // (C - gamma) s_A, and every inactive one moves by -gamma a_j.
-      for (int i = 0; i < m; ++i) {
-        coefficients_(active_[i]) += gamma * d(i);
-        correlations_(active_[i]) = (big_c - gamma) * signs_(i);
-      }
+      active_coefficients_.head(m) += gamma * d;
+      for (int i = 0; i < m; ++i) correlations_(active_[i]) = (big_c - gamma) * signs_(i);
       for (int j : inactive_) correlations_(j) -= gamma * direction_correlations_(j);
       ++path_.steps;
 
@@ -234,7 +229,6 @@ class LarsSolver {
       for (int i = m - 1; i >= 0; --i) {
         if (drop_steps_(i) > gamma + tie_margin) continue;
         const int j = active_[i];
-        coefficients_(j) = 0.0;
         RemoveFromActiveSet(i);
         dropped_now_[j] = true;
         path_.events.push_back({next_knot, LarsEvent::Kind::kDrop, j});
@@ -264,14 +258,11 @@ class LarsSolver {
   // C_0 + max_j G_jj ||b||_1 (since |G_jl| <= max_j G_jj for a Gram matrix).
   void UpdateMaxCorrelation() {
     double largest = 0.0;
-    double l1_norm = 0.0;
-    for (int j : active_) {
-      largest = std::max(largest, std::abs(correlations_(j)));
-      l1_norm += std::abs(coefficients_(j));
-    }
+    for (int j : active_) largest = std::max(largest, std::abs(correlations_(j)));
     for (int j : inactive_) largest = std::max(largest, std::abs(correlations_(j)));
     max_correlation_ = largest;
-    correlation_scale_ = initial_max_ + max_diag_ * l1_norm;
+    const int m = static_cast<int>(active_.size());
+    correlation_scale_ = initial_max_ + max_diag_ * active_coefficients_.head(m).lpNorm<1>();
   }
 
   // Appends the knot at the current coefficients; RSS = yty - b^T (X^T y + c).
@@ -279,10 +270,16 @@ class LarsSolver {
     LarsKnot knot;
     knot.alpha = max_correlation_ / static_cast<double>(num_samples_);
     knot.active = active_;
-    knot.coefficients = coefficients_;
-    knot.rss = std::max(0.0, yty_ - coefficients_.dot(xty_ + correlations_));
-    knot.df = static_cast<int>(std::count_if(active_.begin(), active_.end(),
-                                             [this](int j) { return coefficients_(j) != 0.0; }));
+    knot.coefficients = Eigen::VectorXd::Zero(k_);
+    double explained = 0.0;
+    for (size_t i = 0; i < active_.size(); ++i) {
+      const int j = active_[i];
+      const double b = active_coefficients_(static_cast<Eigen::Index>(i));
+      knot.coefficients(j) = b;
+      explained += b * (xty_(j) + correlations_(j));
+      knot.df += b != 0.0;
+    }
+    knot.rss = std::max(0.0, yty_ - explained);
     path_.knots.push_back(std::move(knot));
   }
 
@@ -337,6 +334,7 @@ class LarsSolver {
     chol_(m, m) = std::sqrt(residual);
     inverse_diagonal_(m) = 1.0 / chol_(m, m);
     signs_(m) = correlations_(j) >= 0.0 ? 1.0 : -1.0;
+    active_coefficients_(m) = 0.0;
     // w = L^{-1} s_A gains one entry: w_m = (s_m - l^T w) / L_mm.
     half_solved_signs_(m) = (signs_(m) - row.dot(half_solved_signs_.head(m))) / chol_(m, m);
     active_.push_back(j);
@@ -362,9 +360,9 @@ class LarsSolver {
     for (int q = p; q + 1 < m; ++q) {
       const double x = chol_(q, q);
       const double y = chol_(q, q + 1);
-      const double rho = std::sqrt(x * x + y * y);
-      const double cs = x / rho;
-      const double sn = y / rho;
+      const double inverse_rho = 1.0 / std::sqrt(x * x + y * y);
+      const double cs = x * inverse_rho;
+      const double sn = y * inverse_rho;
       // (left, right) <- (cs left + sn right, cs right - sn left) on rows q .. m - 2, in
       // whole-vector operations so that they vectorize.
       auto left = chol_.col(q).segment(q, m - 1 - q);
@@ -380,7 +378,10 @@ class LarsSolver {
     }
     chol_.col(m - 1).head(m).setZero();
     for (int q = p; q + 1 < m; ++q) inverse_diagonal_(q) = 1.0 / chol_(q, q);
-    for (int q = p; q + 1 < m; ++q) signs_(q) = signs_(q + 1);
+    for (int q = p; q + 1 < m; ++q) {
+      signs_(q) = signs_(q + 1);
+      active_coefficients_(q) = active_coefficients_(q + 1);
+    }
     // In G_{A,I} the rows under p move up by one, and the leaving feature's column is
     // gathered afresh.
     for (int c : inactive_) {
@@ -425,7 +426,7 @@ class LarsSolver {
   Eigen::VectorXd signs_;                   // s_A, by position in active_
   Eigen::VectorXd half_solved_signs_;       // w = L^{-1} s_A, by position
   Eigen::VectorXd direction_;               // d = G_AA^{-1} s_A, by position
-  Eigen::VectorXd coefficients_;            // b (k)
+  Eigen::VectorXd active_coefficients_;     // b_A, by position (b is 0 off A)
   Eigen::VectorXd correlations_;            // c = X^T y - G b (k)
   Eigen::VectorXd direction_correlations_;  // a_j = G_{jA} d of the inactive features (k)
   Eigen::VectorXd entry_steps_;             // eq. 2.13 step of each inactive feature
