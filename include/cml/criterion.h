@@ -32,10 +32,25 @@ struct Selection {
   double noise_variance = 0.0; // s2 used by the fixed-variance criteria (0 otherwise)
 };
 
-// Evaluate the criterion at every knot of path and pick the minimum. ols_rss is the
-// residual sum of squares of the full least-squares fit on rank features (for s2 =
-// ols_rss / (N - rank - 1)). Guards: RSS floored at a tiny fraction of yty (exact fits);
-// knots with df >= N - 1 get +inf. Not for kOls.
+// The criterion of one output's knots. ols_rss is the residual sum of squares of the
+// full least-squares fit on rank features (for s2 = ols_rss / (N - rank - 1)). Guards:
+// RSS floored at a tiny fraction of yty (exact fits); knots with df >= N - 1 get +inf.
+// Not for kOls. Throws cml::Error on arguments out of range.
+class KnotCriterion {
+ public:
+  KnotCriterion(Criterion criterion, long num_samples, double yty, double ols_rss, int rank);
+  double operator()(const LarsKnot& knot) const;
+  double noise_variance() const { return noise_variance_; }  // s2 (0 unless fixed variance)
+
+ private:
+  long num_samples_;
+  double penalty_;         // per degree of freedom: log N or 2
+  bool fixed_variance_;
+  double rss_floor_;
+  double noise_variance_ = 0.0;
+};
+
+// Evaluate the criterion at every knot of path and pick the minimum.
 Selection SelectKnot(const LarsPath& path, Criterion criterion, long num_samples, double yty,
                      double ols_rss, int rank);
 

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -88,5 +89,14 @@ struct LarsPath {
 LarsPath LassoPath(const Eigen::Ref<const Eigen::MatrixXd>& gram,
                    const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, long num_samples,
                    const LarsOptions& options = {});
+
+// The same path without storing it: each knot goes to `visit` once complete, in order
+// (the reference holds only during the call), and the path returned has no knots. For a
+// selection that keeps what it chooses: a stored path of a few hundred knots of k
+// coefficients each costs more memory traffic than some of its steps.
+using LarsKnotVisitor = std::function<void(const LarsKnot&)>;
+LarsPath LassoPath(const Eigen::Ref<const Eigen::MatrixXd>& gram,
+                   const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, long num_samples,
+                   const LarsOptions& options, const LarsKnotVisitor& visit);
 
 }  // namespace cml

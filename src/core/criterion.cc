@@ -53,30 +53,27 @@ Criterion ParseCriterion(std::string_view name) {
   throw Error("unknown criterion '" + std::string(name) + "': expected one of " + accepted);
 }
 
-Selection SelectKnot(const LarsPath& path, Criterion criterion, long num_samples, double yty,
-                     double ols_rss, int rank) {
+KnotCriterion::KnotCriterion(Criterion criterion, long num_samples, double yty, double ols_rss,
+                             int rank)
+    : num_samples_(num_samples) {
   if (criterion == Criterion::kOls) {
     throw Error("SelectKnot: criterion 'ols' selects no knot; fit least squares on all features");
   }
   if (num_samples < 1) {
     throw Error("SelectKnot: expected num_samples >= 1, got " + std::to_string(num_samples));
   }
-  if (path.knots.empty()) throw Error("SelectKnot: the path has no knots");
   if (!std::isfinite(yty) || yty < 0.0) {
     throw Error("SelectKnot: expected a finite y^T y >= 0, got " + std::to_string(yty));
   }
-
-  const double n = static_cast<double>(num_samples);
-  const double rss_floor = std::max(kRssFloorFraction * yty, std::numeric_limits<double>::min());
   const bool bic = criterion == Criterion::kBic || criterion == Criterion::kBicFixedVariance;
-  const double penalty = bic ? std::log(n) : 2.0;
-  const bool fixed_variance =
+  penalty_ = bic ? std::log(static_cast<double>(num_samples)) : 2.0;
+  fixed_variance_ =
       criterion == Criterion::kBicFixedVariance || criterion == Criterion::kAicFixedVariance;
+  rss_floor_ = std::max(kRssFloorFraction * yty, std::numeric_limits<double>::min());
 
-  Selection selection;
   // Fixed variance: s2 from the full least-squares fit with an intercept, as scikit-learn's
   // LassoLarsIC (there N - n_features - 1; here the rank, equal to it for a full-rank Gram).
-  if (fixed_variance) {
+  if (fixed_variance_) {
     const long residual_dof = num_samples - rank - 1;
     if (residual_dof <= 0 || rank < 0) {
       std::ostringstream os;
@@ -89,25 +86,30 @@ Selection SelectKnot(const LarsPath& path, Criterion criterion, long num_samples
       throw Error("SelectKnot: expected a finite least-squares RSS >= 0, got " +
                   std::to_string(ols_rss));
     }
-    selection.noise_variance = std::max(ols_rss, rss_floor) / static_cast<double>(residual_dof);
+    noise_variance_ = std::max(ols_rss, rss_floor_) / static_cast<double>(residual_dof);
   }
+}
 
-  // Criterion at every knot; +inf where the model leaves no residual degree of freedom.
+double KnotCriterion::operator()(const LarsKnot& knot) const {
+  // +inf where the model leaves no residual degree of freedom.
+  if (knot.df >= num_samples_ - 1) return kInfinity;
+  const double n = static_cast<double>(num_samples_);
+  const double rss = std::max(knot.rss, rss_floor_);
+  if (fixed_variance_) {
+    const double s2 = noise_variance_;
+    return n * std::log(2.0 * std::numbers::pi * s2) + rss / s2 + penalty_ * knot.df;
+  }
+  return n * std::log(rss / n) + penalty_ * knot.df;
+}
+
+Selection SelectKnot(const LarsPath& path, Criterion criterion, long num_samples, double yty,
+                     double ols_rss, int rank) {
+  const KnotCriterion score(criterion, num_samples, yty, ols_rss, rank);
+  if (path.knots.empty()) throw Error("SelectKnot: the path has no knots");
+  Selection selection;
+  selection.noise_variance = score.noise_variance();
   selection.values.reserve(path.knots.size());
-  for (const LarsKnot& knot : path.knots) {
-    const double rss = std::max(knot.rss, rss_floor);
-    double value = kInfinity;
-    if (knot.df < num_samples - 1) {
-      if (fixed_variance) {
-        const double s2 = selection.noise_variance;
-        value = n * std::log(2.0 * std::numbers::pi * s2) + rss / s2 + penalty * knot.df;
-      } else {
-        value = n * std::log(rss / n) + penalty * knot.df;
-      }
-    }
-    selection.values.push_back(value);
-  }
-
+  for (const LarsKnot& knot : path.knots) selection.values.push_back(score(knot));
   // First minimum: on ties the larger alpha (the earlier, smaller model) wins.
   selection.knot =
       static_cast<int>(std::min_element(selection.values.begin(), selection.values.end()) -

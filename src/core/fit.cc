@@ -258,15 +258,21 @@ ForwardModel ModelBuilder::Fit() const {
       out.criterion_value = std::numeric_limits<double>::quiet_NaN();
       out.knots = 1;
     } else {
-      // The lasso path, and the knot the criterion prefers.
-      const LarsPath path = LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars);
-      const Selection sel = SelectKnot(path, options_.criterion, p.n, yty, ols_rss, p.usable_features);
-      const LarsKnot& knot = path.knots[sel.knot];
-      beta_chosen.col(i) = knot.coefficients;
-      out.rss = knot.rss;
-      out.alpha = knot.alpha;
-      out.criterion_value = sel.values[sel.knot];
-      out.knots = static_cast<int>(path.knots.size());
+      // The lasso path, knot by knot, keeping the first knot of least criterion (on ties
+      // the larger alpha, as SelectKnot).
+      const KnotCriterion score(options_.criterion, p.n, yty, ols_rss, p.usable_features);
+      LarsKnot chosen;
+      out.knots = 0;
+      LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars, [&](const LarsKnot& knot) {
+        const double value = score(knot);
+        if (out.knots++ == 0 || value < out.criterion_value) {
+          out.criterion_value = value;
+          chosen = knot;
+        }
+      });
+      beta_chosen.col(i) = chosen.coefficients;
+      out.rss = chosen.rss;
+      out.alpha = chosen.alpha;
     }
     out.coefficients = p.Unscale(beta_chosen.col(i));
     out.intercept = p.Intercept(i, out.coefficients);

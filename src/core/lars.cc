@@ -87,12 +87,13 @@ class LarsSolver {
  public:
   LarsSolver(const Eigen::Ref<const Eigen::MatrixXd>& gram,
              const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, long num_samples,
-             const LarsOptions& options)
+             const LarsOptions& options, const LarsKnotVisitor* visit)
       : gram_(gram),
         xty_(xty),
         yty_(yty),
         num_samples_(num_samples),
         options_(options),
+        visit_(visit),
         k_(static_cast<int>(gram.rows())),
         max_steps_(options.max_steps > 0 ? options.max_steps : 8 * std::max(k_, 1)),
         chol_(Eigen::MatrixXd::Zero(k_, k_)),
@@ -134,14 +135,14 @@ class LarsSolver {
     RecordKnot();
     if (initial_max_ == 0.0 || inactive_.empty()) {
       path_.termination = FinalReason();
-      return std::move(path_);
+      return Finish();
     }
     const double tie_margin = options_.tie_tolerance * initial_max_;
     CollectTiedEntrants(tie_margin);
 
     while (true) {
       // Stop once the residual is uncorrelated with every feature (an exact fit).
-      const int knot = static_cast<int>(path_.knots.size()) - 1;
+      const int knot = knots_ - 1;
       if (knot > 0 &&
           max_correlation_ <= options_.zero_correlation_tolerance * correlation_scale_) {
         path_.termination = FinalReason();
@@ -153,7 +154,7 @@ class LarsSolver {
         if (static_cast<long>(active_.size()) >= num_samples_ - 1) break;
         if (AddToActiveSet(j)) path_.events.push_back({knot, LarsEvent::Kind::kAdd, j});
       }
-      path_.knots.back().active = active_;
+      LastKnot().active = active_;
       if (active_.empty()) {
         path_.termination = FinalReason();
         break;
@@ -238,7 +239,7 @@ class LarsSolver {
       UpdateMaxCorrelation();
       RecordKnot();
       if (reaches_least_squares) {
-        path_.knots.back().active = active_;
+        LastKnot().active = active_;
         path_.termination = FinalReason();
         break;
       }
@@ -250,7 +251,7 @@ class LarsSolver {
         if (std::find(entrants_.begin(), entrants_.end(), j) == entrants_.end()) entrants_.push_back(j);
       }
     }
-    return std::move(path_);
+    return Finish();
   }
 
  private:
@@ -265,12 +266,16 @@ class LarsSolver {
     correlation_scale_ = initial_max_ + max_diag_ * active_coefficients_.head(m).lpNorm<1>();
   }
 
-  // Appends the knot at the current coefficients; RSS = yty - b^T (X^T y + c).
+  // Appends the knot at the current coefficients; RSS = yty - b^T (X^T y + c). A visited
+  // path keeps one knot, handed over once it is complete: when the next one starts.
   void RecordKnot() {
-    LarsKnot knot;
+    if (visit_ != nullptr && knots_ > 0) (*visit_)(pending_);
+    LarsKnot& knot = visit_ != nullptr ? pending_ : path_.knots.emplace_back();
+    ++knots_;
     knot.alpha = max_correlation_ / static_cast<double>(num_samples_);
     knot.active = active_;
-    knot.coefficients = Eigen::VectorXd::Zero(k_);
+    knot.coefficients.setZero(k_);
+    knot.df = 0;
     double explained = 0.0;
     for (size_t i = 0; i < active_.size(); ++i) {
       const int j = active_[i];
@@ -280,7 +285,13 @@ class LarsSolver {
       knot.df += b != 0.0;
     }
     knot.rss = std::max(0.0, yty_ - explained);
-    path_.knots.push_back(std::move(knot));
+  }
+
+  LarsKnot& LastKnot() { return visit_ != nullptr ? pending_ : path_.knots.back(); }
+
+  LarsPath Finish() {
+    if (visit_ != nullptr) (*visit_)(pending_);
+    return std::move(path_);
   }
 
   // Inactive usable features (not dropped at this knot) with |c_j| within the tie
@@ -415,6 +426,7 @@ class LarsSolver {
   const double yty_;
   const long num_samples_;
   const LarsOptions& options_;
+  const LarsKnotVisitor* const visit_;  // null: the knots are stored in path_
   const int k_;
   const int max_steps_;
 
@@ -441,6 +453,8 @@ class LarsSolver {
   double correlation_scale_ = 0.0;  // rounding scale of c
   double max_diag_ = 0.0;           // max_j G_jj
   LarsPath path_;
+  LarsKnot pending_;  // the knot a visited path is at
+  int knots_ = 0;     // knots recorded
 };
 
 }  // namespace
@@ -475,7 +489,16 @@ LarsPath LassoPath(const Eigen::Ref<const Eigen::MatrixXd>& gram,
                    const LarsOptions& options) {
   options.Validate();
   ValidateInputs(gram, xty, yty, num_samples);
-  LarsSolver solver(gram, xty, yty, num_samples, options);
+  LarsSolver solver(gram, xty, yty, num_samples, options, nullptr);
+  return solver.Run();
+}
+
+LarsPath LassoPath(const Eigen::Ref<const Eigen::MatrixXd>& gram,
+                   const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, long num_samples,
+                   const LarsOptions& options, const LarsKnotVisitor& visit) {
+  options.Validate();
+  ValidateInputs(gram, xty, yty, num_samples);
+  LarsSolver solver(gram, xty, yty, num_samples, options, &visit);
   return solver.Run();
 }
 

@@ -183,6 +183,32 @@ TEST(LassoPathTest, EventsReplayToTheActiveSets) {
   EXPECT_EQ(path.steps + 1, static_cast<int>(path.knots.size()));
 }
 
+TEST(LassoPathTest, VisitedPathHandsOverTheStoredKnotsInOrder) {
+  // With drops (mix 1.0), a step limit, and more features than samples.
+  LarsOptions limited;
+  limited.max_steps = 12;
+  for (const auto& [p, options] : {std::pair{RandomProblem(80, 25, 13, 1.0), LarsOptions{}},
+                                   std::pair{RandomProblem(80, 25, 13, 1.0), limited},
+                                   std::pair{RandomProblem(20, 30, 7), LarsOptions{}}}) {
+    const LarsPath stored = PathOf(p, options);
+    std::vector<LarsKnot> visited;
+    const LarsPath streamed = LassoPath(p.gram, p.xty, p.yty, p.num_samples, options,
+                                        [&](const LarsKnot& knot) { visited.push_back(knot); });
+    EXPECT_TRUE(streamed.knots.empty());
+    ASSERT_EQ(visited.size(), stored.knots.size());
+    for (size_t t = 0; t < visited.size(); ++t) {
+      EXPECT_EQ(visited[t].alpha, stored.knots[t].alpha) << "knot " << t;
+      EXPECT_EQ(visited[t].active, stored.knots[t].active) << "knot " << t;
+      EXPECT_EQ(visited[t].coefficients, stored.knots[t].coefficients) << "knot " << t;
+      EXPECT_EQ(visited[t].rss, stored.knots[t].rss) << "knot " << t;
+      EXPECT_EQ(visited[t].df, stored.knots[t].df) << "knot " << t;
+    }
+    EXPECT_EQ(streamed.steps, stored.steps);
+    EXPECT_EQ(streamed.events.size(), stored.events.size());
+    EXPECT_EQ(streamed.termination, stored.termination);
+  }
+}
+
 TEST(LassoPathTest, ScalingTheTargetScalesCoefficientsAndKeepsActiveSets) {
   const Problem p = RandomProblem(150, 12, 17, 0.4);
   Problem scaled = p;
