@@ -92,10 +92,14 @@ void ModelBuilder::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
   if (!Z.allFinite() || !Y.allFinite()) throw Error("fit: inputs and targets must be finite");
   if (Z.rows() == 0) return;
 
-  // Blocks of a few hundred rows stay in cache and reuse the same buffers.
-  constexpr Eigen::Index kBlockRows = 512;
-  for (Eigen::Index begin = 0; begin < Z.rows(); begin += kBlockRows) {
-    const Eigen::Index rows = std::min(kBlockRows, Z.rows() - begin);
+  // Blocks of about 64 KiB of features stay in cache and reuse the same buffers, below
+  // malloc's mmap threshold (128 KiB): a new builder takes heap memory already mapped
+  // rather than faulting in fresh pages (about 300 faults per fit of 6000 rows at 512).
+  constexpr Eigen::Index kBlockBytes = 64 << 10;
+  const Eigen::Index block_rows =
+      std::max<Eigen::Index>(16, kBlockBytes / (Eigen::Index{sizeof(double)} * basis_.num_features()));
+  for (Eigen::Index begin = 0; begin < Z.rows(); begin += block_rows) {
+    const Eigen::Index rows = std::min(block_rows, Z.rows() - begin);
     const auto z = Z.middleRows(begin, rows);
 
     // Features, targets (changes in delta mode) and the training domain of the inputs.
