@@ -59,8 +59,9 @@ class ModelBuilder {
 
   // Drop constant inputs (and the targets that are their next values), then fit every
   // output. Throws cml::Error when there are fewer rows than needed (the message says how
-  // many) or every input is constant.
-  ForwardModel Fit() const;
+  // many) or every input is constant. With `paths`, also every fitted output's whole path
+  // (as Paths() gives them) from the same LARS run; without, no path is kept.
+  ForwardModel Fit(std::vector<OutputPath>* paths = nullptr) const;
 
   // The whole path of one target (index into the constructor's targets), original units.
   OutputPath Path(int target) const;
@@ -70,8 +71,10 @@ class ModelBuilder {
  private:
   struct Problem;  // the (standardized) regression over the kept inputs, in fit.cc
   Problem Prepare() const;
-  // The path of kept target i; beta_ols: the least squares of every kept target.
-  OutputPath PathOf(const Problem& p, const Eigen::MatrixXd& beta_ols, int i) const;
+  // Kept target i's path (scaled problem), and the path in original units with the
+  // criterion as Fit() evaluates it; ols_rss: its least-squares RSS.
+  LarsPath LassoPathOf(const Problem& p, int i) const;
+  OutputPath Describe(const Problem& p, LarsPath path, double ols_rss, int i) const;
 
   std::vector<std::string> state_, action_, targets_;
   FitOptions options_;

@@ -86,7 +86,7 @@ class ForwardModel:
     target_mode : "next" predicts s_{t+1}; "delta" fits s_{t+1} - s_t (predictions are
         still next values).
     max_steps : upper bound on LARS steps per output; 0 means 8 k.
-    compute_paths : keep every output's whole path in paths_ (one extra LARS run per output).
+    compute_paths : keep every output's whole path in paths_ (from the fit's own LARS runs).
     """
 
     def __init__(self, degree=2, criterion="bic", standardize=True, target_mode="next",

@@ -78,9 +78,8 @@ py::tuple FitArrays(const DoubleArray& S, const DoubleArray& A, const DoubleArra
       yb.topRows(rows) = y.middleRows(begin, rows);
       builder.AddRows(z.topRows(rows), yb.topRows(rows));
     }
-    // The fit, then (optionally) every output's whole path.
-    model.emplace(builder.Fit());
-    if (with_paths) paths = builder.Paths();
+    // The fit and, optionally, every output's whole path from the same LARS runs.
+    model.emplace(builder.Fit(with_paths ? &paths : nullptr));
   }
   return py::make_tuple(std::move(*model), std::move(paths));
 }
@@ -100,8 +99,7 @@ py::tuple FitLog(const std::string& path, const std::vector<std::string>& state,
   {
     py::gil_scoped_release release;
     stats = io::AddTransitions(path, spec, builder);
-    model.emplace(builder.Fit());
-    if (with_paths) paths = builder.Paths();
+    model.emplace(builder.Fit(with_paths ? &paths : nullptr));
   }
   py::dict info("rows"_a = stats.rows, "transitions"_a = stats.transitions,
                 "episodes"_a = stats.episodes, "next_columns"_a = stats.next_columns);

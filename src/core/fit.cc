@@ -232,7 +232,7 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   return p;
 }
 
-ForwardModel ModelBuilder::Fit() const {
+ForwardModel ModelBuilder::Fit(std::vector<OutputPath>* paths) const {
   const auto start = Clock::now();
   const Problem p = Prepare();
   const int k = p.basis->num_features();
@@ -261,19 +261,27 @@ ForwardModel ModelBuilder::Fit() const {
       out.rss = ols_rss;
       out.criterion_value = std::numeric_limits<double>::quiet_NaN();
       out.knots = 1;
+      if (paths != nullptr) paths->push_back(Describe(p, LassoPathOf(p, i), ols_rss, i));
     } else {
-      // The lasso path, knot by knot, keeping the first knot of least criterion (on ties
-      // the larger alpha, as SelectKnot).
+      // The lasso path's first knot of least criterion (on ties the larger alpha, as
+      // SelectKnot), knot by knot as LARS reaches them unless the path is kept.
       const KnotCriterion score(options_.criterion, p.n, yty, ols_rss, p.usable_features);
       LarsKnot chosen;
       out.knots = 0;
-      LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars, [&](const LarsKnot& knot) {
+      const auto consider = [&](const LarsKnot& knot) {
         const double value = score(knot);
         if (out.knots++ == 0 || value < out.criterion_value) {
           out.criterion_value = value;
           chosen = knot;
         }
-      });
+      };
+      if (paths == nullptr) {
+        LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars, consider);
+      } else {
+        LarsPath path = LassoPathOf(p, i);
+        for (const LarsKnot& knot : path.knots) consider(knot);
+        paths->push_back(Describe(p, std::move(path), ols_rss, i));
+      }
       beta_chosen.col(i) = chosen.coefficients;
       out.rss = chosen.rss;
       out.alpha = chosen.alpha;
@@ -317,29 +325,29 @@ OutputPath ModelBuilder::Path(int target) const {
   }
   // All targets' least squares at once, as Fit() solves them, so that the criterion
   // values agree to the last bit.
-  return PathOf(p, LeastSquares(p.gram, p.xty), static_cast<int>(it - p.kept_targets.begin()));
+  const int i = static_cast<int>(it - p.kept_targets.begin());
+  const Eigen::MatrixXd beta_ols = LeastSquares(p.gram, p.xty);
+  return Describe(p, LassoPathOf(p, i), ResidualSumOfSquares(p.syy(i, i), beta_ols.col(i), p.xty.col(i)), i);
 }
 
 std::vector<OutputPath> ModelBuilder::Paths() const {
-  const Problem p = Prepare();
-  const Eigen::MatrixXd beta_ols = LeastSquares(p.gram, p.xty);
   std::vector<OutputPath> paths;
-  for (int i = 0; i < static_cast<int>(p.kept_targets.size()); ++i) paths.push_back(PathOf(p, beta_ols, i));
+  Fit(&paths);
   return paths;
 }
 
-OutputPath ModelBuilder::PathOf(const Problem& p, const Eigen::MatrixXd& beta_ols, int i) const {
-  // The path in the scaled problem, its criterion as Fit() evaluates it, then every knot
-  // back in original units.
+LarsPath ModelBuilder::LassoPathOf(const Problem& p, int i) const {
+  return LassoPath(p.gram, p.xty.col(i), p.syy(i, i), p.n, options_.lars);
+}
+
+OutputPath ModelBuilder::Describe(const Problem& p, LarsPath path, double ols_rss, int i) const {
   OutputPath out;
   out.target = targets_[p.kept_targets[i]];
   out.features = p.basis->feature_names();
   out.dropped = p.dropped;
-  const double yty = p.syy(i, i);
-  out.path = LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars);
+  out.path = std::move(path);
   if (options_.criterion != Criterion::kOls) {
-    const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
-    Selection sel = SelectKnot(out.path, options_.criterion, p.n, yty, ols_rss, p.usable_features);
+    Selection sel = SelectKnot(out.path, options_.criterion, p.n, p.syy(i, i), ols_rss, p.usable_features);
     out.criterion = std::move(sel.values);
     out.chosen = sel.knot;
   }

@@ -232,6 +232,17 @@ TEST(Fit, PathChoosesTheKnotTheFitSelects) {
                                model.W().row(output).transpose(), 1e-12))
             << ToString(criterion) << " max_steps " << max_steps << " output " << output;
         EXPECT_EQ(path.criterion[path.chosen], model.data().outputs[output].criterion_value);
+        EXPECT_EQ(static_cast<int>(path.path.knots.size()), model.data().outputs[output].knots);
+      }
+      // Keeping the paths changes nothing in the model: the same LARS runs, stored.
+      std::vector<OutputPath> kept;
+      const ForwardModel with_paths = builder.Fit(&kept);
+      EXPECT_EQ(with_paths.W(), model.W());
+      EXPECT_EQ(with_paths.data().noise_covariance, model.data().noise_covariance);
+      ASSERT_EQ(kept.size(), paths.size());
+      for (size_t output = 0; output < kept.size(); ++output) {
+        EXPECT_EQ(kept[output].criterion, paths[output].criterion);
+        EXPECT_EQ(kept[output].chosen, paths[output].chosen);
       }
     }
   }
