@@ -84,8 +84,8 @@ struct LarsPath {
 // The lasso path of one output. gram (k x k) symmetric positive semidefinite, xty (k),
 // yty >= 0, num_samples >= 1. Throws cml::Error on inconsistent sizes or non-finite input.
 // Stopping rules are relative to the data's scale: multiplying y by s multiplies every
-// alpha and coefficient by s and leaves the active sets unchanged. Cost: O(k^2) per step
-// (no refactorization), about k^3 / 3 flops for a path of k steps.
+// alpha and coefficient by s and leaves the active sets unchanged. Cost per step:
+// O(|A|^2 + (k - |A|) |A|) (no refactorization), and O(k |A|) more for a drop.
 LarsPath LassoPath(const Eigen::Ref<const Eigen::MatrixXd>& gram,
                    const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, long num_samples,
                    const LarsOptions& options = {});

@@ -327,7 +327,8 @@ OutputPath ModelBuilder::Path(int target) const {
   // values agree to the last bit.
   const int i = static_cast<int>(it - p.kept_targets.begin());
   const Eigen::MatrixXd beta_ols = LeastSquares(p.gram, p.xty);
-  return Describe(p, LassoPathOf(p, i), ResidualSumOfSquares(p.syy(i, i), beta_ols.col(i), p.xty.col(i)), i);
+  const double ols_rss = ResidualSumOfSquares(p.syy(i, i), beta_ols.col(i), p.xty.col(i));
+  return Describe(p, LassoPathOf(p, i), ols_rss, i);
 }
 
 std::vector<OutputPath> ModelBuilder::Paths() const {
