@@ -94,19 +94,37 @@ void BM_LassoPaths(benchmark::State& state) {
   const Eigen::VectorXd inv = (stats.sxx().diagonal() / d.Z.rows()).cwiseSqrt().cwiseInverse();
   const Eigen::MatrixXd gram = inv.asDiagonal() * stats.sxx() * inv.asDiagonal();
   const Eigen::MatrixXd xty = inv.asDiagonal() * stats.sxy();
-  long steps = 0, drops = 0;
+  std::vector<cml::LarsPath> paths(10);
   for (auto _ : state) {
-    steps = drops = 0;
     for (int i = 0; i < 10; ++i) {
-      const cml::LarsPath path = cml::LassoPath(gram, xty.col(i), stats.syy()(i, i), d.Z.rows());
-      steps += path.steps;
-      drops += std::count_if(path.events.begin(), path.events.end(),
-                             [](const cml::LarsEvent& e) { return e.kind == cml::LarsEvent::Kind::kDrop; });
-      benchmark::DoNotOptimize(path);
+      paths[i] = cml::LassoPath(gram, xty.col(i), stats.syy()(i, i), d.Z.rows());
+      benchmark::DoNotOptimize(paths[i]);
     }
   }
-  state.counters["steps"] = static_cast<double>(steps);
-  state.counters["drops"] = static_cast<double>(drops);
+  // The work the paths did, from their knots: with m = |A| on each step, the direction
+  // solve is m^2 / 2 multiply-adds and the inactive correlations (k - m) m; the paper's
+  // BIC picks knot bic_knot_max at the latest.
+  const double k = static_cast<double>(basis.num_features());
+  double steps = 0, drops = 0, active = 0, solve = 0, inactive = 0, bic_knot_max = 0;
+  for (const cml::LarsPath& path : paths) {
+    steps += path.steps;
+    drops += std::count_if(path.events.begin(), path.events.end(),
+                           [](const cml::LarsEvent& e) { return e.kind == cml::LarsEvent::Kind::kDrop; });
+    for (std::size_t t = 0; t + 1 < path.knots.size(); ++t) {
+      const double m = static_cast<double>(path.knots[t].active.size());
+      active += m;
+      solve += m * m / 2;
+      inactive += (k - m) * m;
+    }
+    const cml::Selection bic = cml::SelectKnot(path, cml::Criterion::kBic, d.Z.rows(), path.knots[0].rss, 0.0, 0);
+    bic_knot_max = std::max(bic_knot_max, static_cast<double>(bic.knot));
+  }
+  state.counters["steps"] = steps;
+  state.counters["drops"] = drops;
+  state.counters["mean_active"] = active / steps;
+  state.counters["solve_madds"] = solve;
+  state.counters["inactive_madds"] = inactive;
+  state.counters["bic_knot_max"] = bic_knot_max;
 }
 
 }  // namespace

@@ -10,10 +10,11 @@
 //   a_t    = a_base + delta
 // then rate limits and action limits. J is the Jacobian of every output (the paper's J^#);
 // for an objective over every output with unit weights, delta is a damped Gauss-Newton step
-// on phi(f(s_t, a)) from a_base (docs/control.md). kProportional makes a velocity reference proportional to the
-// descent direction (arm position integrates the gradient: integral action); kIncremental
-// reads the paper's formula as an update of the previous action. Lifecycle as OSQP's: the constructor is the setup
-// (resolves names, allocates every buffer); Step allocates nothing.
+// on phi(f(s_t, a)) from a_base (docs/control.md). kProportional makes a velocity
+// reference proportional to the descent direction (arm position integrates the gradient:
+// integral action); kIncremental reads the paper's formula as an update of the previous
+// action. Lifecycle as OSQP's: the constructor is the setup (resolves names, allocates
+// every buffer); Step allocates nothing.
 #pragma once
 
 #include <Eigen/Dense>

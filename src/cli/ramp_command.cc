@@ -46,7 +46,8 @@ void RunRamp(const RampCommandOptions& o) {
   staged.Commit(RampResultFiles());
   if (o.quiet) return;
   PrintRampTable(result);
-  std::printf("wrote %s", InFolder(o.out, "{ramp.json, default_lqr.csv, learned_arms.csv, position_lqr.csv}").c_str());
+  std::printf("wrote %s",
+              InFolder(o.out, "{ramp.json, default_lqr.csv, learned_arms.csv, position_lqr.csv}").c_str());
   if (video) std::printf(" and %zu video(s)", video->files().size());
   std::printf(" in %.2f s\n", SecondsSince(start));
 }

@@ -28,7 +28,8 @@
 namespace cml::cli {
 namespace {
 
-// The paper's numbers ("Control model learning for whole-body mobile manipulation"): state and action sizes, features, selected features per wheel model.
+// The paper's numbers ("Control model learning for whole-body mobile manipulation"): state
+// and action sizes, features, selected features per wheel model.
 constexpr int kPaperState = 10, kPaperAction = 2, kPaperFeatures = 90;
 constexpr int kPaperSelectedLeft = 62, kPaperSelectedRight = 59;
 constexpr double kPaperRolledM = 0.25;

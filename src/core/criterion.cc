@@ -57,13 +57,13 @@ KnotCriterion::KnotCriterion(Criterion criterion, long num_samples, double yty, 
                              int rank)
     : num_samples_(num_samples) {
   if (criterion == Criterion::kOls) {
-    throw Error("SelectKnot: criterion 'ols' selects no knot; fit least squares on all features");
+    throw Error("criterion: 'ols' selects no knot; fit least squares on all features");
   }
   if (num_samples < 1) {
-    throw Error("SelectKnot: expected num_samples >= 1, got " + std::to_string(num_samples));
+    throw Error("criterion: expected num_samples >= 1, got " + std::to_string(num_samples));
   }
   if (!std::isfinite(yty) || yty < 0.0) {
-    throw Error("SelectKnot: expected a finite y^T y >= 0, got " + std::to_string(yty));
+    throw Error("criterion: expected a finite y^T y >= 0, got " + std::to_string(yty));
   }
   const bool bic = criterion == Criterion::kBic || criterion == Criterion::kBicFixedVariance;
   penalty_ = bic ? std::log(static_cast<double>(num_samples)) : 2.0;
@@ -83,7 +83,7 @@ KnotCriterion::KnotCriterion(Criterion criterion, long num_samples, double yty, 
       throw Error(os.str());
     }
     if (!std::isfinite(ols_rss) || ols_rss < 0.0) {
-      throw Error("SelectKnot: expected a finite least-squares RSS >= 0, got " +
+      throw Error("criterion: expected a finite least-squares RSS >= 0, got " +
                   std::to_string(ols_rss));
     }
     noise_variance_ = std::max(ols_rss, rss_floor_) / static_cast<double>(residual_dof);

@@ -348,7 +348,8 @@ OutputPath ModelBuilder::Describe(const Problem& p, LarsPath path, double ols_rs
   out.dropped = p.dropped;
   out.path = std::move(path);
   if (options_.criterion != Criterion::kOls) {
-    Selection sel = SelectKnot(out.path, options_.criterion, p.n, p.syy(i, i), ols_rss, p.usable_features);
+    Selection sel =
+        SelectKnot(out.path, options_.criterion, p.n, p.syy(i, i), ols_rss, p.usable_features);
     out.criterion = std::move(sel.values);
     out.chosen = sel.knot;
   }

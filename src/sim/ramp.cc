@@ -227,7 +227,8 @@ RampResult RunRampExperiment(const ForwardModel& model, const RampOptions& optio
 std::string FormatRampCsv(const RampSeries& series) {
   std::string out =
       "t,ground_position_m,ground_speed_mps,pitch,wheel_left_vel,wheel_right_vel,"
-      "wheel_left_torque,wheel_right_torque,shoulder_left_pos,shoulder_right_pos,shoulder_left_vel_ref,shoulder_right_vel_ref,"
+      "wheel_left_torque,wheel_right_torque,shoulder_left_pos,shoulder_right_pos,"
+      "shoulder_left_vel_ref,shoulder_right_vel_ref,"
       "controller_status\n";
   for (std::size_t i = 0; i < series.size(); ++i) {
     for (double value : {series.t[i], series.ground_position_m[i], series.ground_speed_mps[i],
