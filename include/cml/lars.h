@@ -2,11 +2,17 @@
 // B. Efron, T. Hastie, I. Johnstone, R. Tibshirani, "Least angle regression",
 // Annals of Statistics 32(2), 2004: eq. 2.13 for the step, section 3.1 for the drop rule.
 //
-// Works on sufficient statistics only: the Gram matrix G = X^T X (k x k) of centred
-// feature columns (standardized or not, as the caller chose), X^T y (k) and y^T y of the
-// centred target, and the number of samples N. The path is piecewise linear in the
-// penalty; every knot is recorded. The active Gram is kept as a Cholesky factor with
-// rank-one up- and downdates.
+// Works on sufficient statistics only: the Gram matrix G = X^T X (k x k) of the feature
+// columns (centred for a model with an intercept, standardized or not, as the caller
+// chose), X^T y (k) and y^T y of the target, and the number of samples N. The path is
+// piecewise linear in the penalty; every knot is recorded. The active Gram is kept as a
+// Cholesky factor with rank-one up- and downdates.
+//
+// When k reaches the rank of the design (N - 1 after centring, N without), the active set
+// grows to that rank and no further: a feature can then enter only where the residual is
+// zero. The path goes on through drops and re-entries to the least-squares fit of its
+// last active set, which interpolates the data (RSS 0), as R's lars and scikit-learn's
+// lars_path do.
 #pragma once
 
 #include <Eigen/Dense>
@@ -17,6 +23,10 @@
 namespace cml {
 
 struct LarsOptions {
+  // Whether G, X^T y and y^T y are of centred columns and target (a model with an
+  // intercept, which takes one of the N degrees of freedom): then at most N - 1 features
+  // are active, otherwise (the raw columns, no intercept) at most N.
+  bool centred = true;
   // Upper bound on the number of LARS steps (segments between knots); 0 means 8 * k.
   int max_steps = 0;
   // A feature is set aside as collinear when the squared norm of its component
@@ -66,7 +76,7 @@ struct SetAsideFeature {
 
 enum class LarsTermination {
   kAllEntered,       // every usable feature is active: the least-squares fit
-  kSampleLimit,      // |A| = N - 1: no more features can be fitted from N centred samples
+  kSampleLimit,      // |A| = N - 1 (centred) or N: the active features fit the data exactly
   kZeroCorrelation,  // residual uncorrelated with every inactive feature (exact fit)
   kMaxSteps,         // LarsOptions::max_steps reached
 };

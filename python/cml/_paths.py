@@ -9,7 +9,8 @@ def lars_path(X, y, *, fit_intercept=False, max_steps=0, return_path=False):
     """The LARS-lasso path of y (n) on the columns of X (n x k), by the C++ core.
 
     As scikit-learn's ``lars_path(X, y, method="lasso")``: X and y are used as given
-    (no intercept) unless fit_intercept=True centres both. Returns (alphas, active, coefs):
+    (no intercept; at most n features active) unless fit_intercept=True centres both (at
+    most n - 1). Returns (alphas, active, coefs):
     alphas (n_knots,) with alphas[0] = max_j |x_j^T y| / n, active the features active at
     the end of the path in entry order, coefs (k, n_knots). With return_path=True a fourth
     value, the LarsPath (every knot's active set, RSS, df, the add/drop events, set-aside
@@ -23,12 +24,16 @@ def lars_path(X, y, *, fit_intercept=False, max_steps=0, return_path=False):
     return _result(path, return_path)
 
 
-def lars_path_gram(Xy, Gram, *, n_samples, yty, max_steps=0, return_path=False):
+def lars_path_gram(Xy, Gram, *, n_samples, yty, centred=False, max_steps=0,
+                   return_path=False):
     """The path from X^T y (k), X^T X (k x k), the sample count and y^T y (for the RSS),
-    as scikit-learn's ``lars_path_gram`` (which takes no y^T y)."""
+    as scikit-learn's ``lars_path_gram`` (which takes no y^T y). centred=True says that
+    the moments are of centred columns and target (a model with an intercept): the active
+    set then stops at n_samples - 1 features instead of n_samples."""
     Xy = np.asarray(Xy, dtype=np.float64)
     Gram = np.asarray(Gram, dtype=np.float64)
-    path = _cml.lars_path_gram(Xy, Gram, int(n_samples), float(yty), max_steps=int(max_steps))
+    path = _cml.lars_path_gram(Xy, Gram, int(n_samples), float(yty), centred=bool(centred),
+                               max_steps=int(max_steps))
     return _result(path, return_path)
 
 

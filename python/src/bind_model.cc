@@ -211,6 +211,7 @@ LarsPath LassoPathArrays(const DoubleArray& X, const DoubleArray& Y, bool fit_in
   if (x.rows() == 0 || x.cols() == 0) throw Error("lars_path: X is empty");
   if (!x.allFinite() || !y.allFinite()) throw Error("lars_path: X and y must be finite (no NaN or Inf)");
   LarsOptions options;
+  options.centred = fit_intercept;
   options.max_steps = max_steps;
   options.Validate();
   py::gil_scoped_release release;
@@ -242,10 +243,12 @@ LarsPath LassoPathArrays(const DoubleArray& X, const DoubleArray& Y, bool fit_in
   return PathOfUncentred(copy, y, options);
 }
 
-// The lasso path from precomputed moments (scikit-learn's lars_path_gram).
+// The lasso path from precomputed moments (scikit-learn's lars_path_gram); centred says
+// that they are of centred columns and target, which allows one feature fewer.
 LarsPath LassoPathGram(const Eigen::Ref<const Eigen::VectorXd>& xty, const Eigen::Ref<const Eigen::MatrixXd>& gram,
-                       long num_samples, double yty, int max_steps) {
+                       long num_samples, double yty, bool centred, int max_steps) {
   LarsOptions options;
+  options.centred = centred;
   options.max_steps = max_steps;
   options.Validate();
   py::gil_scoped_release release;
@@ -340,7 +343,8 @@ void BindPaths(py::module_& m) {
 
   m.def("lars_path", &LassoPathArrays, "X"_a, "y"_a, "fit_intercept"_a = false, "max_steps"_a = 0,
         "The LARS-lasso path of y on the columns of X");
-  m.def("lars_path_gram", &LassoPathGram, "Xy"_a, "Gram"_a, "n_samples"_a, "yty"_a, "max_steps"_a = 0,
+  m.def("lars_path_gram", &LassoPathGram, "Xy"_a, "Gram"_a, "n_samples"_a, "yty"_a,
+        "centred"_a = false, "max_steps"_a = 0,
         "The LARS-lasso path from X^T y, X^T X, N and y^T y");
 }
 

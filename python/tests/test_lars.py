@@ -1,6 +1,10 @@
-"""cml.lars_path on its own: the lasso optimality conditions at every knot."""
+"""cml.lars_path on its own: the lasso optimality conditions at every knot, and exact paths."""
+
+import json
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 import cml
 
@@ -47,3 +51,31 @@ def test_constant_columns_are_set_aside():
     y = X[:, 0] + 0.1 * rng.normal(size=50)
     *_, path = cml.lars_path(X, y, return_path=True)
     assert path.set_aside == [(3, "constant")]
+
+
+# Knots of a path in exact rational arithmetic (scripts/make_exact_lars_reference.py), to
+# the rounding of a few small, well-conditioned solves.
+EXACT = 1e-10
+EXACT_DATA = Path(__file__).resolve().parents[2] / "tests" / "data" / "lars_exact"
+
+
+@pytest.mark.parametrize("name", ["r_5x5", "int_8x30_u", "int_7x20_c"])
+def test_wide_and_square_paths_match_exact_arithmetic(name):
+    """R's lars on scikit-learn's 5 x 5 design, and wide designs with and without an
+    intercept: every knot, through drops and re-entries, to the interpolating fit."""
+    ref = json.loads((EXACT_DATA / f"{name}.json").read_text())
+    X, y = np.array(ref["x"]), np.array(ref["y"])
+    alphas, _, coefs, path = cml.lars_path(X, y, fit_intercept=ref["intercept"], return_path=True)
+    knots = ref["knots"]
+    assert len(alphas) == len(knots)
+    assert [list(a) for a in path.active] == [k["active"] for k in knots]
+    expected = np.array([k["coefficients"] for k in knots]).T
+    np.testing.assert_allclose(coefs, expected, rtol=0, atol=EXACT * np.abs(expected).max())
+    np.testing.assert_allclose(alphas, [k["alpha"] for k in knots], rtol=0, atol=EXACT * alphas[0])
+    assert np.all(np.diff(alphas) <= 0)
+    # The same moments through lars_path_gram, declared centred where they are.
+    if ref["intercept"]:
+        X, y = X - X.mean(axis=0), y - y.mean()
+    gram_coefs = cml.lars_path_gram(X.T @ y, X.T @ X, n_samples=len(y), yty=y @ y,
+                                    centred=ref["intercept"])[2]
+    np.testing.assert_allclose(gram_coefs, expected, rtol=0, atol=EXACT * np.abs(expected).max())

@@ -32,6 +32,25 @@ def test_lars_path_matches_sklearn():
     np.testing.assert_allclose(gram_coefs, coefs, rtol=0, atol=1e-12 * np.abs(coefs).max())
 
 
+@pytest.mark.parametrize("n, k, fit_intercept", [(10, 20, False), (10, 10, False), (30, 30, False),
+                                                  (8, 50, False), (5, 5, False), (10, 9, True),
+                                                  (10, 12, True)])
+def test_wide_and_square_paths_match_sklearn(n, k, fit_intercept):
+    """As many or more features than samples: the same knots to the interpolating end."""
+    rng = np.random.default_rng(n * 100 + k)
+    X, y = rng.normal(size=(n, k)), rng.normal(size=n)
+    alphas, active, coefs = cml.lars_path(X, y, fit_intercept=fit_intercept)
+    if fit_intercept:
+        X, y = X - X.mean(axis=0), y - y.mean()
+    ref_alphas, ref_active, ref_coefs = sklearn_linear.lars_path(X, y, method="lasso")
+    assert alphas.shape == ref_alphas.shape
+    np.testing.assert_allclose(alphas, ref_alphas, rtol=0, atol=PATH_AGREEMENT * ref_alphas[0])
+    np.testing.assert_allclose(coefs, ref_coefs, rtol=0,
+                               atol=PATH_AGREEMENT * np.abs(ref_coefs).max())
+    assert sorted(active) == sorted(ref_active)
+    assert np.all(np.diff(alphas) <= 0)
+
+
 def test_forward_model_matches_lasso_lars_ic():
     S, A, S_next = planted_transitions(2000, noise=0.05)
     model = cml.ForwardModel(criterion="bic-fixed-variance").fit(S, A, S_next)

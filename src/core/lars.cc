@@ -96,6 +96,7 @@ class LarsSolver {
         visit_(visit),
         k_(static_cast<int>(gram.rows())),
         max_steps_(options.max_steps > 0 ? options.max_steps : 8 * std::max(k_, 1)),
+        max_active_(options.centred ? num_samples - 1 : num_samples),
         chol_(Eigen::MatrixXd::Zero(k_, k_)),
         new_row_(k_),
         cross_gram_(k_, k_),
@@ -149,9 +150,9 @@ class LarsSolver {
         break;
       }
 
-      // Activate this knot's entrants (ties enter together), unless N - 1 are active.
+      // Activate this knot's entrants (ties enter together) while the data admit more.
       for (int j : entrants_) {
-        if (static_cast<long>(active_.size()) >= num_samples_ - 1) break;
+        if (static_cast<long>(active_.size()) >= max_active_) break;
         if (AddToActiveSet(j)) path_.events.push_back({knot, LarsEvent::Kind::kAdd, j});
       }
       LastKnot().active = active_;
@@ -176,12 +177,13 @@ class LarsSolver {
       for (int j : inactive_) direction_correlations_(j) = cross_gram_.col(j).head(m).dot(d);
 
       // Step to the next entry (eq. 2.13): the smallest gamma > 0 with
-      // c_j - gamma a_j = +-(C - gamma) for an inactive j; none once N - 1 are active.
-      // A feature dropped at this knot sits on the boundary of its own sign, which it
-      // leaves; it can only come back on the opposite one.
+      // c_j - gamma a_j = +-(C - gamma) for an inactive j. None once the active features
+      // span the data: every correlation then shrinks in proportion to C, and reaches the
+      // boundary only at the exact fit. A feature dropped at this knot sits on the
+      // boundary of its own sign, which it leaves; it can only come back on the opposite one.
       const double big_c = max_correlation_;
       double gamma_enter = kInfinity;
-      if (static_cast<long>(m) < num_samples_ - 1) {
+      if (static_cast<long>(m) < max_active_) {
         for (int j : inactive_) {
           const double c = correlations_(j);
           const double a = direction_correlations_(j);
@@ -412,12 +414,12 @@ class LarsSolver {
     path_.set_aside.push_back({j, reason});
   }
 
-  // Why a path that reached a zero correlation ended there.
+  // Why a path ended that was not stopped by the step limit: every usable feature
+  // active, the active set at the sample limit, or no correlation left (an exact fit
+  // or an empty active set).
   LarsTermination FinalReason() const {
     if (inactive_.empty()) return LarsTermination::kAllEntered;
-    if (static_cast<long>(active_.size()) >= num_samples_ - 1) {
-      return LarsTermination::kSampleLimit;
-    }
+    if (static_cast<long>(active_.size()) >= max_active_) return LarsTermination::kSampleLimit;
     return LarsTermination::kZeroCorrelation;
   }
 
@@ -429,6 +431,7 @@ class LarsSolver {
   const LarsKnotVisitor* const visit_;  // null: the knots are stored in path_
   const int k_;
   const int max_steps_;
+  const long max_active_;  // N - 1 after centring, N without
 
   Eigen::MatrixXd chol_;                    // L (lower), G_AA = L L^T, top-left |A| x |A|
   Eigen::VectorXd new_row_;                 // the row an entering feature adds to L

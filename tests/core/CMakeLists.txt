@@ -5,11 +5,14 @@ cml_add_test(forward_model_test SOURCES forward_model_test.cc LIBS cml::cml)
 cml_add_test(fit_test SOURCES fit_test.cc LIBS cml::cml)
 cml_add_test(objective_test SOURCES objective_test.cc LIBS cml::cml)
 cml_add_test(controller_test SOURCES controller_test.cc LIBS cml::cml)
-# LARS-lasso path, information criteria, and parity with scikit-learn's reference files.
+# LARS-lasso path, information criteria, parity with scikit-learn's reference files, and
+# exact-arithmetic paths of wide designs.
 cml_add_test(lars_test SOURCES lars_test.cc LIBS cml::cml)
 cml_add_test(criterion_test SOURCES criterion_test.cc LIBS cml::cml)
 find_package(nlohmann_json 3.10 REQUIRED)
 cml_add_test(sklearn_parity_test SOURCES sklearn_parity_test.cc
+  LIBS cml::cml nlohmann_json::nlohmann_json)
+cml_add_test(lars_exact_test SOURCES lars_exact_test.cc
   LIBS cml::cml nlohmann_json::nlohmann_json)
 # Numerical edge cases of the fit and regression tests for fuzz findings (docs/hardening.md).
 cml_add_test(edge_cases_test SOURCES edge_cases_test.cc LIBS cml::cml cml::io)

@@ -131,6 +131,38 @@ TEST(CriterionTest, NoResidualDegreeOfFreedomGivesInfinity) {
   EXPECT_NE(s.knot, 3);
 }
 
+// A real path on more features than samples, with an intercept: the active set reaches
+// N - 1 and the last knot interpolates the data. There df = N - 1 leaves no residual degree
+// of freedom and every criterion scores +inf; the knot at which the last feature enters
+// still has df = N - 2 (the entrant's coefficient is 0 there) and a finite value.
+TEST(CriterionTest, KnotsAtTheSampleLimitScoreInfinityAndAreNeverChosen) {
+  constexpr int kN = 12, kK = 36;
+  std::mt19937 rng(61);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd x(kN, kK);
+  Eigen::VectorXd y(kN);
+  for (double& v : x.reshaped()) v = normal(rng);
+  for (double& v : y) v = 0.5 * normal(rng);
+  y += 2.0 * x.col(0) - x.col(1);
+  x.rowwise() -= x.colwise().mean();
+  y.array() -= y.mean();
+  const LarsPath path = LassoPath(x.transpose() * x, x.transpose() * y, y.squaredNorm(), kN);
+  ASSERT_EQ(path.termination, LarsTermination::kSampleLimit);
+  ASSERT_EQ(path.knots.back().df, kN - 1);
+  for (const Criterion criterion : {Criterion::kBic, Criterion::kAic}) {
+    SCOPED_TRACE(ToString(criterion));
+    const Selection s = SelectKnot(path, criterion, kN, y.squaredNorm(), 0.0, kK);
+    for (size_t t = 0; t < path.knots.size(); ++t) {
+      const bool saturated = path.knots[t].df >= kN - 1;
+      EXPECT_EQ(std::isinf(s.values[t]), saturated) << "knot " << t;
+    }
+    EXPECT_LE(path.knots[s.knot].df, kN - 2);
+  }
+  // The fixed-variance criteria have no noise variance to fix: N <= rank + 1.
+  EXPECT_THROW(SelectKnot(path, Criterion::kBicFixedVariance, kN, y.squaredNorm(), 0.0, kN - 1),
+               Error);
+}
+
 TEST(CriterionTest, RejectsOlsAndBadInput) {
   const LarsPath path = HandMadePath({{10.0, 0}});
   EXPECT_THROW(SelectKnot(path, Criterion::kOls, 10, 10.0, 1.0, 1), Error);

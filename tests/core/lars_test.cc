@@ -364,6 +364,76 @@ TEST(LassoPathTest, MoreFeaturesThanSamplesStopsAtSampleLimit) {
   ExpectKktOnEveryKnot(p, path);
 }
 
+// Square and wide designs, p from n - 2 to 5 n, with and without an intercept: the active
+// set grows to the rank of the design (n - 1 centred, n raw) and the path ends at the fit
+// that interpolates the data, through drops and re-entries, with lasso optimality at every
+// knot and alphas that never increase.
+TEST(LassoPathTest, WideDesignsReachTheRankWithAndWithoutAnIntercept) {
+  std::mt19937 rng(53);
+  std::normal_distribution<double> normal;
+  int drops = 0, paths = 0;
+  for (const int n : {6, 10, 15}) {
+    for (const int k : {n - 2, n - 1, n, n + 1, 2 * n, 5 * n}) {
+      for (const bool centred : {true, false}) {
+        SCOPED_TRACE(::testing::Message() << n << " x " << k << (centred ? ", centred" : ", raw"));
+        Eigen::MatrixXd x(n, k);
+        Eigen::VectorXd y(n);
+        for (double& v : x.reshaped()) v = normal(rng);
+        for (double& v : y) v = normal(rng);
+        if (centred) {
+          x.rowwise() -= x.colwise().mean();
+          y.array() -= y.mean();
+        }
+        const Problem p{x.transpose() * x, x.transpose() * y, y.squaredNorm(), n};
+        LarsOptions options;
+        options.centred = centred;
+        const LarsPath path = PathOf(p, options);
+        ExpectKktOnEveryKnot(p, path);
+        const long rank = centred ? n - 1 : n;
+        for (size_t t = 1; t < path.knots.size(); ++t) {
+          EXPECT_LE(path.knots[t].alpha, path.knots[t - 1].alpha) << "knot " << t;
+          EXPECT_LE(static_cast<long>(path.knots[t].active.size()), rank) << "knot " << t;
+        }
+        const LarsKnot& last = path.knots.back();
+        if (k >= rank) {
+          EXPECT_EQ(path.termination, k == rank ? LarsTermination::kAllEntered
+                                                : LarsTermination::kSampleLimit);
+          EXPECT_EQ(static_cast<long>(last.active.size()), rank);
+          EXPECT_LT(last.rss, 1e-12 * p.yty);
+        } else {
+          EXPECT_EQ(path.termination, LarsTermination::kAllEntered);
+          const Eigen::VectorXd least_squares = p.gram.ldlt().solve(p.xty);
+          EXPECT_NEAR(last.rss, p.yty - least_squares.dot(p.xty), 1e-9 * p.yty);
+        }
+        for (const LarsEvent& event : path.events) drops += event.kind == LarsEvent::Kind::kDrop;
+        ++paths;
+      }
+    }
+  }
+  // The designs exercise the lasso modification, not only pure LARS steps.
+  EXPECT_GE(drops, paths / 4);
+}
+
+// A centred problem handed over as raw moments (LarsOptions::centred false, as an
+// unknown Gram is) reaches the same path: the rank, not the stated limit, stops it.
+TEST(LassoPathTest, CentredMomentsGiveTheSamePathWhenNotDeclared) {
+  for (const auto& [n, k] : {std::pair{10, 30}, std::pair{15, 15}, std::pair{8, 40}}) {
+    SCOPED_TRACE(::testing::Message() << n << " x " << k);
+    const Problem p = RandomProblem(n, k, 59 + n);
+    LarsOptions raw;
+    raw.centred = false;
+    const LarsPath declared = PathOf(p);
+    const LarsPath undeclared = PathOf(p, raw);
+    ASSERT_EQ(undeclared.knots.size(), declared.knots.size());
+    for (size_t t = 0; t < declared.knots.size(); ++t) {
+      EXPECT_EQ(undeclared.knots[t].active, declared.knots[t].active) << "knot " << t;
+      const double tol = kRoundingTolerance * (1.0 + declared.knots[t].coefficients.norm());
+      EXPECT_TRUE(testing::MatrixNear(undeclared.knots[t].coefficients,
+                                      declared.knots[t].coefficients, tol)) << "knot " << t;
+    }
+  }
+}
+
 TEST(LassoPathTest, ExactFitEndsWithZeroCorrelation) {
   constexpr int kN = 50, kK = 8;
   std::mt19937 rng(37);
