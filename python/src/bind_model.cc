@@ -88,8 +88,9 @@ py::tuple FitArrays(const DoubleArray& S, const DoubleArray& A, const DoubleArra
 py::tuple FitLog(const std::string& path, const std::vector<std::string>& state,
                  const std::vector<std::string>& action, const std::vector<std::string>& targets,
                  int degree, const std::string& criterion, bool standardize,
-                 const std::string& target_mode, int max_steps, bool with_paths) {
-  const io::TransitionSpec spec{state, action, targets};
+                 const std::string& target_mode, int max_steps, bool with_paths,
+                 double gap_ratio) {
+  const io::TransitionSpec spec{state, action, targets, gap_ratio};
   const std::vector<std::string> names = spec.TargetNames();
   ModelBuilder builder(spec.state, spec.action, names,
                        MakeFitOptions(degree, criterion, standardize, target_mode, max_steps));
@@ -101,8 +102,13 @@ py::tuple FitLog(const std::string& path, const std::vector<std::string>& state,
     stats = io::AddTransitions(path, spec, builder);
     model.emplace(builder.Fit(with_paths ? &paths : nullptr));
   }
+  const io::TimeSteps& t = stats.time;
+  py::dict time("measured"_a = t.measured, "nominal"_a = t.nominal, "min"_a = t.min,
+                "max"_a = t.max, "mean"_a = t.mean, "sd"_a = t.sd, "gaps"_a = t.gaps,
+                "longest_gap"_a = t.longest_gap, "first_gap_line"_a = t.first_gap_line);
   py::dict info("rows"_a = stats.rows, "transitions"_a = stats.transitions,
-                "episodes"_a = stats.episodes, "next_columns"_a = stats.next_columns);
+                "episodes"_a = stats.episodes, "next_columns"_a = stats.next_columns,
+                "time_steps"_a = time);
   return py::make_tuple(std::move(*model), std::move(paths), info);
 }
 
@@ -409,7 +415,7 @@ void BindForwardModel(py::module_& m) {
         "with_paths"_a = true, "Fits a model from arrays; returns (Model, [OutputPath])");
   m.def("fit_log", &FitLog, "path"_a, "state"_a, "action"_a, "targets"_a = std::vector<std::string>{},
         "degree"_a = 2, "criterion"_a = "bic", "standardize"_a = true, "target_mode"_a = "next",
-        "max_steps"_a = 0, "with_paths"_a = true,
+        "max_steps"_a = 0, "with_paths"_a = true, "gap_ratio"_a = 1.5,
         "Fits a model from a CSV log (as `cml fit`); returns (Model, [OutputPath], read statistics)");
 }
 

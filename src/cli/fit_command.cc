@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <string>
 #include <vector>
@@ -36,6 +37,17 @@ void PrintSummary(const FitCommandOptions& o, const io::TransitionStats& stats,
               stats.transitions);
   if (stats.episodes > 0) std::printf(" in %ld episodes", stats.episodes);
   std::printf("\n");
+  const io::TimeSteps& time = stats.time;
+  if (time.measured) {
+    std::printf("time step %.6g s (%.6g to %.6g, sd %.2g)", time.nominal, time.min, time.max,
+                time.sd);
+  }
+  if (time.gaps > 0) {
+    std::printf("%sgaps in t: %ld, each splits its episode (longest %.6g s, the first ends on "
+                "line %ld)",
+                time.measured ? "; " : "", time.gaps, time.longest_gap, time.first_gap_line);
+  }
+  if (time.measured || time.gaps > 0) std::printf("\n");
   std::printf("inputs: %d state, %d action; degree %d: %d features; criterion %s%s; target %s\n",
               model.num_state(), model.num_action(), d.degree, model.num_features(),
               ToString(d.criterion), d.standardize ? "" : " (not standardized)",
@@ -120,6 +132,19 @@ void AddFitCommand(CLI::App& app) {
       ->check(CLI::IsMember({"bic", "bic-fixed-variance", "aic", "aic-fixed-variance", "ols"}));
   cmd->add_flag("--no-standardize", o->no_standardize,
                 "Do not standardize the feature columns before LARS");
+  cmd->add_option("--gap-ratio", o->spec.gap_ratio,
+                  "A step of the log's t column longer than this times its nominal step "
+                  "(the median of the first 32) splits the episode; 0: no split")
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](std::string& text) {
+            char* end = nullptr;
+            const double v = std::strtod(text.c_str(), &end);
+            const bool number = end != text.c_str() && *end == '\0';
+            return number && (v == 0.0 || v > 1.0) ? std::string()
+                                                   : "expected 0 or a number > 1, got " + text;
+          },
+          "0 or > 1"));
   cmd->add_option("--target-mode", o->target_mode,
                   "next: predict s_{t+1}; delta: predict s_{t+1} - s_t")
       ->capture_default_str()

@@ -1,6 +1,7 @@
 #include "cml/io/transitions.h"
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 #include "cml/error.h"
@@ -15,6 +16,20 @@ struct TargetSource {
   bool next_row = false;   // read from the next row of the same episode
 };
 
+// Steps within episodes that set the nominal step (their median); rows are held back
+// until they have been read.
+constexpr int kNominalSteps = 32;
+
+// Running moments of the steps that are not gaps (Welford).
+void AddStep(TimeSteps& time, long count, double step) {
+  if (count == 1) time.min = time.max = step;
+  time.min = std::min(time.min, step);
+  time.max = std::max(time.max, step);
+  const double delta = step - time.mean;
+  time.mean += delta / static_cast<double>(count);
+  time.sd += delta * (step - time.mean);  // the sum of squares until the end of the log
+}
+
 }  // namespace
 
 std::vector<std::string> TransitionSpec::TargetNames() const {
@@ -26,6 +41,10 @@ TransitionStats ReadTransitions(const std::string& path, const TransitionSpec& s
                                 int block_rows) {
   if (spec.state.empty()) throw Error("no state variables given; name at least one column");
   if (block_rows < 1) throw Error("block_rows must be at least 1");
+  if (!(spec.gap_ratio == 0.0 || (spec.gap_ratio > 1.0 && std::isfinite(spec.gap_ratio)))) {
+    throw Error("TransitionSpec.gap_ratio: expected 0 (no split) or a finite ratio > 1, got " +
+                std::to_string(spec.gap_ratio));
+  }
   CsvReader reader(path);
 
   // Parse the inputs first, then any target columns, then the episode.
@@ -66,12 +85,15 @@ TransitionStats ReadTransitions(const std::string& path, const TransitionSpec& s
   const int n_y = static_cast<int>(sources.size());
   bool needs_next_row = false;
   for (const auto& s : sources) needs_next_row = needs_next_row || s.next_row;
-  const int episode_col = reader.FindColumn("episode");
-  int episode_slot = -1;
-  if (episode_col >= 0 && needs_next_row) {
-    const auto it = std::find(parse.begin(), parse.end(), episode_col);
-    episode_slot = it != parse.end() ? static_cast<int>(it - parse.begin()) : add("episode");
-  }
+  // The episode and time columns matter only where targets come from the next row.
+  auto slot_of = [&](const char* name) {
+    const int col = needs_next_row ? reader.FindColumn(name) : -1;
+    if (col < 0) return -1;
+    const auto it = std::find(parse.begin(), parse.end(), col);
+    return it != parse.end() ? static_cast<int>(it - parse.begin()) : add(name);
+  };
+  const int episode_slot = slot_of("episode");
+  const int time_slot = slot_of("t");
   reader.Select(parse);
 
   // Stream rows; a transition needs the previous row when a target is in the next row.
@@ -82,37 +104,87 @@ TransitionStats ReadTransitions(const std::string& path, const TransitionSpec& s
     filled = 0;
     if (progress) progress(reader.bytes_read(), reader.file_size());
   };
-  std::vector<double> row(parse.size()), previous(parse.size());
+  std::vector<double> previous(parse.size());
   bool have_previous = false;
-  double previous_episode = 0.0;
-  stats.episodes = needs_next_row && episode_slot < 0 ? 1 : 0;
-  while (reader.ReadRow(row.data())) {
-    ++stats.rows;
+  TimeSteps& time = stats.time;
+  long steps = 0;  // steps within episodes that are not gaps
+  auto consume = [&](const double* row, long line) {
     if (!needs_next_row) {
       // Every row is a transition on its own.
       for (int j = 0; j < n_z; ++j) Z(filled, j) = row[j];
       for (int i = 0; i < n_y; ++i) Y(filled, i) = row[sources[i].slot];
     } else {
-      // A new episode starts without a transition from the previous row.
-      const double episode = episode_slot >= 0 ? row[episode_slot] : 0.0;
-      const bool same_episode = have_previous && episode == previous_episode;
-      if (episode_slot >= 0 && !same_episode) ++stats.episodes;
-      previous_episode = episode;
-      if (!same_episode) {
-        previous.swap(row);
-        have_previous = true;
-        continue;
+      // A new episode, or a gap in time, starts without a transition from the previous row.
+      bool same_episode =
+          have_previous && (episode_slot < 0 || row[episode_slot] == previous[episode_slot]);
+      if (same_episode && time_slot >= 0) {
+        const double step = row[time_slot] - previous[time_slot];
+        const bool gap =
+            spec.gap_ratio > 0.0 && (!(step > 0.0) || step > spec.gap_ratio * time.nominal);
+        if (gap) {
+          time.longest_gap = time.gaps == 0 ? step : std::max(time.longest_gap, step);
+          if (time.gaps++ == 0) time.first_gap_line = line;
+          same_episode = false;
+        } else {
+          AddStep(time, ++steps, step);
+        }
       }
-      for (int j = 0; j < n_z; ++j) Z(filled, j) = previous[j];
-      for (int i = 0; i < n_y; ++i) {
-        Y(filled, i) = sources[i].next_row ? row[sources[i].slot] : previous[sources[i].slot];
+      if (!same_episode) ++stats.episodes;
+      if (same_episode) {
+        for (int j = 0; j < n_z; ++j) Z(filled, j) = previous[j];
+        for (int i = 0; i < n_y; ++i) {
+          Y(filled, i) = sources[i].next_row ? row[sources[i].slot] : previous[sources[i].slot];
+        }
       }
-      previous.swap(row);
+      std::copy(row, row + previous.size(), previous.begin());
+      have_previous = true;
+      if (!same_episode) return;
     }
     ++stats.transitions;
     if (++filled == block_rows) flush();
+  };
+
+  // With a time column, the first rows are held back until the nominal step is known.
+  std::vector<double> row(parse.size());
+  std::vector<double> held, held_steps;
+  std::vector<long> held_lines;
+  const bool hold = time_slot >= 0 && spec.gap_ratio > 0.0;
+  auto release = [&] {
+    if (!held_steps.empty()) {
+      auto middle = held_steps.begin() + static_cast<long>(held_steps.size() / 2);
+      std::nth_element(held_steps.begin(), middle, held_steps.end());
+      time.nominal = *middle;
+    }
+    for (size_t r = 0; r < held_lines.size(); ++r) {
+      consume(held.data() + r * row.size(), held_lines[r]);
+    }
+    held.clear();
+    held_lines.clear();
+  };
+  while (reader.ReadRow(row.data())) {
+    ++stats.rows;
+    if (!hold || held_steps.size() >= kNominalSteps) {
+      consume(row.data(), reader.line());
+      continue;
+    }
+    // A positive step within an episode counts towards the nominal step.
+    if (!held_lines.empty()) {
+      const double* last = held.data() + held.size() - row.size();
+      const double step = row[time_slot] - last[time_slot];
+      const bool same = episode_slot < 0 || row[episode_slot] == last[episode_slot];
+      if (same && step > 0.0) held_steps.push_back(step);
+    }
+    held.insert(held.end(), row.begin(), row.end());
+    held_lines.push_back(reader.line());
+    if (held_steps.size() == kNominalSteps) release();
   }
+  release();
   flush();
+  if (steps > 0) {
+    time.measured = true;
+    time.sd = steps > 1 ? std::sqrt(time.sd / static_cast<double>(steps - 1)) : 0.0;
+    if (!hold) time.nominal = time.mean;
+  }
 
   // A header alone, or episodes of one row each, give nothing to learn from.
   if (stats.rows == 0) {
@@ -120,8 +192,9 @@ TransitionStats ReadTransitions(const std::string& path, const TransitionSpec& s
   }
   if (stats.transitions == 0) {
     throw Error(Where(path) + ": no transitions: every episode has a single row (" +
-                std::to_string(stats.rows) +
-                " rows); a transition pairs a row with the next row of the same episode");
+                std::to_string(stats.rows) + " rows" +
+                (time.gaps > 0 ? ", " + std::to_string(time.gaps) + " gaps in t" : "") +
+                "); a transition pairs a row with the next row of the same episode");
   }
   return stats;
 }

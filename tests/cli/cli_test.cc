@@ -96,6 +96,32 @@ std::vector<std::vector<std::string>> SelectedNames(const nlohmann::json& model)
   return names;
 }
 
+TEST(CliTest, FitSplitsAnEpisodeAtADroppedSample) {
+  ScratchDir dir;
+  // Drop the row of step 25 of episode 0 (line 27 of the file): t jumps by two steps.
+  std::string log = PlantedLog();
+  size_t begin = 0;
+  for (int line = 1; line < 27; ++line) begin = log.find('\n', begin) + 1;
+  log.erase(begin, log.find('\n', begin) + 1 - begin);
+  WriteFile(dir.File("log.csv"), log);
+  RunResult r = RunCml(dir, FitArgs(dir.File("log.csv"), dir.File("model.json")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // Episode 0 gives 23 + 24 transitions instead of 48 across the gap.
+  EXPECT_NE(r.out.find("1999 rows, 1958 transitions in 41 episodes"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("time step 0.04 s"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("gaps in t: 1, each splits its episode (longest 0.08 s, the first ends on "
+                       "line 27)"),
+            std::string::npos)
+      << r.out;
+  std::vector<std::string> args = FitArgs(dir.File("log.csv"), dir.File("model.json"));
+  args.insert(args.end(), {"--gap-ratio", "0"});
+  r = RunCml(dir, args);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("1999 rows, 1959 transitions in 40 episodes"), std::string::npos) << r.out;
+  args.back() = "1";
+  EXPECT_EQ(RunCml(dir, args).exit_code, 2);
+}
+
 TEST(CliTest, FitRecoversThePlantedModel) {
   ScratchDir dir;
   WriteFile(dir.File("log.csv"), PlantedLog());

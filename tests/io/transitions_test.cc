@@ -169,6 +169,93 @@ TEST(TransitionsTest, UnknownAndReusedColumns) {
   EXPECT_NE(twice.find("column 'x' is used twice"), std::string::npos) << twice;
 }
 
+// A log of columns t and x, x the row number, whose step from row i - 1 to row i is step(i).
+template <typename Step>
+std::string TimedLog(int rows, Step step) {
+  std::string out = "t,x\n";
+  double t = 0.0;
+  for (int i = 0; i < rows; ++i) {
+    if (i > 0) t += step(i);
+    out += std::to_string(t) + "," + std::to_string(i) + "\n";
+  }
+  return out;
+}
+
+TEST(TransitionsTest, AGapInTimeSplitsTheEpisode) {
+  ScratchDir dir;
+  // 100 rows at 0.04 s; one second lost before row 60 (line 62 of the file).
+  WriteFile(dir.File("log.csv"), TimedLog(100, [](int i) { return i == 60 ? 1.04 : 0.04; }));
+  const Gathered g = Gather(dir.File("log.csv"), {{"x"}, {}, {}});
+  EXPECT_EQ(g.stats.transitions, 98);  // 99 steps, less the one across the gap
+  EXPECT_EQ(g.stats.episodes, 2);
+  const TimeSteps& time = g.stats.time;
+  EXPECT_TRUE(time.measured);
+  EXPECT_NEAR(time.nominal, 0.04, 1e-6);
+  EXPECT_EQ(time.gaps, 1);
+  EXPECT_NEAR(time.longest_gap, 1.04, 1e-6);
+  EXPECT_EQ(time.first_gap_line, 62);
+  EXPECT_NEAR(time.max, 0.04, 1e-6);  // the gap is not one of the steps
+  // No pair spans the gap: x -> x + 1 everywhere.
+  EXPECT_TRUE(MatrixNear(g.Y - g.Z, Eigen::VectorXd::Ones(98), 0.0));
+}
+
+TEST(TransitionsTest, AGapAmongTheFirstStepsIsFoundToo) {
+  ScratchDir dir;
+  WriteFile(dir.File("log.csv"), TimedLog(50, [](int i) { return i == 2 ? 0.08 : 0.04; }));
+  const Gathered g = Gather(dir.File("log.csv"), {{"x"}, {}, {}});
+  EXPECT_EQ(g.stats.time.gaps, 1);
+  EXPECT_EQ(g.stats.time.first_gap_line, 4);
+  EXPECT_EQ(g.stats.transitions, 48);
+}
+
+TEST(TransitionsTest, JitterIsMeasuredAndKept) {
+  ScratchDir dir;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> jitter(0.036, 0.044);  // +-10 % of the step
+  WriteFile(dir.File("log.csv"), TimedLog(400, [&](int) { return jitter(rng); }));
+  const Gathered g = Gather(dir.File("log.csv"), {{"x"}, {}, {}});
+  const TimeSteps& time = g.stats.time;
+  EXPECT_EQ(time.gaps, 0);
+  EXPECT_EQ(g.stats.transitions, 399);
+  EXPECT_NEAR(time.mean, 0.04, 5e-4);
+  // Uniform on [0.036, 0.044]: sd = 0.008 / sqrt(12) = 0.0023; printed t has 6 decimals.
+  EXPECT_NEAR(time.sd, 0.008 / std::sqrt(12.0), 3e-4);
+  EXPECT_GE(time.min, 0.036 - 2e-6);
+  EXPECT_LE(time.max, 0.044 + 2e-6);
+}
+
+TEST(TransitionsTest, TimeThatDoesNotAdvanceSplitsAndRatioZeroTurnsSplitsOff) {
+  ScratchDir dir;
+  // Two runs appended without an episode column: t restarts at 0.
+  std::string log = TimedLog(20, [](int) { return 0.04; });
+  const std::string again = TimedLog(20, [](int) { return 0.04; });
+  log += again.substr(again.find('\n') + 1);
+  WriteFile(dir.File("log.csv"), log);
+  TransitionSpec spec{{"x"}, {}, {}};
+  Gathered g = Gather(dir.File("log.csv"), spec);
+  EXPECT_EQ(g.stats.time.gaps, 1);
+  EXPECT_EQ(g.stats.episodes, 2);
+  EXPECT_EQ(g.stats.transitions, 38);
+  spec.gap_ratio = 0.0;
+  g = Gather(dir.File("log.csv"), spec);
+  EXPECT_EQ(g.stats.time.gaps, 0);
+  EXPECT_EQ(g.stats.transitions, 39);
+  EXPECT_LT(g.stats.time.min, 0.0);  // measured, not split
+}
+
+TEST(TransitionsTest, GapRatioIsValidatedAndTimeIsIgnoredWhereRowsArePaired) {
+  ScratchDir dir;
+  WriteFile(dir.File("log.csv"), "t,x,x_next\n0,1,2\n5,2,3\n");
+  TransitionSpec spec{{"x"}, {}, {}};
+  const Gathered g = Gather(dir.File("log.csv"), spec);
+  EXPECT_FALSE(g.stats.time.measured);
+  EXPECT_EQ(g.stats.transitions, 2);
+  spec.gap_ratio = 0.5;
+  const std::string e = cml::testing::ErrorOf([&] { Gather(dir.File("log.csv"), spec); });
+  EXPECT_NE(e.find("gap_ratio: expected 0 (no split) or a finite ratio > 1, got 0.5"),
+            std::string::npos) << e;
+}
+
 TEST(TransitionsTest, BadFieldNamesLineColumnAndColumnName) {
   const std::string e = ErrorOf("x,u\n1,2\n3,oops\n", {{"x"}, {"u"}, {}});
   EXPECT_NE(e.find("log.csv:3:3: 'oops' in column 'u' is not a number"), std::string::npos) << e;
