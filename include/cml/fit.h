@@ -21,6 +21,13 @@ struct FitOptions {
   TargetMode target_mode = TargetMode::kNext;
   // An input is constant when (max - min) <= constant_tolerance * max(|min|, |max|).
   double constant_tolerance = 1e-9;
+  // What becomes of constant inputs. false (the paper's "ignoring state variables that
+  // remain constant"): they are set aside, with the targets that are their next values,
+  // so the model's inputs depend on the data. true: the model keeps every input and
+  // target it was given; every feature of a constant input gets a zero coefficient, and
+  // the target of a constant state is predicted as that constant. The model's shape is
+  // then fixed before any data is seen (online updates, merged statistics, plants).
+  bool keep_constant_inputs = false;
   LarsOptions lars;
 
   void Validate() const;  // throws cml::Error
@@ -57,8 +64,8 @@ class ModelBuilder {
   // Add a block of rows: Z (rows x n_z), Y (rows x n_y). Throws on non-finite values.
   void AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z, const Eigen::Ref<const Eigen::MatrixXd>& Y);
 
-  // Drop constant inputs (and the targets that are their next values), then fit every
-  // output. Throws cml::Error when there are fewer rows than needed (the message says how
+  // Drop constant inputs (and the targets that are their next values) unless
+  // keep_constant_inputs, then fit every output. Throws cml::Error when there are fewer rows than needed (the message says how
   // many) or every input is constant. With `paths`, also every fitted output's whole path
   // (as Paths() gives them) from the same LARS runs; without, no path is kept.
   ForwardModel Fit(std::vector<OutputPath>* paths = nullptr) const;

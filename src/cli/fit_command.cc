@@ -26,6 +26,7 @@ struct FitCommandOptions {
   int degree = 2;
   std::string criterion = "bic";
   bool no_standardize = false;
+  bool keep_constant_inputs = false;
   std::string target_mode = "next";
   bool quiet = false;
 };
@@ -86,6 +87,7 @@ void RunFit(const FitCommandOptions& o) {
   options.degree = o.degree;
   options.criterion = ParseCriterion(o.criterion);
   options.standardize = !o.no_standardize;
+  options.keep_constant_inputs = o.keep_constant_inputs;
   options.target_mode = ParseTargetMode(o.target_mode);
   options.Validate();
 
@@ -145,6 +147,9 @@ void AddFitCommand(CLI::App& app) {
                                                    : "expected 0 or a number > 1, got " + text;
           },
           "0 or > 1"));
+  cmd->add_flag("--keep-constant-inputs", o->keep_constant_inputs,
+                "Keep constant inputs (and their next values) in the model, with zero "
+                "coefficients, instead of setting them aside");
   cmd->add_option("--target-mode", o->target_mode,
                   "next: predict s_{t+1}; delta: predict s_{t+1} - s_t")
       ->capture_default_str()

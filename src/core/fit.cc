@@ -152,22 +152,25 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
                 std::to_string(k + 1) + " are needed (a longer log, or a lower degree)");
   }
 
-  // Set aside constant inputs, as the paper ignores state variables that remain constant.
+  // Set aside constant inputs, as the paper ignores state variables that remain constant,
+  // or keep them with their features out of the path.
   const int n_s = static_cast<int>(state_.size());
+  std::vector<char> constant_input(num_inputs(), false);
   for (int j = 0; j < num_inputs(); ++j) {
     const double spread = input_max_[j] - input_min_[j];
     const double magnitude = std::max(std::abs(input_min_[j]), std::abs(input_max_[j]));
     const std::string& name = basis_.input_names()[j];
-    if (IsConstant(spread, magnitude, options_.constant_tolerance)) {
+    constant_input[j] = IsConstant(spread, magnitude, options_.constant_tolerance);
+    if (constant_input[j] && !options_.keep_constant_inputs) {
       p.dropped.push_back({name, "constant"});
     } else {
       p.kept_inputs.push_back(j);
       (j < n_s ? p.state : p.action).push_back(name);
     }
   }
-  if (p.state.empty()) {
-    throw Error("fit: every state input is constant (" + std::to_string(p.dropped.size()) +
-                " inputs set aside): nothing to learn from");
+  if (std::all_of(constant_input.begin(), constant_input.begin() + n_s, [](char c) { return c; })) {
+    throw Error("fit: every state input is constant (" + std::to_string(n_s) +
+                " state inputs): nothing to learn from");
   }
   // Targets that are the next values of a dropped state input go too.
   std::set<std::string> dropped_names;
@@ -190,9 +193,17 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
     for (size_t j = 0; j < p.kept_inputs.size(); ++j) exponents[p.kept_inputs[j]] = p.basis->powers()(m, j);
     full_index[m] = basis_.FindFeature(exponents);
   }
-  if (p.n < k + 1) {
-    throw Error("fit: " + std::to_string(p.n) + " samples are too few for " + std::to_string(k) +
-                " features: at least " + std::to_string(k + 1) + " are needed (a longer log, or a lower degree)");
+  // Features of a kept constant input stay out of the path; the others need k + 1 samples.
+  std::vector<char> of_constant_input(k, false);
+  for (int m = 0; m < k; ++m) {
+    for (size_t j = 0; j < p.kept_inputs.size(); ++j) {
+      of_constant_input[m] |= constant_input[p.kept_inputs[j]] && p.basis->powers()(m, j) > 0;
+    }
+  }
+  const int free = k - static_cast<int>(std::count(of_constant_input.begin(), of_constant_input.end(), true));
+  if (p.n < free + 1) {
+    throw Error("fit: " + std::to_string(p.n) + " samples are too few for " + std::to_string(free) +
+                " features: at least " + std::to_string(free + 1) + " are needed (a longer log, or a lower degree)");
   }
 
   // Moments of the kept features and targets.
@@ -212,12 +223,14 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
     for (int j = 0; j < n_y; ++j) p.syy(i, j) = stats_.syy()(p.kept_targets[i], p.kept_targets[j]);
   }
 
-  // Constant features (x^2 of a +-1 input, say) are zeroed: LARS sets them aside.
-  // Standardize the others to unit variance, so that units do not decide what enters.
+  // Constant features (x^2 of a +-1 input, say) and the features of a kept constant input
+  // are zeroed: LARS sets them aside. Standardize the others to unit variance, so that
+  // units do not decide what enters.
   p.scale = Eigen::VectorXd::Ones(k);
   for (int a = 0; a < k; ++a) {
     const double sd = std::sqrt(std::max(p.gram(a, a), 0.0) / static_cast<double>(p.n));
-    if (sd == 0.0 || IsConstant(sd, std::abs(p.mean_x[a]), options_.constant_tolerance)) {
+    if (of_constant_input[a] || sd == 0.0 ||
+        IsConstant(sd, std::abs(p.mean_x[a]), options_.constant_tolerance)) {
       p.gram.row(a).setZero();
       p.gram.col(a).setZero();
       p.xty.row(a).setZero();

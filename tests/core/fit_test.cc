@@ -142,6 +142,50 @@ TEST(Fit, ConstantInputsAreSetAside) {
   EXPECT_EQ(model.output_names(), std::vector<std::string>{"y0"});
 }
 
+TEST(Fit, KeptConstantInputsGetZeroCoefficientsAndTheSamePredictions) {
+  Planted p = MakePlanted(1000, 0.1, 8);
+  p.Z.col(2).setConstant(4.25);  // x2 never moves
+  Eigen::MatrixXd Y(1000, 2);
+  Y << p.Y.col(0), p.Z.col(2);
+  const std::vector<std::string> state = {"x0", "x1", "x2", "x3"}, targets = {"y0", "x2"};
+  ModelBuilder dropping(state, {"u"}, targets, {});
+  FitOptions keep;
+  keep.keep_constant_inputs = true;
+  ModelBuilder keeping(state, {"u"}, targets, keep);
+  dropping.AddRows(p.Z, Y);
+  keeping.AddRows(p.Z, Y);
+  const ForwardModel small = dropping.Fit();
+  const ForwardModel model = keeping.Fit();
+  // Every input and target as given, nothing set aside.
+  EXPECT_TRUE(model.data().dropped.empty());
+  EXPECT_EQ(model.data().state, state);
+  EXPECT_EQ(model.output_names(), targets);
+  EXPECT_EQ(model.num_features(), 20);
+  // Every feature of x2 has a zero coefficient: x2, x2^2, and its products.
+  const int x2 = model.StateIndex("x2");
+  for (int m = 0; m < model.num_features(); ++m) {
+    if (model.basis().powers()(m, x2) > 0) {
+      EXPECT_EQ(model.W().col(m).cwiseAbs().maxCoeff(), 0.0) << model.basis().feature_names()[m];
+    }
+  }
+  // y0 is the same model; the constant state's next value is its constant.
+  EXPECT_EQ(model.data().outputs[0].selected.size(), small.data().outputs[0].selected.size());
+  auto ws = model.MakeWorkspace();
+  auto small_ws = small.MakeWorkspace();
+  Eigen::VectorXd y(2), small_y(1);
+  for (int r = 0; r < 20; ++r) {
+    const Eigen::VectorXd z = p.Z.row(r).transpose();
+    model.Predict(z.head(4), z.tail(1), y, ws);
+    small.Predict(Eigen::Vector3d(z[0], z[1], z[3]), z.tail(1), small_y, small_ws);
+    EXPECT_NEAR(y[0], small_y[0], 1e-9 * (1.0 + std::abs(small_y[0]))) << "row " << r;
+    EXPECT_DOUBLE_EQ(y[1], 4.25) << "row " << r;
+  }
+  // The sample count needed is that of the features that can enter: 15 for 14.
+  ModelBuilder few(state, {"u"}, targets, keep);
+  few.AddRows(p.Z.topRows(15), Y.topRows(15));
+  EXPECT_NO_THROW(few.Fit());
+}
+
 TEST(Fit, TooFewSamplesSaysHowManyAreNeeded) {
   const Planted p = MakePlanted(15, 0.1);
   ModelBuilder builder = Builder();
