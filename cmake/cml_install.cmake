@@ -9,9 +9,6 @@ endif()
 install(TARGETS ${cml_export_targets} EXPORT cmlTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-if(TARGET cml_cli)
-  install(TARGETS cml_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-endif()
 install(DIRECTORY include/cml DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT cmlTargets NAMESPACE cml:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cml)
 configure_package_config_file(cmake/cmlConfig.cmake.in

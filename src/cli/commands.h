@@ -1,20 +1,23 @@
 // The cml subcommands. Each Add*Command registers its flags on the app and a callback
 // that parses them into the library's options, calls the library and writes the result.
-// Errors propagate as exceptions; main() reports them on stderr with a non-zero exit.
+// Errors propagate as exceptions; Run() reports them on stderr with a non-zero exit.
 #pragma once
 
 #include <CLI/CLI.hpp>
 
 namespace cml::cli {
 
+// Parses argv and runs the chosen command: exit code 0, 1 for bad input (a cml::Error),
+// 2 for usage errors, 3 for internal errors.
+int Run(CLI::App& app, int argc, char** argv);
+
 void AddFitCommand(CLI::App& app);
 void AddPathCommand(CLI::App& app);
 void AddInspectCommand(CLI::App& app);
 void AddPredictCommand(CLI::App& app);
-#ifdef CML_WITH_SIM
+// The simulation commands, in cml-sim (sim_commands.h).
 void AddExploreCommand(CLI::App& app);
 void AddRampCommand(CLI::App& app);
 void AddReproduceCommand(CLI::App& app);
-#endif
 
 }  // namespace cml::cli

@@ -14,6 +14,7 @@
 #include "cml/sim/exploration.h"
 #include "cml/sim/render.h"
 #include "commands.h"
+#include "sim_commands.h"
 
 namespace cml::cli {
 namespace {
@@ -114,9 +115,7 @@ void RunExplore(const ExploreCommandOptions& o) {
 void AddExploreCommand(CLI::App& app) {
   auto o = std::make_shared<ExploreCommandOptions>();
   sim::ExplorationOptions& e = o->exploration;
-  CLI::App* cmd = app.add_subcommand(
-      "explore", "Simulate the robot balancing under the default LQR while its shoulders follow "
-                 "random velocity references; log every action step as CSV");
+  CLI::App* cmd = app.add_subcommand("explore", std::string(SimCommandDescription("explore")));
   cmd->add_option("--seconds", e.seconds, "Simulated time in s")->capture_default_str();
   cmd->add_option("--rate", e.robot.action_rate_hz, "Action and log rate in Hz")
       ->capture_default_str();

@@ -12,6 +12,7 @@
 #include "cml/io/model_json.h"
 #include "cml/sim/ramp.h"
 #include "commands.h"
+#include "sim_commands.h"
 #include "ramp_report.h"
 
 namespace cml::cli {
@@ -56,9 +57,7 @@ void RunRamp(const RampCommandOptions& o) {
 
 void AddRampCommand(CLI::App& app) {
   auto o = std::make_shared<RampCommandOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "ramp", "Run the ramp experiment: default LQR, default LQR + learned arm controller, "
-              "position-holding LQR, from the same start at the top of the ramp");
+  CLI::App* cmd = app.add_subcommand("ramp", std::string(SimCommandDescription("ramp")));
   cmd->add_option("--model", o->model, "Model JSON fitted on a `cml explore` log")->required();
   cmd->add_option("--out", o->out, "Output folder (created if missing)")->required();
   o->flags.Register(*cmd, "--seconds");

@@ -23,6 +23,7 @@
 #include "cml/sim/exploration.h"
 #include "cml/sim/ramp.h"
 #include "commands.h"
+#include "sim_commands.h"
 #include "ramp_report.h"
 
 namespace cml::cli {
@@ -61,15 +62,15 @@ bool IsFile(const std::string& path) {
   return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
 }
 
-// The plotting script: installed beside the binary (<prefix>/share/cml), else in the
-// source tree this binary was built from; "" when neither exists.
+// The plotting script: installed (<prefix>/share/cml, found from this program's folder),
+// else in the source tree this binary was built from; "" when neither exists.
 std::string FindPlotScript() {
   std::vector<char> self(4096, '\0');
   const ssize_t n = ::readlink("/proc/self/exe", self.data(), self.size() - 1);
   if (n > 0) {
     std::string bin(self.data(), static_cast<std::size_t>(n));
     bin = bin.substr(0, bin.rfind('/'));
-    const std::string installed = bin + "/../share/cml/plot_results.py";
+    const std::string installed = bin + "/" CML_DATA_FROM_PROGRAM "/plot_results.py";
     if (IsFile(installed)) return installed;
   }
   const std::string source = std::string(CML_SCRIPTS_DIR) + "/plot_results.py";
@@ -321,9 +322,8 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
 void AddReproduceCommand(CLI::App& app) {
   auto o = std::make_shared<ReproduceCommandOptions>();
   o->flags.ramp.seconds = 30.0;
-  CLI::App* cmd = app.add_subcommand(
-      "reproduce", "The paper's study end to end: explore, fit (degree 2, lasso + BIC), ramp "
-                   "experiment, summary and figures in one folder");
+  CLI::App* cmd =
+      app.add_subcommand("reproduce", std::string(SimCommandDescription("reproduce")));
   cmd->add_option("--out", o->out, "Output folder (created if missing)")->required();
   cmd->add_option("--seed", o->exploration.seed, "Exploration random seed")->capture_default_str();
   cmd->add_option("--explore-seconds", o->exploration.seconds, "Exploration time in s")

@@ -9,3 +9,7 @@ if(TARGET cml_sim)
   target_compile_definitions(cli_reproduce_test PRIVATE CML_BINARY="$<TARGET_FILE:cml_cli>")
   add_dependencies(cli_reproduce_test cml_cli)
 endif()
+# The learning commands start without the simulator: cml needs neither MuJoCo nor OpenGL.
+add_test(NAME cli_links_no_simulator
+  COMMAND sh -c "! readelf -d \"$0\" | grep NEEDED | grep -qiE 'mujoco|egl|libgl|opengl'"
+          $<TARGET_FILE:cml_cli>)

@@ -1,0 +1,36 @@
+// The simulation commands (explore, ramp, reproduce) are built into a helper program,
+// cml-sim, so that the learning commands start without loading MuJoCo and OpenGL:
+// `cml explore ...` runs `cml-sim explore ...` in its place. This table gives both
+// programs the commands' names and one-line descriptions.
+#pragma once
+
+#include <string_view>
+
+namespace cml::cli {
+
+struct SimCommand {
+  std::string_view name;
+  std::string_view description;
+};
+
+inline constexpr SimCommand kSimCommands[] = {
+    {"explore",
+     "Simulate the robot balancing under the default LQR while its shoulders follow random "
+     "velocity references; log every action step as CSV"},
+    {"ramp",
+     "Run the ramp experiment: default LQR, default LQR + learned arm controller, "
+     "position-holding LQR, from the same start at the top of the ramp"},
+    {"reproduce",
+     "The paper's study end to end: explore, fit (degree 2, lasso + BIC), ramp experiment, "
+     "summary and figures in one folder"},
+};
+
+// The description of a simulation command; "" for a name that is not one.
+constexpr std::string_view SimCommandDescription(std::string_view name) {
+  for (const SimCommand& command : kSimCommands) {
+    if (command.name == name) return command.description;
+  }
+  return "";
+}
+
+}  // namespace cml::cli

@@ -1,0 +1,12 @@
+// cml-sim: the simulation commands of cml (sim_commands.h), which `cml <command>` runs.
+#include "commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"cml: the simulation commands (run them as cml <command>)", "cml"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "cml 0.1.0");
+  cml::cli::AddExploreCommand(app);
+  cml::cli::AddRampCommand(app);
+  cml::cli::AddReproduceCommand(app);
+  return cml::cli::Run(app, argc, argv);
+}
