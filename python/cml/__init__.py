@@ -6,7 +6,8 @@
     cml.load("model.json"); cml.lars_path(X, y)
     cml.Controller(model, "wheel_left_vel=0,wheel_right_vel=0").step(s, a)
 
-Errors on bad input raise ValueError with the command line's messages.
+Errors on bad input raise ValueError with the command line's messages; a missing input
+file raises FileNotFoundError.
 """
 
 from . import _cml

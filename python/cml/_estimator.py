@@ -1,4 +1,5 @@
-"""The scikit-learn-style forward model over the C++ core (the compiled module _cml).
+"""The forward model estimator over the C++ core (the compiled module _cml), following
+scikit-learn's conventions where its fit(S, A, S_next) allows (docs/python.md says which).
 
 Arrays are read in place: float64 input of any layout reaches the C++ code without a copy
 (other dtypes are converted once). See docs/python.md for the rules.
@@ -98,7 +99,8 @@ class ForwardModel:
         self.max_steps = max_steps
         self.compute_paths = compute_paths
 
-    # scikit-learn's parameter protocol (clone, grid search).
+    # scikit-learn's parameter protocol (sklearn.base.clone; not GridSearchCV or Pipeline,
+    # which need fit(X, y)).
     def get_params(self, deep=True):
         return {name: getattr(self, name) for name in _PARAMS}
 
@@ -139,7 +141,9 @@ class ForwardModel:
         """Fits from a log as `cml fit` does: a CSV path, or a table with column names
         (a mapping of names to 1-D arrays, a structured array, a DataFrame), whose rows are
         control steps; transitions are consecutive rows of one episode (column "episode"),
-        or explicit "<name>_next" / targets columns. Read statistics go to log_info_."""
+        or explicit "<name>_next" / targets columns. Read statistics go to log_info_.
+        Errors about a table name it "<table>", its lines counted in its CSV form (the
+        header is line 1)."""
         state = [str(n) for n in state]
         action = [str(n) for n in action]
         targets = [] if targets is None else [str(n) for n in targets]
@@ -149,7 +153,12 @@ class ForwardModel:
             with tempfile.TemporaryDirectory(prefix="cml-") as folder:
                 path = os.path.join(folder, "log.csv")
                 _table_to_csv(log, path)
-                model, paths, info = _cml.fit_log(path, state, action, targets, **self._options())
+                try:
+                    model, paths, info = _cml.fit_log(path, state, action, targets,
+                                                      **self._options())
+                except ValueError as error:
+                    # Name the table, not the temporary CSV it was written to.
+                    raise ValueError(str(error).replace(path, "<table>")) from None
         self._set_fitted(model, paths, state, action)
         self.log_info_ = info
         return self
@@ -226,6 +235,27 @@ class ForwardModel:
         S, A, single = self._inputs(s, a, "jacobian_state")
         J = self.model_.jacobian_state(S, A)
         return J[0] if single else J
+
+    def score(self, S, A, S_next):
+        """R^2 of the predicted next state, as scikit-learn's RegressorMixin.score: the mean
+        over outputs i of 1 - sum_t (y_ti - p_ti)^2 / sum_t (y_ti - mean_t y_ti)^2, with y =
+        S_next and p = predict(S, A) (r2_score, multioutput="uniform_average"). An output
+        constant in S_next scores 1 when predicted exactly, else 0. S_next has one column
+        per output, or one per state name given to fit (the outputs' are then taken)."""
+        S = _as_2d(S, "score: S")
+        Y = _as_2d(S_next, "score: S_next")
+        P = self.predict(S, A)
+        if Y.shape[1] != P.shape[1] and Y.shape[1] == len(self.state_names_in_) and \
+                set(self.output_names_) <= set(self.state_names_in_):
+            Y = Y[:, [self.state_names_in_.index(n) for n in self.output_names_]]
+        if Y.shape != P.shape:
+            raise ValueError(f"score: S_next: expected shape {P.shape} (one column per output: "
+                             f"{', '.join(self.output_names_)}), got {Y.shape}")
+        residual = ((Y - P) ** 2).sum(axis=0)
+        total = ((Y - Y.mean(axis=0)) ** 2).sum(axis=0)
+        r2 = np.where(total > 0, 1.0 - residual / np.where(total > 0, total, 1.0),
+                      np.where(residual == 0, 1.0, 0.0))
+        return float(r2.mean())
 
     def in_training_domain(self, S, A=None, margin=0.0):
         """Whether each row lies within the training range of every input (widened by margin)."""

@@ -7,12 +7,16 @@
 #include "cml/error.h"
 
 PYBIND11_MODULE(_cml, m) {
-  m.doc() = "cml core: polynomial features, LARS-lasso paths, BIC selection, forward models, control";
+  m.doc() =
+      "cml core: polynomial features, LARS-lasso paths, BIC selection, forward models, control";
 
-  // Bad input (cml::Error) becomes ValueError with the library's message.
+  // Bad input (cml::Error) becomes ValueError with the library's message; a missing input
+  // file, FileNotFoundError.
   pybind11::register_exception_translator([](std::exception_ptr error) {
     try {
       if (error) std::rethrow_exception(error);
+    } catch (const cml::MissingFileError& e) {
+      PyErr_SetString(PyExc_FileNotFoundError, e.what());
     } catch (const cml::Error& e) {
       PyErr_SetString(PyExc_ValueError, e.what());
     }

@@ -1,4 +1,5 @@
-"""Bad input raises ValueError with the library's message, never a crash."""
+"""Bad input raises ValueError with the library's message (a missing file,
+FileNotFoundError), never a crash."""
 
 import numpy as np
 import pytest
@@ -83,7 +84,7 @@ def test_corrupted_model_files(model, tmp_path):
     wrong.write_text(text.replace('"cml-forward-model"', '"something-else"'))
     with pytest.raises(ValueError, match="format"):
         cml.load(wrong)
-    with pytest.raises(ValueError, match="missing.json"):
+    with pytest.raises(FileNotFoundError, match="missing.json: cannot open"):
         cml.load(tmp_path / "missing.json")
     with pytest.raises(ValueError):
         cml.from_json("{}")
@@ -98,6 +99,17 @@ def test_bad_logs(log_path, tmp_path):
         cml.ForwardModel().fit_log(bad, state=["pitch"])
     with pytest.raises(ValueError, match="fit_log: expected a CSV path"):
         cml.ForwardModel().fit_log(42, state=STATE)
+    with pytest.raises(FileNotFoundError, match="missing.csv"):
+        cml.ForwardModel().fit_log(tmp_path / "missing.csv", state=STATE)
+
+
+def test_errors_about_a_table_name_the_table_not_a_temporary_file():
+    table = {"t": np.arange(50.0), "pitch": np.sin(np.arange(50.0))}
+    with pytest.raises(ValueError) as error:
+        cml.ForwardModel().fit_log(table, state=["pitch", "no_such_column"])
+    message = str(error.value)
+    assert message.startswith("<table>") and "no_such_column" in message, message
+    assert "log.csv" not in message and "cml-" not in message, message
 
 
 def test_controller_and_objective_errors(model, data):

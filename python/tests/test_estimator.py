@@ -192,3 +192,31 @@ def test_ols_criterion_keeps_every_feature():
     model = cml.ForwardModel(criterion="ols").fit(S, A, S_next)
     assert all(len(s) == 27 for s in model.selected_)
     assert model.paths_[0].chosen == -1 and len(model.paths_[0].criterion) == 0
+
+
+def test_score_is_the_r2_of_the_next_state_averaged_over_outputs(fitted):
+    model, S, A, S_next = fitted
+    P = model.predict(S, A)
+    # R^2 per output by its definition, then the plain mean (scikit-learn's uniform average).
+    residual = ((S_next - P) ** 2).sum(axis=0)
+    by_output = 1 - residual / ((S_next - S_next.mean(axis=0)) ** 2).sum(axis=0)
+    assert model.score(S, A, S_next) == pytest.approx(by_output.mean(), rel=ROUNDING)
+    assert model.score(S, A, P) == 1.0
+    # Targets in the wrong column order score lower.
+    assert model.score(S, A, S_next[:, ::-1]) < model.score(S, A, S_next)
+    with pytest.raises(ValueError, match="score: S_next: expected shape"):
+        model.score(S, A, S_next[:, :2])
+    sklearn_metrics = pytest.importorskip("sklearn.metrics")
+    reference = sklearn_metrics.r2_score(S_next, P)
+    assert model.score(S, A, S_next) == pytest.approx(reference, rel=ROUNDING)
+
+
+def test_score_of_a_model_with_a_dropped_constant_state():
+    S, A, S_next = planted_transitions(500)
+    S = np.column_stack([S, np.full(len(S), 2.0)])
+    S_next = np.column_stack([S_next, np.full(len(S), 2.0)])
+    model = cml.ForwardModel().fit(S, A, S_next)
+    assert len(model.output_names_) == 4
+    # The full-width next state is accepted: the outputs' columns are scored.
+    outputs_only = model.score(S, A, S_next[:, :4])
+    assert model.score(S, A, S_next) == pytest.approx(outputs_only, rel=ROUNDING)

@@ -1,13 +1,18 @@
-// Small helpers shared by the fit, path, inspect and predict commands.
+// Small helpers shared by the commands.
 #pragma once
 
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "cml/error.h"
 
 namespace cml::cli {
 
@@ -24,6 +29,42 @@ inline std::string JoinOrNone(const std::vector<std::string>& names) {
   return out;
 }
 
+// "1 row", "2 rows".
+inline std::string Plural(long count, const std::string& noun) {
+  return std::to_string(count) + " " + noun + (count == 1 ? "" : "s");
+}
+
+// For a comma-separated list option: trims the blanks around each item, so that
+// --state "q1, q2" names the columns q1 and q2.
+inline CLI::Validator TrimmedItems() {
+  return CLI::Validator(
+      [](std::string& item) {
+        CLI::detail::trim(item);
+        return std::string();
+      },
+      "", "trimmed");
+}
+
+// Library field names and the flags that set them, e.g. {"RampOptions.seconds", "--seconds"}.
+using FlagNames = std::vector<std::pair<std::string, std::string>>;
+
+// Runs a command and re-words a library error in the user's words: each field name of
+// flags in the message becomes the name of its flag.
+inline void RunInFlagNames(const FlagNames& flags, const std::function<void()>& run) {
+  try {
+    run();
+  } catch (const Error& e) {
+    std::string message = e.what();
+    for (const auto& [field, flag] : flags) {
+      for (std::size_t at = message.find(field); at != std::string::npos;
+           at = message.find(field, at + flag.size())) {
+        message.replace(at, field.size(), flag);
+      }
+    }
+    throw Error(message);
+  }
+}
+
 // Percentage of a file read, shown on stderr only when it is a terminal and the file is
 // large enough for the wait to be noticeable; the line is erased when done.
 class ReadProgress {
@@ -35,7 +76,8 @@ class ReadProgress {
   void Update(std::uint64_t bytes, std::uint64_t total) {
     constexpr std::uint64_t kMinBytes = 8u << 20;
     if (!enabled_ || total < kMinBytes) return;
-    const int percent = static_cast<int>(100.0 * static_cast<double>(bytes) / static_cast<double>(total));
+    const int percent =
+        static_cast<int>(100.0 * static_cast<double>(bytes) / static_cast<double>(total));
     if (percent == last_percent_) return;
     last_percent_ = percent;
     std::fprintf(stderr, "\rcml: reading %s: %3d%%", label_.c_str(), percent);

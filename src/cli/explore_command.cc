@@ -21,8 +21,8 @@ namespace {
 struct ExploreCommandOptions {
   sim::ExplorationOptions exploration;
   std::string out;
-  std::string video;
-  std::string snapshot;
+  bool video = false;
+  bool snapshot = false;
   double video_fps = 25.0;
   bool quiet = false;
 };
@@ -39,8 +39,9 @@ class ProgressBar {
     if (!enabled_ || percent == last_percent_) return;
     last_percent_ = percent;
     const int filled = kWidth * percent / 100;
-    std::fprintf(stderr, "\rcml explore: [%s%s] %3d%%  %.0f/%.0f s", std::string(filled, '#').c_str(),
-                 std::string(kWidth - filled, ' ').c_str(), percent, fraction * seconds_, seconds_);
+    std::fprintf(stderr, "\rcml explore: [%s%s] %3d%%  %.0f/%.0f s",
+                 std::string(filled, '#').c_str(), std::string(kWidth - filled, ' ').c_str(),
+                 percent, fraction * seconds_, seconds_);
     if (percent == 100) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   }
@@ -51,18 +52,35 @@ class ProgressBar {
   int last_percent_ = -1;
 };
 
+// The file beside the log with its extension replaced: "run/log.csv" -> "run/log.mp4".
+std::string Beside(const std::string& log, const std::string& extension) {
+  const std::size_t slash = log.rfind('/');
+  const std::size_t dot = log.rfind('.');
+  const bool has_extension =
+      dot != std::string::npos && dot > (slash == std::string::npos ? 0 : slash + 1);
+  const std::string file = (has_extension ? log.substr(0, dot) : log) + extension;
+  if (file == log)
+    throw Error(Where(log) + ": the log cannot share its name with the " + extension + " file");
+  return file;
+}
+
 void RunExplore(const ExploreCommandOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   // Fail on bad options and unwritable outputs before simulating.
   o.exploration.Validate();
-  io::CheckOutputPath(o.out);
-  const bool want_frames = !o.video.empty() || !o.snapshot.empty();
+  const std::vector<std::string> inputs = {o.exploration.robot.model_path};
+  io::CheckOutputPath(o.out, inputs);
+  const bool want_frames = o.video || o.snapshot;
   if (want_frames && !sim::VideoAvailable()) {
-    throw Error("--video/--snapshot: this cml was built without EGL; install libegl-dev and "
-                "reconfigure with -DCML_SIM_VIDEO=ON");
+    throw Error(
+        "--video/--snapshot: this cml was built without EGL; install libegl-dev and "
+        "reconfigure with -DCML_SIM_VIDEO=ON");
   }
-  if (!o.video.empty()) io::CheckOutputPath(o.video);
-  if (!o.snapshot.empty()) io::CheckOutputPath(o.snapshot);
+  const std::string video_path = o.video ? Beside(o.out, ".mp4") : "";
+  const std::string snapshot_path = o.snapshot ? Beside(o.out, ".png") : "";
+  for (const std::string& path : {video_path, snapshot_path}) {
+    if (!path.empty()) io::CheckOutputPath(path, inputs);
+  }
 
   // Frames: a renderer made on the first callback (it needs the robot's model).
   std::unique_ptr<sim::Renderer> renderer;
@@ -76,9 +94,9 @@ void RunExplore(const ExploreCommandOptions& o) {
     on_step = [&](const sim::Robot& robot) {
       if (!renderer) {
         renderer = std::make_unique<sim::Renderer>(robot);
-        if (!o.video.empty()) {
-          video = std::make_unique<sim::VideoWriter>(o.video, renderer->width(), renderer->height(),
-                                                     action_rate / frame_stride);
+        if (o.video) {
+          video = std::make_unique<sim::VideoWriter>(
+              video_path, renderer->width(), renderer->height(), action_rate / frame_stride);
         }
       }
       if (step++ % frame_stride != 0) return;
@@ -88,24 +106,26 @@ void RunExplore(const ExploreCommandOptions& o) {
   }
 
   ProgressBar bar(o.exploration.seconds, !o.quiet);
-  const sim::ExplorationLog log =
-      sim::Explore(o.exploration, [&](double fraction) { bar.Update(fraction); }, on_step);
+  const sim::ExplorationLog log = sim::Explore(
+      o.exploration, [&](double fraction) { bar.Update(fraction); }, on_step);
   // The pictures first (ffmpeg may fail), the log last: a failure publishes no new log.
   if (video) video->Close();
-  if (!o.snapshot.empty()) {
-    sim::WritePng(o.snapshot, last_frame, renderer->width(), renderer->height());
+  if (o.snapshot) {
+    sim::WritePng(snapshot_path, last_frame, renderer->width(), renderer->height());
   }
   io::WriteFileAtomically(o.out, sim::FormatCsv(log));
   if (o.quiet) return;
-  std::printf("cml explore: %zu rows at %g Hz (%g s), seed %llu, %d episode(s), %d fall(s)\n",
-              log.rows(), action_rate, o.exploration.seconds,
-              static_cast<unsigned long long>(o.exploration.seed), log.episodes, log.falls);
-  for (const auto& ending : log.episode_endings) std::printf("  episode ended: %s\n", ending.c_str());
+  std::printf("cml explore: %s at %g Hz (%g s), seed %llu, %s, %s\n",
+              Plural(static_cast<long>(log.rows()), "row").c_str(), action_rate,
+              o.exploration.seconds, static_cast<unsigned long long>(o.exploration.seed),
+              Plural(log.episodes, "episode").c_str(), Plural(log.falls, "fall").c_str());
+  for (const auto& ending : log.episode_endings)
+    std::printf("  episode ended: %s\n", ending.c_str());
   std::printf("max |pitch| %.3f rad; safety monitor active %d steps, arm bound %d steps\n",
               log.max_abs_pitch_rad, log.safety_steps, log.limit_steps);
   std::printf("wrote %s", o.out.c_str());
-  if (!o.video.empty()) std::printf(", %s", o.video.c_str());
-  if (!o.snapshot.empty()) std::printf(", %s", o.snapshot.c_str());
+  if (o.video) std::printf(", %s", video_path.c_str());
+  if (o.snapshot) std::printf(", %s", snapshot_path.c_str());
   std::printf(" in %.2f s\n", SecondsSince(start));
 }
 
@@ -115,25 +135,30 @@ void AddExploreCommand(CLI::App& app) {
   auto o = std::make_shared<ExploreCommandOptions>();
   sim::ExplorationOptions& e = o->exploration;
   CLI::App* cmd = app.add_subcommand(
-      "explore", "Simulate the robot balancing under the default LQR while its shoulders follow "
-                 "random velocity references; log every action step as CSV");
+      "explore",
+      "Simulate the robot balancing under the default LQR while its shoulders follow "
+      "random velocity references; log every action step as CSV");
   cmd->add_option("--seconds", e.seconds, "Simulated time in s")->capture_default_str();
   cmd->add_option("--rate", e.robot.action_rate_hz, "Action and log rate in Hz")
       ->capture_default_str();
   cmd->add_option("--seed", e.seed, "Random seed (same seed, same log)")->capture_default_str();
   cmd->add_option("--out", o->out, "Log CSV file to write")->required();
-  cmd->add_option("--video", o->video, "Also write an mp4 video of the run (needs EGL)");
+  cmd->add_flag("--video", o->video,
+                "Also write an mp4 video of the run beside the log: --out log.csv gives log.mp4 "
+                "(needs EGL)");
   cmd->add_option("--video-fps", o->video_fps, "Video frame rate in Hz (at most --rate)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--snapshot", o->snapshot, "Also write a png of the final state (needs EGL)");
+  cmd->add_flag("--snapshot", o->snapshot,
+                "Also write a png of the final state beside the log: log.png (needs EGL)");
   cmd->add_option("--robot", e.robot.model_path,
                   "MJCF file of the robot (default: the built-in copy of models/ubot5.xml)");
   cmd->add_option("--slope", e.robot.slope_deg, "Floor slope in degrees, 0 to 20")
       ->capture_default_str();
   cmd->add_option("--timestep", e.robot.timestep_s, "Physics step in s")->capture_default_str();
-  cmd->add_option("--lqr-rate", e.robot.lqr_rate_hz, "LQR rate in Hz (a whole number of physics "
-                                                      "steps; a whole multiple of --rate)")
+  cmd->add_option("--lqr-rate", e.robot.lqr_rate_hz,
+                  "LQR rate in Hz (a whole number of physics "
+                  "steps; a whole multiple of --rate)")
       ->capture_default_str();
   cmd->add_option("--max-speed", e.max_speed, "Largest shoulder velocity reference in rad/s")
       ->capture_default_str();
@@ -146,7 +171,18 @@ void AddExploreCommand(CLI::App& app) {
   cmd->add_option("--arm-max", e.arm_max_rad, "Upper shoulder bound of exploration in rad")
       ->capture_default_str();
   cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success (no progress bar)");
-  cmd->callback([o] { RunExplore(*o); });
+  // The options' field names in the messages of the library, and their flags.
+  const FlagNames names = {
+      {"ExplorationOptions.seconds", "--seconds"},
+      {"ExplorationOptions.max_speed", "--max-speed"},
+      {"ExplorationOptions.min_hold_steps, max_hold_steps", "--min-hold, --max-hold"},
+      {"ExplorationOptions.arm_min_rad, arm_max_rad", "--arm-min, --arm-max"},
+      {"RobotOptions.slope_deg", "--slope"},
+      {"RobotOptions.timestep_s", "--timestep"},
+      {"RobotOptions.lqr_rate_hz", "--lqr-rate"},
+      {"RobotOptions.action_rate_hz", "--rate"},
+      {"timestep_s", "--timestep"}};
+  cmd->callback([o, names] { RunInFlagNames(names, [&] { RunExplore(*o); }); });
 }
 
 }  // namespace cml::cli

@@ -32,9 +32,9 @@ struct FitCommandOptions {
 void PrintSummary(const FitCommandOptions& o, const io::TransitionStats& stats,
                   const ForwardModel& model) {
   const ForwardModelData& d = model.data();
-  std::printf("cml fit: %s: %ld rows, %ld transitions", o.data.c_str(), stats.rows,
-              stats.transitions);
-  if (stats.episodes > 0) std::printf(" in %ld episodes", stats.episodes);
+  std::printf("cml fit: %s: %s, %s", o.data.c_str(), Plural(stats.rows, "row").c_str(),
+              Plural(stats.transitions, "transition").c_str());
+  if (stats.episodes > 0) std::printf(" in %s", Plural(stats.episodes, "episode").c_str());
   std::printf("\n");
   std::printf("inputs: %d state, %d action; degree %d: %d features; criterion %s%s; target %s\n",
               model.num_state(), model.num_action(), d.degree, model.num_features(),
@@ -68,8 +68,8 @@ ForwardModel FitNamingTheLog(const ModelBuilder& builder, const std::string& log
 
 void RunFit(const FitCommandOptions& o) {
   const auto start = std::chrono::steady_clock::now();
-  // Fail on an unwritable output before reading anything.
-  io::CheckOutputPath(o.out);
+  // Fail on an unwritable output, or one that is the log, before reading anything.
+  io::CheckOutputPath(o.out, {o.data});
   FitOptions options;
   options.degree = o.degree;
   options.criterion = ParseCriterion(o.criterion);
@@ -106,12 +106,16 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_option("--data", o->data, "Log CSV file (header of column names)")->required();
   cmd->add_option("--state", o->spec.state, "State columns, comma separated")
       ->required()
-      ->delimiter(',');
-  cmd->add_option("--action", o->spec.action, "Action columns, comma separated")->delimiter(',');
+      ->delimiter(',')
+      ->transform(TrimmedItems());
+  cmd->add_option("--action", o->spec.action, "Action columns, comma separated")
+      ->delimiter(',')
+      ->transform(TrimmedItems());
   cmd->add_option("--targets", o->spec.targets,
                   "Output columns of the same row (default: the next values of the state, "
                   "from <name>_next columns or the next row of the episode)")
-      ->delimiter(',');
+      ->delimiter(',')
+      ->transform(TrimmedItems());
   cmd->add_option("--degree", o->degree, "Polynomial degree of the features")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);

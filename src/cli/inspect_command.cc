@@ -14,8 +14,22 @@
 namespace cml::cli {
 namespace {
 
-void RunInspect(const std::string& file) {
+struct InspectCommandOptions {
+  std::string positional;
+  std::string model;
+  bool quiet = false;
+};
+
+// The width of a name column: the longest name, and never less than minimum.
+int ColumnWidth(const std::vector<std::string>& names, std::size_t minimum) {
+  std::size_t width = minimum;
+  for (const auto& name : names) width = std::max(width, name.size());
+  return static_cast<int>(width);
+}
+
+void RunInspect(const std::string& file, bool quiet) {
   const ForwardModel model = io::LoadModel(file);
+  if (quiet) return;
   const ForwardModelData& d = model.data();
   const std::vector<std::string> features = model.basis().feature_names();
 
@@ -33,10 +47,15 @@ void RunInspect(const std::string& file) {
   // Training set and domain of every input.
   std::printf("training: %ld samples\n", d.samples);
   const std::vector<std::string>& inputs = model.basis().input_names();
+  const int input_width = ColumnWidth(inputs, 24);
   for (std::size_t j = 0; j < inputs.size(); ++j) {
-    std::printf("  %-24s [%.6g, %.6g]\n", inputs[j].c_str(), d.input_min[static_cast<Eigen::Index>(j)],
+    std::printf("  %-*s [%.6g, %.6g]\n", input_width, inputs[j].c_str(),
+                d.input_min[static_cast<Eigen::Index>(j)],
                 d.input_max[static_cast<Eigen::Index>(j)]);
   }
+
+  // Coefficients line up after the longest feature name, one blank and a sign column on.
+  const int feature_width = ColumnWidth(features, 32);
 
   // Per output: fit quality, noise, then the selected terms.
   for (int i = 0; i < model.num_outputs(); ++i) {
@@ -45,9 +64,9 @@ void RunInspect(const std::string& file) {
     std::printf("\noutput %s%s: %zu of %d features, criterion %.6g, R^2 %.6f, noise sd %.6g\n",
                 out.target.c_str(), d.target_mode == TargetMode::kDelta ? " (delta)" : "",
                 out.selected.size(), model.num_features(), out.criterion_value, out.r2, noise_sd);
-    std::printf("  %-32s % .10g\n", "(intercept)", out.intercept);
+    std::printf("  %-*s % .10g\n", feature_width, "(intercept)", out.intercept);
     for (int m : out.selected) {
-      std::printf("  %-32s % .10g\n", features[m].c_str(), out.coefficients[m]);
+      std::printf("  %-*s % .10g\n", feature_width, features[m].c_str(), out.coefficients[m]);
     }
   }
 }
@@ -55,10 +74,16 @@ void RunInspect(const std::string& file) {
 }  // namespace
 
 void AddInspectCommand(CLI::App& app) {
-  auto file = std::make_shared<std::string>();
+  auto o = std::make_shared<InspectCommandOptions>();
   CLI::App* cmd = app.add_subcommand("inspect", "Print a readable summary of a model file");
-  cmd->add_option("model", *file, "Model JSON file written by cml fit")->required();
-  cmd->callback([file] { RunInspect(*file); });
+  CLI::Option* positional =
+      cmd->add_option("file", o->positional, "Model JSON file written by cml fit (or --model)");
+  cmd->add_option("--model", o->model, "Model JSON file written by cml fit")->excludes(positional);
+  cmd->add_flag("--quiet,-q", o->quiet, "Print nothing: only check the file (exit 0 if valid)");
+  cmd->callback([o] {
+    if (o->positional.empty() && o->model.empty()) throw CLI::RequiredError("a model file");
+    RunInspect(o->model.empty() ? o->positional : o->model, o->quiet);
+  });
 }
 
 }  // namespace cml::cli

@@ -27,8 +27,8 @@ struct PathCommandOptions {
 };
 
 void RunPath(const PathCommandOptions& o) {
-  // Fail on an unwritable output before reading anything.
-  io::CheckOutputPath(o.out);
+  // Fail on an unwritable output, or one that is the data, before reading anything.
+  io::CheckOutputPath(o.out, {o.data});
   FitOptions options;
   options.degree = o.degree;
   options.standardize = !o.no_standardize;
@@ -57,13 +57,15 @@ void RunPath(const PathCommandOptions& o) {
   if (o.quiet) return;
 
   // Summary: size of the path, how it ended, the set-aside inputs and features.
-  std::printf("cml path: %s: %ld rows; target %s; degree %d: %zu features\n", o.data.c_str(),
-              stats.rows, o.target.c_str(), o.degree, path.features.size());
+  std::printf("cml path: %s: %s; target %s; degree %d: %s\n", o.data.c_str(),
+              Plural(stats.rows, "row").c_str(), o.target.c_str(), o.degree,
+              Plural(static_cast<long>(path.features.size()), "feature").c_str());
   std::vector<std::string> names;
   for (const auto& in : path.dropped) names.push_back(in.name + " (" + in.reason + ")");
   std::printf("dropped inputs: %s\n", JoinOrNone(names).c_str());
   names.clear();
-  for (const auto& s : path.path.set_aside) names.push_back(path.features[s.feature] + " (" + s.reason + ")");
+  for (const auto& s : path.path.set_aside)
+    names.push_back(path.features[s.feature] + " (" + s.reason + ")");
   std::printf("set-aside features: %s\n", JoinOrNone(names).c_str());
   const LarsKnot& last = path.path.knots.back();
   std::printf("%zu knots, %zu events, ended: %s; last knot: alpha %.6g, %d nonzero, rss %.6g\n",
@@ -82,7 +84,8 @@ void AddPathCommand(CLI::App& app) {
   cmd->add_option("--features", o->features,
                   "Input columns, comma separated; expanded by the polynomial basis of --degree")
       ->required()
-      ->delimiter(',');
+      ->delimiter(',')
+      ->transform(TrimmedItems());
   cmd->add_option("--target", o->target, "Target column (same row)")->required();
   cmd->add_option("--degree", o->degree, "Polynomial degree (1: the columns themselves)")
       ->capture_default_str()

@@ -1,10 +1,12 @@
 // cml predict: one-step predictions of a model for every row of a CSV file.
 #include <charconv>
+#include <chrono>
 #include <cstdio>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "cli_util.h"
 #include "cml/error.h"
 #include "cml/forward_model.h"
 #include "cml/io/atomic_file.h"
@@ -19,6 +21,7 @@ struct PredictCommandOptions {
   std::string model;
   std::string data;
   std::string out;
+  bool quiet = false;
 };
 
 // Shortest text that reads back as the same double.
@@ -29,7 +32,8 @@ void AppendNumber(std::string& line, double v) {
 }
 
 void RunPredict(const PredictCommandOptions& o) {
-  io::CheckOutputPath(o.out);
+  const auto start = std::chrono::steady_clock::now();
+  io::CheckOutputPath(o.out, {o.model, o.data});
   const ForwardModel model = io::LoadModel(o.model);
   io::CsvReader reader(o.data);
 
@@ -55,7 +59,8 @@ void RunPredict(const PredictCommandOptions& o) {
     }
   }
   reader.Select(columns);
-  for (const auto& name : model.output_names()) header += (header.empty() ? "" : ",") + name + "_pred";
+  for (const auto& name : model.output_names())
+    header += (header.empty() ? "" : ",") + name + "_pred";
 
   // Predict row by row into the output, published only when complete.
   io::AtomicFile out(o.out);
@@ -80,8 +85,13 @@ void RunPredict(const PredictCommandOptions& o) {
     line += '\n';
     out.Write(line);
   }
-  if (reader.rows() == 0) throw Error(Where(o.data, 2) + ": the file has a header but no data rows");
+  if (reader.rows() == 0)
+    throw Error(Where(o.data, 2) + ": the file has a header but no data rows");
   out.Commit();
+  if (o.quiet) return;
+  std::printf("cml predict: %s: %s, %s\n", o.data.c_str(), Plural(reader.rows(), "row").c_str(),
+              Plural(model.num_outputs(), "output").c_str());
+  std::printf("wrote %s in %.2f s\n", o.out.c_str(), SecondsSince(start));
 }
 
 }  // namespace
@@ -93,8 +103,10 @@ void AddPredictCommand(CLI::App& app) {
   cmd->add_option("--model", o->model, "Model JSON file written by cml fit")->required();
   cmd->add_option("--data", o->data, "CSV file with the model's state and action columns")
       ->required();
-  cmd->add_option("--out", o->out, "Predictions CSV to write: t, episode (if present), <target>_pred")
+  cmd->add_option("--out", o->out,
+                  "Predictions CSV to write: t, episode (if present), <target>_pred")
       ->required();
+  cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");
   cmd->callback([o] { RunPredict(*o); });
 }
 

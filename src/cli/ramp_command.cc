@@ -31,8 +31,12 @@ void RunRamp(const RampCommandOptions& o) {
   // Everything is checked before the folder is touched: options, model, names, folder.
   const sim::RampOptions ramp = o.flags.Resolve();
   const ForwardModel model = io::LoadModel(o.model);
-  sim::MakeRampController(model, ramp);
-  CheckOutputFolder(o.out, RampResultFiles(), o.force);
+  try {
+    sim::MakeRampController(model, ramp);
+  } catch (const Error& e) {
+    throw Error(Where(o.model) + ": " + e.what());
+  }
+  CheckOutputFolder(o.out, RampResultFiles(), o.force, {o.model, ramp.robot.model_path});
   std::optional<RampVideo> video;
   if (o.video) video.emplace();
 
@@ -48,7 +52,9 @@ void RunRamp(const RampCommandOptions& o) {
   PrintRampTable(result);
   std::printf("wrote %s",
               InFolder(o.out, "{ramp.json, default_lqr.csv, learned_arms.csv, position_lqr.csv}").c_str());
-  if (video) std::printf(" and %zu video(s)", video->files().size());
+  if (video) {
+    std::printf(" and %s", Plural(static_cast<long>(video->files().size()), "video").c_str());
+  }
   std::printf(" in %.2f s\n", SecondsSince(start));
 }
 
@@ -65,7 +71,7 @@ void AddRampCommand(CLI::App& app) {
   cmd->add_flag("--force", o->force, "Replace the results of an earlier run in --out");
   cmd->add_flag("--video", o->video, "Also write one mp4 per condition (needs EGL)");
   cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");
-  cmd->callback([o] { RunRamp(*o); });
+  cmd->callback([o] { RunInFlagNames(o->flags.Names(), [&] { RunRamp(*o); }); });
 }
 
 }  // namespace cml::cli

@@ -39,7 +39,8 @@ nlohmann::json Number(double value) {
 
 }  // namespace
 
-void RampFlags::Register(CLI::App& cmd, const std::string& seconds_flag) {
+void RampFlags::Register(CLI::App& cmd, const std::string& seconds_flag_name) {
+  seconds_flag = seconds_flag_name;
   cmd.add_option("--slope", ramp.slope_deg, "Ramp slope in degrees, (0, 20]")->capture_default_str();
   cmd.add_option(seconds_flag, ramp.seconds, "Simulated time per ramp condition in s")
       ->capture_default_str();
@@ -67,6 +68,16 @@ void RampFlags::Register(CLI::App& cmd, const std::string& seconds_flag) {
       ->capture_default_str();
 }
 
+FlagNames RampFlags::Names() const {
+  return {{"RampOptions.seconds", seconds_flag},
+          {"final_window_s", "the final window"},
+          {"RampOptions.slope_deg", "--slope"},
+          {"RobotOptions.slope_deg", "--slope"},
+          {"controller options.gain", "--gain"},
+          {"controller options.horizon", "--horizon"},
+          {"controller options.domain_margin", "--domain-margin"}};
+}
+
 sim::RampOptions RampFlags::Resolve() const {
   sim::RampOptions options = ramp;
   options.objective = ParseObjectiveSpec(objective);
@@ -85,7 +96,7 @@ std::string InFolder(const std::string& folder, const std::string& name) {
 }
 
 void CheckOutputFolder(const std::string& folder, const std::vector<std::string>& result_files,
-                       bool force) {
+                       bool force, const std::vector<std::string>& inputs) {
   if (folder.empty()) throw Error("--out: the output folder name is empty");
   if (Exists(folder) && !IsFolder(folder)) {
     throw Error(Where(folder) + ": exists and is not a folder; give a folder name for --out");
@@ -97,7 +108,8 @@ void CheckOutputFolder(const std::string& folder, const std::vector<std::string>
     }
     return;
   }
-  // An existing folder: refuse to overwrite results without --force.
+  // An existing folder: never replace an input, nor earlier results without --force.
+  for (const auto& name : result_files) io::CheckNotAnInput(InFolder(folder, name), inputs);
   for (const auto& name : result_files) {
     if (!force && Exists(InFolder(folder, name))) {
       throw Error(Where(folder) + ": already holds results (" + name +

@@ -2,13 +2,13 @@
 // (one time-series CSV per condition, ramp.json), the printed metrics table and videos.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
-
+#include "cli_util.h"
 #include "cml/sim/ramp.h"
 
 namespace cml::cli {
@@ -21,21 +21,26 @@ struct RampFlags {
   std::string evaluate_at = ToString(ramp.controller.evaluate_at);
   double start_arms_rad = 0.0;
   bool no_domain_check = false;
+  std::string seconds_flag = "--seconds";
 
   // Registers --slope, --objective, --scheme, --evaluate-at, --gain, --horizon,
   // --domain-margin, --no-domain-check, --robot, --start-pitch, --start-arms on cmd;
   // seconds_flag names the duration flag.
   void Register(CLI::App& cmd, const std::string& seconds_flag);
+  // The options' field names and the flags above that set them.
+  FlagNames Names() const;
   // Parses the texts into the options and validates them, the robot's MJCF included.
   // Throws cml::Error.
   sim::RampOptions Resolve() const;
 };
 
 // Checks an output folder before any work. A missing folder is fine when its parent
-// exists (it is created by CreateOutputFolder); an existing one that already holds any of
-// result_files is refused unless force. Throws cml::Error saying what to do.
+// exists (it is created by CreateOutputFolder); an existing one is refused when one of
+// result_files in it is one of inputs (even with force: it would be replaced or removed),
+// or when it already holds any of result_files, unless force. Throws cml::Error saying
+// what to do.
 void CheckOutputFolder(const std::string& folder, const std::vector<std::string>& result_files,
-                       bool force);
+                       bool force, const std::vector<std::string>& inputs);
 // Creates the folder if missing. Throws cml::Error.
 void CreateOutputFolder(const std::string& folder);
 

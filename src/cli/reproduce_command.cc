@@ -228,7 +228,7 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
   exploration.Validate();
   // The objective may name only variables the control model can predict.
   Objective(ramp_options.objective, SensedState(false));
-  CheckOutputFolder(o.out, ResultFiles(), o.force);
+  CheckOutputFolder(o.out, ResultFiles(), o.force, {ramp_options.robot.model_path, o.python});
   std::optional<RampVideo> video;
   if (o.video) video.emplace();
   // Every file goes to a staging folder inside --out and is published at the very end,
@@ -312,7 +312,7 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
                           SummaryMarkdown(summary, model, ramp, figures, figures_note));
   staged.Commit(ResultFiles());
   if (!figures_note.empty()) say("figures skipped: %s\n", figures_note.c_str());
-  say("results in %s/: summary.md, summary.json, %s%s (%.2f s)\n", o.out.c_str(),
+  say("wrote %s: summary.md, summary.json, %s%s in %.2f s\n", InFolder(o.out, "").c_str(),
       figures.empty() ? "" : "*.png, ", "log.csv, model.json, *.csv", SecondsSince(start));
 }
 
@@ -341,7 +341,9 @@ void AddReproduceCommand(CLI::App& app) {
       if (opt->get_expected_max() == 0) continue;  // a flag: its name says it all
       for (const auto& value : opt->results()) command_line += " " + value;
     }
-    RunReproduce(*o, command_line);
+    FlagNames names = o->flags.Names();
+    names.insert(names.begin(), {"ExplorationOptions.seconds", "--explore-seconds"});
+    RunInFlagNames(names, [&] { RunReproduce(*o, command_line); });
   });
 }
 

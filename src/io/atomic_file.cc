@@ -43,7 +43,20 @@ mode_t DefaultFileMode() {
 
 }  // namespace
 
-void CheckOutputPath(const std::string& path) {
+void CheckNotAnInput(const std::string& output, const std::vector<std::string>& inputs) {
+  struct stat out {};
+  if (output.empty() || ::stat(output.c_str(), &out) != 0) return;
+  for (const std::string& input : inputs) {
+    struct stat in {};
+    if (input.empty() || ::stat(input.c_str(), &in) != 0) continue;
+    if (in.st_dev == out.st_dev && in.st_ino == out.st_ino) {
+      throw Error(Where(output) + ": is the same file as the input " + input +
+                  "; writing it would destroy the input: choose another output");
+    }
+  }
+}
+
+void CheckOutputPath(const std::string& path, const std::vector<std::string>& inputs) {
   if (path.empty()) throw Error("output file name is empty; give a file name such as model.json");
   if (path.back() == '/') {
     throw Error(Where(path) + ": is a folder name; give a file name inside it");
@@ -61,6 +74,7 @@ void CheckOutputPath(const std::string& path) {
   if (::access(folder.c_str(), W_OK | X_OK) != 0) {
     throw Error(Where(path) + ": output folder '" + folder + "' is not writable");
   }
+  CheckNotAnInput(path, inputs);
 }
 
 AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
@@ -176,8 +190,8 @@ void StagedFolder::Commit(const std::vector<std::string>& replaced) {
     const fs::path target = fs::path(folder_) / name;
     fs::rename(fs::path(staging_) / name, target, error);
     if (error) {
-      throw Error(Where(target.string()) + ": cannot move the new result into place: " +
-                  error.message());
+      throw Error(Where(target.string()) +
+                  ": cannot move the new result into place: " + error.message());
     }
   }
   committed_ = true;

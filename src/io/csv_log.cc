@@ -61,12 +61,10 @@ std::string CsvReader::Quote(std::string_view text) {
 CsvReader::CsvReader(std::string path) : path_(std::move(path)) {
   // Open the file and learn its size (for progress reports).
   struct stat st {};
-  if (::stat(path_.c_str(), &st) != 0) {
-    throw Error(Where(path_) + ": cannot open: " + std::strerror(errno));
-  }
+  if (::stat(path_.c_str(), &st) != 0) ThrowCannotOpen(path_, errno);
   if (S_ISDIR(st.st_mode)) throw Error(Where(path_) + ": is a folder, expected a CSV file");
   file_ = std::fopen(path_.c_str(), "rb");
-  if (!file_) throw Error(Where(path_) + ": cannot open: " + std::strerror(errno));
+  if (!file_) ThrowCannotOpen(path_, errno);
   file_size_ = static_cast<std::uint64_t>(st.st_size);
   buffer_.resize(kInitialBufferBytes);
 

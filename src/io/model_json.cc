@@ -127,7 +127,7 @@ std::pair<long, long> LineColumn(std::string_view text, std::size_t offset) {
 
 std::string ReadTextFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(Where(path) + ": cannot open: " + std::strerror(errno));
+  if (!in) ThrowCannotOpen(path, errno);
   std::ostringstream content;
   content << in.rdbuf();
   if (in.bad()) throw Error(Where(path) + ": read error");
@@ -205,6 +205,15 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
   try {
     j = Json::parse(text.begin(), text.end());
   } catch (const Json::parse_error& e) {
+    // Not JSON, and not the start of an object: not a damaged model but another file (a CSV).
+    const std::size_t first = text.find_first_not_of(" \t\r\n");
+    if (first != std::string_view::npos && text[first] != '{') {
+      const std::string_view head = text.substr(first, text.find_first_of("\r\n", first) - first);
+      constexpr std::size_t kShown = 40;
+      throw Error(Where(source) + ": is not a cml model file (a JSON object written by cml fit); " +
+                  "it starts with '" + std::string(head.substr(0, kShown)) +
+                  (head.size() > kShown ? "...'" : "'"));
+    }
     const auto [line, column] = LineColumn(text, e.byte > 0 ? e.byte - 1 : 0);
     std::string what = e.what();
     const std::size_t reason = what.find(": ", what.find("column"));

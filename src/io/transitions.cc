@@ -120,8 +120,8 @@ TransitionStats ReadTransitions(const std::string& path, const TransitionSpec& s
   }
   if (stats.transitions == 0) {
     throw Error(Where(path) + ": no transitions: every episode has a single row (" +
-                std::to_string(stats.rows) +
-                " rows); a transition pairs a row with the next row of the same episode");
+                std::to_string(stats.rows) + (stats.rows == 1 ? " row" : " rows") +
+                "); a transition pairs a row with the next row of the same episode");
   }
   return stats;
 }

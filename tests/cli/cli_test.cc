@@ -306,6 +306,143 @@ TEST(CliTest, WriteFailureHalfWayKeepsTheEarlierOutput) {
   EXPECT_EQ(ReadFile(dir.File("pred.csv")), "earlier predictions\n");
 }
 
+// Item 1 of issue 12: an output that is one of the command's inputs, by any name, is
+// refused before anything is written; the input stays as it was.
+TEST(CliTest, OutputThatIsAnInputIsRefusedByAnyName) {
+  ScratchDir dir;
+  const std::string log = dir.File("log.csv");
+  WriteFile(log, PlantedLog());
+  ASSERT_EQ(RunCml(dir, FitArgs(log, dir.File("model.json"))).exit_code, 0);
+  std::filesystem::create_symlink(log, dir.File("link.csv"));
+  std::filesystem::create_hard_link(log, dir.File("hard.csv"));
+  const std::string model = ReadFile(dir.File("model.json"));
+  const int entries = CountEntries(dir.path());
+  const std::vector<std::vector<std::string>> runs = {
+      FitArgs(log, log),
+      FitArgs(log, dir.path() + "/./log.csv"),
+      FitArgs(log, dir.File("link.csv")),
+      FitArgs(log, dir.File("hard.csv")),
+      {"predict", "--model", dir.File("model.json"), "--data", log, "--out", log},
+      {"predict", "--model", dir.File("model.json"), "--data", log, "--out",
+       dir.File("model.json")},
+      {"path", "--data", log, "--features", "x1", "--target", "x2", "--out", dir.File("hard.csv")},
+  };
+  for (const auto& args : runs) {
+    const RunResult r = RunCml(dir, args);
+    EXPECT_EQ(r.exit_code, 1) << args[0] << " " << args.back();
+    EXPECT_NE(r.err.find("is the same file as the input"), std::string::npos) << r.err;
+    EXPECT_EQ(r.out, "");
+  }
+  EXPECT_EQ(ReadFile(log), PlantedLog());
+  EXPECT_EQ(ReadFile(dir.File("model.json")), model);
+  EXPECT_EQ(CountEntries(dir.path()), entries);
+}
+
+// Item 3: every command takes -q; without it, each that writes says what it wrote.
+TEST(CliTest, EveryCommandTakesQuietAndSaysWhatItWrote) {
+  ScratchDir dir;
+  WriteFile(dir.File("log.csv"), PlantedLog());
+  const std::string model = dir.File("model.json");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> runs = {
+      {FitArgs(dir.File("log.csv"), model), model},
+      {{"path", "--data", dir.File("log.csv"), "--features", "x1,u1", "--target", "x2", "--out",
+        dir.File("path.json")},
+       dir.File("path.json")},
+      {{"predict", "--model", model, "--data", dir.File("log.csv"), "--out", dir.File("pred.csv")},
+       dir.File("pred.csv")},
+  };
+  for (const auto& [args, out] : runs) {
+    RunResult r = RunCml(dir, args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.out.find("wrote " + out), std::string::npos) << args[0] << ": " << r.out;
+    std::vector<std::string> quiet = args;
+    quiet.push_back("-q");
+    r = RunCml(dir, quiet);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(r.out, "") << args[0];
+  }
+  // inspect: the file positionally or by --model; -q only checks it.
+  const RunResult positional = RunCml(dir, {"inspect", model});
+  ASSERT_EQ(positional.exit_code, 0) << positional.err;
+  const RunResult flag = RunCml(dir, {"inspect", "--model", model});
+  ASSERT_EQ(flag.exit_code, 0) << flag.err;
+  EXPECT_EQ(flag.out, positional.out);
+  const RunResult quiet = RunCml(dir, {"inspect", "-q", model});
+  EXPECT_EQ(quiet.exit_code, 0);
+  EXPECT_EQ(quiet.out, "");
+  EXPECT_EQ(RunCml(dir, {"inspect", "-q", dir.File("log.csv")}).exit_code, 1);
+  EXPECT_EQ(RunCml(dir, {"inspect"}).exit_code, 2);
+}
+
+// Item 3: blanks around the items of a comma list are not part of the names.
+TEST(CliTest, CommaListsAreTrimmed) {
+  ScratchDir dir;
+  WriteFile(dir.File("log.csv"), PlantedLog());
+  ASSERT_EQ(RunCml(dir, FitArgs(dir.File("log.csv"), dir.File("a.json"))).exit_code, 0);
+  const RunResult r =
+      RunCml(dir, {"fit", "--data", dir.File("log.csv"), "--state", " x1, x2 ,x3, mode", "--action",
+                   "u1, u2", "--out", dir.File("b.json")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json a = nlohmann::json::parse(ReadFile(dir.File("a.json")));
+  nlohmann::json b = nlohmann::json::parse(ReadFile(dir.File("b.json")));
+  a.erase("timing_s");
+  b.erase("timing_s");
+  EXPECT_EQ(a, b);
+}
+
+// Item 4: a file that is not JSON at all is called what it is, not a damaged model.
+TEST(CliTest, InspectOnACsvSaysItIsNotAModelFile) {
+  ScratchDir dir;
+  WriteFile(dir.File("log.csv"), PlantedLog());
+  const RunResult r = RunCml(dir, {"inspect", dir.File("log.csv")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("log.csv: is not a cml model file"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("starts with 't,episode,x1,x2,x3,mode,u1,u2'"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("damaged"), std::string::npos) << r.err;
+}
+
+// Item 7: counts of one read in the singular.
+TEST(CliTest, CountsOfOneAreSingular) {
+  ScratchDir dir;
+  WriteFile(dir.File("one.csv"), PlantedLog(1, 50));
+  RunResult r = RunCml(dir, FitArgs(dir.File("one.csv"), dir.File("model.json")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("50 rows, 49 transitions in 1 episode\n"), std::string::npos) << r.out;
+  WriteFile(dir.File("row.csv"), "x1,x2,x3,mode,u1,u2\n1,2,3,4,5,6\n");
+  r = RunCml(dir, FitArgs(dir.File("row.csv"), dir.File("model.json")));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("(1 row)"), std::string::npos) << r.err;
+}
+
+// Item 7: with feature names longer than the usual column, the coefficients of an output
+// still form one column (their sign column is the same on every line).
+TEST(CliTest, InspectAlignsCoefficientsAfterLongFeatureNames) {
+  ScratchDir dir;
+  const std::string name(40, 'a');
+  std::string log = PlantedLog();
+  log.replace(log.find("x1"), 2, name);
+  WriteFile(dir.File("log.csv"), log);
+  ASSERT_EQ(RunCml(dir, {"fit", "--data", dir.File("log.csv"), "--state", name + ",x2,x3,mode",
+                         "--action", "u1,u2", "--out", dir.File("model.json")})
+                .exit_code,
+            0);
+  const RunResult r = RunCml(dir, {"inspect", dir.File("model.json")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // The terms of x3' = 0.7 x3 - 0.3 x1^2, the intercept first.
+  std::istringstream out(r.out.substr(r.out.find("output x3:")));
+  std::string line;
+  std::getline(out, line);
+  std::vector<std::size_t> sign_columns;
+  while (std::getline(out, line) && !line.empty()) {
+    const std::size_t value = line.find_first_not_of(' ', line.find(' ', 2));
+    sign_columns.push_back(line[value] == '-' ? value : value - 1);
+  }
+  ASSERT_EQ(sign_columns.size(), 3u) << r.out;
+  EXPECT_EQ(sign_columns[1], sign_columns[0]) << r.out;
+  EXPECT_EQ(sign_columns[2], sign_columns[0]) << r.out;
+  EXPECT_NE(r.out.find("  " + name + "^2 "), std::string::npos) << r.out;
+}
+
 TEST(CliTest, PathWritesTheWholePath) {
   ScratchDir dir;
   // A regression table: y = 3 a - 2 b c + noise.

@@ -25,6 +25,32 @@ int RunCml(const std::string& args) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+std::string ReadText(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// Runs cml and returns its exit code, with what it printed on stderr in *err.
+int RunCml(const std::string& args, std::string* err) {
+  const fs::path file = fs::temp_directory_path() / ("cml_stderr_" + std::to_string(::getpid()));
+  const std::string command =
+      std::string(CML_BINARY) + " " + args + " > /dev/null 2>" + file.string();
+  const int status = std::system(command.c_str());
+  *err = ReadText(file);
+  fs::remove(file);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// A short exploration log and a degree-1 model of it that the ramp accepts, in folder.
+void ExploreAndFit(const fs::path& folder, const fs::path& model) {
+  ASSERT_EQ(RunCml("explore --seconds 4 -q --out " + (folder / "log.csv").string()), 0);
+  ASSERT_EQ(RunCml("fit --data " + (folder / "log.csv").string() +
+                   " --state pitch,pitch_rate,wheel_left_vel,wheel_right_vel --action "
+                   "shoulder_left_vel_ref,shoulder_right_vel_ref --degree 1 -q --out " +
+                   model.string()),
+            0);
+}
+
 fs::path TempFolder(const std::string& name) {
   const fs::path folder = fs::temp_directory_path() / ("cml_reproduce_test_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(folder);
@@ -126,7 +152,16 @@ TEST(RampCommandTest, RejectsModelsThatDoNotMatchTheRobotAndWritesNothing) {
   }
   ASSERT_EQ(RunCml("fit --data " + (work / "log.csv").string() + " --state x --action u --out " +
                 (work / "model.json").string()), 0);
-  EXPECT_EQ(RunCml("ramp --model " + (work / "model.json").string() + " --out " + (work / "r").string()), 1);
+  std::string err;
+  EXPECT_EQ(
+      RunCml("ramp --model " + (work / "model.json").string() + " --out " + (work / "r").string(),
+             &err),
+      1);
+  // The message names the file and what it lacks.
+  EXPECT_NE(err.find((work / "model.json").string() +
+                     ": model state variables not sensed by the robot: x"),
+            std::string::npos)
+      << err;
   EXPECT_EQ(RunCml("ramp --model " + (work / "missing.json").string() + " --out " + (work / "r").string()), 1);
   EXPECT_FALSE(fs::exists(work / "r"));
   fs::remove_all(work);
@@ -153,6 +188,64 @@ TEST(RobotFlagTest, ExploreReadsTheMjcfFileAndRejectsAMissingOne) {
                    " --out " + (work / "r").string()), 1);
   EXPECT_FALSE(fs::exists(work / "x.csv"));
   EXPECT_FALSE(fs::exists(work / "r"));
+  fs::remove_all(work);
+}
+
+// Errors of the options name the flags the user typed, not the library's fields.
+TEST(RampCommandTest, OptionErrorsNameTheFlags) {
+  std::string err;
+  EXPECT_EQ(RunCml("ramp --model m.json --out r --seconds 5", &err), 1);
+  EXPECT_EQ(err.rfind("cml: error: --seconds: expected a duration longer than the final window", 0),
+            0u)
+      << err;
+  EXPECT_EQ(RunCml("reproduce --out r --ramp-seconds 5", &err), 1);
+  EXPECT_EQ(err.rfind("cml: error: --ramp-seconds: ", 0), 0u) << err;
+  EXPECT_EQ(RunCml("reproduce --out r --explore-seconds -5", &err), 1);
+  EXPECT_EQ(err.rfind("cml: error: --explore-seconds: ", 0), 0u) << err;
+  EXPECT_EQ(RunCml("explore --out x.csv --max-speed -1", &err), 1);
+  EXPECT_EQ(err.rfind("cml: error: --max-speed: ", 0), 0u) << err;
+  EXPECT_EQ(err.find("Options"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists("r") || fs::exists("x.csv"));
+}
+
+// An input inside the result folder, named like one of its results, is refused even with
+// --force (it would be replaced), before anything runs; the input stays as it was.
+TEST(RampCommandTest, AnInputAmongTheResultsIsRefusedEvenWithForce) {
+  const fs::path work = TempFolder("input_in_out");
+  fs::create_directories(work);
+  ExploreAndFit(work, work / "ramp.json");
+  const std::string model = ReadText(work / "ramp.json");
+  std::string err;
+  EXPECT_EQ(RunCml("ramp -q --force --seconds 11 --model " + (work / "ramp.json").string() +
+                       " --out " + work.string(),
+                   &err),
+            1);
+  EXPECT_NE(err.find("is the same file as the input"), std::string::npos) << err;
+  EXPECT_EQ(ReadText(work / "ramp.json"), model);
+  // reproduce with its robot's MJCF where the model would go.
+  fs::copy_file(std::string(CML_SOURCE_DIR) + "/models/ubot5.xml", work / "model.json");
+  const std::string robot = ReadText(work / "model.json");
+  EXPECT_EQ(RunCml("reproduce -q --force --explore-seconds 10 --ramp-seconds 11 --robot " +
+                       (work / "model.json").string() + " --out " + work.string(),
+                   &err),
+            1);
+  EXPECT_NE(err.find("is the same file as the input"), std::string::npos) << err;
+  EXPECT_EQ(ReadText(work / "model.json"), robot);
+  EXPECT_FALSE(fs::exists(work / "summary.json"));
+  fs::remove_all(work);
+}
+
+// --video is a switch: the video goes beside the log, log.csv giving log.mp4.
+TEST(ExploreCommandTest, VideoIsASwitchWrittenBesideTheLog) {
+  const fs::path work = TempFolder("video");
+  fs::create_directories(work);
+  std::string err;
+  const int code =
+      RunCml("explore --seconds 1 -q --video --out " + (work / "log.csv").string(), &err);
+  if (code == 1 && err.find("without EGL") != std::string::npos) GTEST_SKIP() << err;
+  EXPECT_EQ(code, 0) << err;
+  EXPECT_TRUE(fs::exists(work / "log.csv"));
+  EXPECT_GT(fs::file_size(work / "log.mp4"), 0u);
   fs::remove_all(work);
 }
 

@@ -126,6 +126,32 @@ TEST(AtomicFileTest, FileNameWithoutFolderUsesTheWorkingDirectory) {
 // A set of files appears together on Commit(): until then the folder holds the earlier
 // run's results only; after it, the new files, with the earlier run's stale ones removed
 // and unrelated files kept.
+// The same file by another spelling, a symbolic link or a hard link is refused; another
+// file with the same content, or a destination that does not exist yet, is not.
+TEST(AtomicFileTest, OutputThatIsAnInputIsRefusedWhateverItsName) {
+  ScratchDir dir;
+  const std::string log = dir.File("log.csv");
+  WriteFile(log, "x\n1\n");
+  std::filesystem::create_symlink(log, dir.File("link.csv"));
+  std::filesystem::create_hard_link(log, dir.File("hard.csv"));
+  WriteFile(dir.File("copy.csv"), "x\n1\n");
+  for (const std::string& out :
+       {log, dir.path() + "/./log.csv", dir.File("link.csv"), dir.File("hard.csv")}) {
+    EXPECT_THROW(CheckOutputPath(out, {dir.File("other.csv"), log}), Error) << out;
+    EXPECT_THROW(CheckNotAnInput(log, {out}), Error) << out;
+  }
+  EXPECT_NO_THROW(CheckOutputPath(dir.File("copy.csv"), {log}));
+  EXPECT_NO_THROW(CheckOutputPath(dir.File("new.csv"), {log}));
+  try {
+    CheckOutputPath(dir.File("link.csv"), {log});
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("link.csv: is the same file as the input " + log),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(ReadFile(log), "x\n1\n");
+}
+
 TEST(StagedFolderTest, CommitPublishesTheFilesTogetherAndRemovesStaleResults) {
   ScratchDir dir;
   WriteFile(dir.File("a.csv"), "old a");

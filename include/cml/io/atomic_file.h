@@ -11,8 +11,14 @@
 namespace cml::io {
 
 // Throws cml::Error when path cannot be written: empty, a directory, in a folder that does
-// not exist or is not writable. Commands call it before any work.
-void CheckOutputPath(const std::string& path);
+// not exist or is not writable, or the same file as one of inputs (see CheckNotAnInput).
+// Commands call it before any work.
+void CheckOutputPath(const std::string& path, const std::vector<std::string>& inputs = {});
+
+// Throws cml::Error when output is the same file as one of inputs, whatever the spelling:
+// "./log.csv", a symbolic link or a hard link to it count (same device and inode). Inputs
+// or an output that do not exist are skipped: there is nothing to lose.
+void CheckNotAnInput(const std::string& output, const std::vector<std::string>& inputs);
 
 // A file written in pieces and published by Commit(). Destroyed without Commit(), it
 // removes its temporary file and leaves the destination as it was. Not copyable.
