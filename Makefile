@@ -23,7 +23,6 @@ test: build
 
 demo: deps-demo build
 	$(BUILD)/cml reproduce --out $(RESULTS) --force
-	@echo "cml: results in $(RESULTS)/ (summary.md, summary.json, figures)"
 
 bench: build
 	$(BUILD)/bench/bench_fit

@@ -59,8 +59,10 @@ std::string Beside(const std::string& log, const std::string& extension) {
   const bool has_extension =
       dot != std::string::npos && dot > (slash == std::string::npos ? 0 : slash + 1);
   const std::string file = (has_extension ? log.substr(0, dot) : log) + extension;
-  if (file == log)
-    throw Error(Where(log) + ": the log cannot share its name with the " + extension + " file");
+  if (file == log) {
+    throw Error(Where(log) + ": the log and its " + extension +
+                " file would share this name; give the log another extension, such as .csv");
+  }
   return file;
 }
 

@@ -66,7 +66,8 @@ void AddRampCommand(CLI::App& app) {
       "ramp", "Run the ramp experiment: default LQR, default LQR + learned arm controller, "
               "position-holding LQR, from the same start at the top of the ramp");
   cmd->add_option("--model", o->model, "Model JSON fitted on a `cml explore` log")->required();
-  cmd->add_option("--out", o->out, "Output folder (created if missing)")->required();
+  cmd->add_option("--out", o->out, "Output folder (created if missing; its parent must exist)")
+      ->required();
   o->flags.Register(*cmd, "--seconds");
   cmd->add_flag("--force", o->force, "Replace the results of an earlier run in --out");
   cmd->add_flag("--video", o->video, "Also write one mp4 per condition (needs EGL)");

@@ -324,7 +324,8 @@ void AddReproduceCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "reproduce", "The paper's study end to end: explore, fit (degree 2, lasso + BIC), ramp "
                    "experiment, summary and figures in one folder");
-  cmd->add_option("--out", o->out, "Output folder (created if missing)")->required();
+  cmd->add_option("--out", o->out, "Output folder (created if missing; its parent must exist)")
+      ->required();
   cmd->add_option("--seed", o->exploration.seed, "Exploration random seed")->capture_default_str();
   cmd->add_option("--explore-seconds", o->exploration.seconds, "Exploration time in s")
       ->capture_default_str();

@@ -30,14 +30,18 @@ std::string ReadText(const fs::path& file) {
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
-// Runs cml and returns its exit code, with what it printed on stderr in *err.
-int RunCml(const std::string& args, std::string* err) {
-  const fs::path file = fs::temp_directory_path() / ("cml_stderr_" + std::to_string(::getpid()));
+// Runs cml and returns its exit code, with what it printed on stderr in *err and, when
+// given, on stdout in *out.
+int RunCml(const std::string& args, std::string* err, std::string* out = nullptr) {
+  const std::string stem =
+      (fs::temp_directory_path() / "cml_").string() + std::to_string(::getpid());
   const std::string command =
-      std::string(CML_BINARY) + " " + args + " > /dev/null 2>" + file.string();
+      std::string(CML_BINARY) + " " + args + " >" + stem + ".out 2>" + stem + ".err";
   const int status = std::system(command.c_str());
-  *err = ReadText(file);
-  fs::remove(file);
+  *err = ReadText(stem + ".err");
+  if (out) *out = ReadText(stem + ".out");
+  fs::remove(stem + ".err");
+  fs::remove(stem + ".out");
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
@@ -93,7 +97,16 @@ TEST(ReproduceTest, ShortRunWritesTheSummaryAndShowsTheThreeBehaviours) {
   EXPECT_LT(std::abs(c["position_lqr"]["rolled_m"].get<double>()), 0.03);
   // A second run into the same folder is refused without --force, accepted with it.
   EXPECT_EQ(RunCml("reproduce --out " + out.string() + " --explore-seconds 60 --ramp-seconds 20 -q"), 1);
-  EXPECT_EQ(RunCml("reproduce --out " + out.string() + " --explore-seconds 60 --ramp-seconds 20 -q --force"), 0);
+  // Given with a trailing slash, the folder is named once: "wrote DIR/: ...".
+  std::string err, printed;
+  EXPECT_EQ(
+      RunCml("reproduce --out " + out.string() + "/ --explore-seconds 60 --ramp-seconds 20 --force",
+             &err, &printed),
+      0)
+      << err;
+  EXPECT_NE(printed.find("\nwrote " + out.string() + "/: summary.md"), std::string::npos)
+      << printed;
+  EXPECT_EQ(printed.find("//"), std::string::npos) << printed;
   fs::remove_all(out);
 }
 
@@ -241,7 +254,7 @@ TEST(ExploreCommandTest, VideoIsASwitchWrittenBesideTheLog) {
   fs::create_directories(work);
   std::string err;
   const int code =
-      RunCml("explore --seconds 1 -q --video --out " + (work / "log.csv").string(), &err);
+      RunCml("explore --seconds 0.2 -q --video --out " + (work / "log.csv").string(), &err);
   if (code == 1 && err.find("without EGL") != std::string::npos) GTEST_SKIP() << err;
   EXPECT_EQ(code, 0) << err;
   EXPECT_TRUE(fs::exists(work / "log.csv"));
