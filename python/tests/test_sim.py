@@ -29,6 +29,13 @@ def test_bad_options_raise_value_error():
         options.balancer = "sideways"
 
 
+def test_a_missing_robot_file_raises_file_not_found(tmp_path):
+    options = cml.sim.RobotOptions()
+    options.model_path = str(tmp_path / "missing.xml")
+    with pytest.raises(FileNotFoundError, match="missing.xml: cannot open"):
+        cml.sim.Robot(options)
+
+
 def test_an_exploration_log_fits_the_papers_state():
     log = cml.sim.explore(seconds=30.0, seed=3)
     columns = log["columns"]

@@ -1,9 +1,11 @@
 #include "cml/sim/robot.h"
 
 #include <mujoco/mujoco.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -73,6 +75,8 @@ mjModel* LoadModel(const std::string& path) {
     if (!model) throw Error(std::string("built-in model: ") + error);
     return model;
   }
+  // A missing file is said to be missing, not reported as MuJoCo's XML error.
+  if (::access(path.c_str(), F_OK) != 0) ThrowCannotOpen(path, errno);
   model = mj_loadXML(path.c_str(), nullptr, error, sizeof(error));
   if (!model) {
     throw Error(Where(path) + ": cannot load the MJCF model: " +
