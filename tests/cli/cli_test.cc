@@ -375,6 +375,33 @@ TEST(CliTest, EveryCommandTakesQuietAndSaysWhatItWrote) {
 }
 
 // Item 3: blanks around the items of a comma list are not part of the names.
+// Item 3, the contract of every command listed by `cml --help`, present and later: each
+// takes -q/--quiet, and a --video it has is a switch (no value).
+TEST(CliTest, EveryListedCommandFollowsTheContract) {
+  ScratchDir dir;
+  const RunResult top = RunCml(dir, {"--help"});
+  ASSERT_EQ(top.exit_code, 0);
+  std::istringstream lines(top.out.substr(top.out.find("Subcommands:")));
+  std::string line;
+  std::getline(lines, line);
+  int commands = 0;
+  while (std::getline(lines, line)) {
+    std::istringstream words(line);
+    std::string command;
+    if (!(words >> command)) continue;
+    ++commands;
+    const RunResult help = RunCml(dir, {command, "--help"});
+    ASSERT_EQ(help.exit_code, 0) << command;
+    EXPECT_NE(help.out.find("-q,--quiet"), std::string::npos) << command << ": " << help.out;
+    const std::size_t video = help.out.find("  --video ");
+    if (video != std::string::npos) {
+      const std::string rest = help.out.substr(video + 10, help.out.find('\n', video) - video - 10);
+      EXPECT_EQ(rest.find("TEXT"), std::string::npos) << command << ": " << rest;
+    }
+  }
+  EXPECT_GE(commands, 4);
+}
+
 TEST(CliTest, CommaListsAreTrimmed) {
   ScratchDir dir;
   WriteFile(dir.File("log.csv"), PlantedLog());
