@@ -192,7 +192,7 @@ TransitionStats ReadTransitions(const std::string& path, const TransitionSpec& s
   }
   if (stats.transitions == 0) {
     throw Error(Where(path) + ": no transitions: every episode has a single row (" +
-                std::to_string(stats.rows) + " rows" +
+                std::to_string(stats.rows) + (stats.rows == 1 ? " row" : " rows") +
                 (time.gaps > 0 ? ", " + std::to_string(time.gaps) + " gaps in t" : "") +
                 "); a transition pairs a row with the next row of the same episode");
   }
