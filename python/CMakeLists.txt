@@ -14,11 +14,13 @@ set(CML_PYTHON_SOURCES
   cml/_estimator.py
   cml/_paths.py
   cml/_control.py
+  cml/_lasso_lars_ic.py
 )
 
 pybind11_add_module(cml_python MODULE NO_EXTRAS
   src/module.cc
   src/bind_model.cc
+  src/bind_lasso_lars_ic.cc
   src/bind_control.cc
 )
 target_link_libraries(cml_python PRIVATE cml::cml cml::io)

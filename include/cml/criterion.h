@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -27,24 +28,37 @@ const char* ToString(Criterion c);
 Criterion ParseCriterion(std::string_view name);
 
 struct Selection {
-  int knot = 0;                // chosen knot (first minimum: the larger alpha on ties)
-  std::vector<double> values;  // criterion at every knot (+inf where undefined)
-  double noise_variance = 0.0; // s2 used by the fixed-variance criteria (0 otherwise)
+  int knot = 0;                 // chosen knot (first minimum: the larger alpha on ties)
+  std::vector<double> values;   // criterion at every knot (+inf where undefined)
+  double noise_variance = 0.0;  // s2 used by the fixed-variance criteria (0 otherwise)
+};
+
+// What the criterion assumes of the model beyond its knots.
+struct KnotCriterionOptions {
+  // Whether the model has an intercept, which takes one of the N degrees of freedom (the
+  // moments are then centred). Without one: s2 = ols_rss / (N - rank), +inf at df >= N.
+  bool intercept = true;
+  // The noise variance s2 of the fixed-variance criteria when known (> 0); unset: estimated
+  // from the least-squares fit. Ignored by the others.
+  std::optional<double> noise_variance;
 };
 
 // The criterion of one output's knots. ols_rss is the residual sum of squares of the
 // full least-squares fit on rank features (for s2 = ols_rss / (N - rank - 1)). Guards:
-// RSS floored at a tiny fraction of yty (exact fits); knots with df >= N - 1 get +inf.
+// RSS floored at a tiny fraction of yty (exact fits); knots with df >= N - 1 get +inf
+// under the maximum-likelihood variance (kBic, kAic), whose log RSS is then undefined.
 // Not for kOls. Throws cml::Error on arguments out of range.
 class KnotCriterion {
  public:
-  KnotCriterion(Criterion criterion, long num_samples, double yty, double ols_rss, int rank);
+  KnotCriterion(Criterion criterion, long num_samples, double yty, double ols_rss, int rank,
+                const KnotCriterionOptions& options = {});
   double operator()(const LarsKnot& knot) const;
   double noise_variance() const { return noise_variance_; }  // s2 (0 unless fixed variance)
 
  private:
   long num_samples_;
-  double penalty_;         // per degree of freedom: log N or 2
+  long max_df_;     // knots with df >= this score +inf (ML variance only)
+  double penalty_;  // per degree of freedom: log N or 2
   bool fixed_variance_;
   double rss_floor_;
   double noise_variance_ = 0.0;
@@ -52,6 +66,6 @@ class KnotCriterion {
 
 // Evaluate the criterion at every knot of path and pick the minimum.
 Selection SelectKnot(const LarsPath& path, Criterion criterion, long num_samples, double yty,
-                     double ols_rss, int rank);
+                     double ols_rss, int rank, const KnotCriterionOptions& options = {});
 
 }  // namespace cml

@@ -17,6 +17,14 @@ from ._control import Controller
 from ._estimator import ForwardModel, NotFittedError, from_json, load
 from ._paths import lars_path, lars_path_gram
 
+# cml.LassoLarsIC (scikit-learn's regressor) imports scikit-learn, seconds: only when used.
+def __getattr__(name):
+    if name == "LassoLarsIC":
+        from ._lasso_lars_ic import LassoLarsIC
+        return LassoLarsIC
+    raise AttributeError(f"module 'cml' has no attribute {name!r}")
+
+
 # The simulated robot (cml.sim: Robot, explore), when built with CML_BUILD_SIM.
 HAVE_SIM = _cml.HAVE_SIM
 if HAVE_SIM:
@@ -28,5 +36,5 @@ __all__ = [
     "CRITERIA", "HAVE_SIM", "Controller", "ControllerOptions", "ControlOutput", "ForwardModel", "LarsPath",
     "Model", "NotFittedError", "Objective", "ObjectiveSpec", "ObjectiveTerm", "OutputModel",
     "OutputPath", "PolynomialBasis", "from_json", "lars_path", "lars_path_gram", "load",
-    "parse_objective_spec",
+    "parse_objective_spec", "LassoLarsIC",
 ]

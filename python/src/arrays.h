@@ -7,6 +7,7 @@
 #include <pybind11/pybind11.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <string>
 
 #include "cml/error.h"
@@ -51,6 +52,23 @@ inline StridedVector VectorView(const DoubleArray& a, const std::string& what) {
     throw Error(what + ": expected a 1-D array, got " + std::to_string(a.ndim()) + "-D");
   }
   return StridedVector(a.data(), a.shape(0), Eigen::InnerStride<Eigen::Dynamic>(ElementStride(a, 0, what)));
+}
+
+// Rows copied from the caller's arrays into each block a computation streams (bounded memory).
+constexpr Eigen::Index kStreamRows = 4096;
+
+// visit(xb, yb) on consecutive blocks of at most kStreamRows rows of x and y (same row count),
+// copied into contiguous matrices: strided input of any layout in bounded memory.
+template <typename Visit>
+void ForEachRowBlock(const StridedMatrix& x, const StridedMatrix& y, Visit&& visit) {
+  const Eigen::Index block = std::max<Eigen::Index>(1, std::min(kStreamRows, x.rows()));
+  Eigen::MatrixXd xb(block, x.cols()), yb(block, y.cols());
+  for (Eigen::Index begin = 0; begin < x.rows(); begin += block) {
+    const Eigen::Index rows = std::min(block, x.rows() - begin);
+    xb.topRows(rows) = x.middleRows(begin, rows);
+    yb.topRows(rows) = y.middleRows(begin, rows);
+    visit(xb.topRows(rows), yb.topRows(rows));
+  }
 }
 
 // Throws cml::Error when the view does not have the expected number of columns.

@@ -19,6 +19,7 @@ PYBIND11_MODULE(_cml, m) {
   });
 
   cml::python::BindModel(m);
+  cml::python::BindLassoLarsIc(m);
   cml::python::BindControl(m);
 #ifdef CML_PYTHON_WITH_SIM
   cml::python::BindSim(m);

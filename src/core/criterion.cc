@@ -54,8 +54,8 @@ Criterion ParseCriterion(std::string_view name) {
 }
 
 KnotCriterion::KnotCriterion(Criterion criterion, long num_samples, double yty, double ols_rss,
-                             int rank)
-    : num_samples_(num_samples) {
+                             int rank, const KnotCriterionOptions& options)
+    : num_samples_(num_samples), max_df_(num_samples - (options.intercept ? 1 : 0)) {
   if (criterion == Criterion::kOls) {
     throw Error("criterion: 'ols' selects no knot; fit least squares on all features");
   }
@@ -71,15 +71,24 @@ KnotCriterion::KnotCriterion(Criterion criterion, long num_samples, double yty, 
       criterion == Criterion::kBicFixedVariance || criterion == Criterion::kAicFixedVariance;
   rss_floor_ = std::max(kRssFloorFraction * yty, std::numeric_limits<double>::min());
 
-  // Fixed variance: s2 from the full least-squares fit with an intercept, as scikit-learn's
-  // LassoLarsIC (there N - n_features - 1; here the rank, equal to it for a full-rank Gram).
-  if (fixed_variance_) {
-    const long residual_dof = num_samples - rank - 1;
+  // Fixed variance: s2 as given, or from the full least-squares fit, as scikit-learn's
+  // LassoLarsIC (there N - n_features - fit_intercept; here the rank, equal to it for a
+  // full-rank Gram).
+  if (fixed_variance_ && options.noise_variance) {
+    const double s2 = *options.noise_variance;
+    if (!std::isfinite(s2) || s2 <= 0.0) {
+      throw Error("criterion: expected a finite noise variance > 0, got " + std::to_string(s2));
+    }
+    noise_variance_ = s2;
+  } else if (fixed_variance_) {
+    const int intercept = options.intercept ? 1 : 0;
+    const long residual_dof = num_samples - rank - intercept;
     if (residual_dof <= 0 || rank < 0) {
       std::ostringstream os;
       os << "criterion '" << ToString(criterion) << "' estimates the noise variance from the "
-         << "least-squares fit and needs N > rank + 1, got N = " << num_samples
-         << " and rank = " << rank << "; use 'bic' or 'aic', or collect more samples";
+         << "least-squares fit and needs N > rank" << (intercept ? " + 1" : "")
+         << ", got N = " << num_samples << " and rank = " << rank
+         << "; use 'bic' or 'aic', or collect more samples";
       throw Error(os.str());
     }
     if (!std::isfinite(ols_rss) || ols_rss < 0.0) {
@@ -91,20 +100,20 @@ KnotCriterion::KnotCriterion(Criterion criterion, long num_samples, double yty, 
 }
 
 double KnotCriterion::operator()(const LarsKnot& knot) const {
-  // +inf where the model leaves no residual degree of freedom.
-  if (knot.df >= num_samples_ - 1) return kInfinity;
   const double n = static_cast<double>(num_samples_);
   const double rss = std::max(knot.rss, rss_floor_);
   if (fixed_variance_) {
     const double s2 = noise_variance_;
     return n * std::log(2.0 * std::numbers::pi * s2) + rss / s2 + penalty_ * knot.df;
   }
+  // +inf where the model leaves no residual degree of freedom for its own variance.
+  if (knot.df >= max_df_) return kInfinity;
   return n * std::log(rss / n) + penalty_ * knot.df;
 }
 
 Selection SelectKnot(const LarsPath& path, Criterion criterion, long num_samples, double yty,
-                     double ols_rss, int rank) {
-  const KnotCriterion score(criterion, num_samples, yty, ols_rss, rank);
+                     double ols_rss, int rank, const KnotCriterionOptions& options) {
+  const KnotCriterion score(criterion, num_samples, yty, ols_rss, rank, options);
   if (path.knots.empty()) throw Error("SelectKnot: the path has no knots");
   Selection selection;
   selection.noise_variance = score.noise_variance();

@@ -163,6 +163,57 @@ TEST(CriterionTest, KnotsAtTheSampleLimitScoreInfinityAndAreNeverChosen) {
                Error);
 }
 
+// Without an intercept the model keeps all N degrees of freedom: s2 = ols_rss / (N - rank),
+// defined from N = rank + 1, and the ML-variance criteria stay finite up to df = N - 1.
+TEST(CriterionTest, WithoutInterceptEveryDegreeOfFreedomIsTheModels) {
+  constexpr long kN = 5;
+  constexpr int kRank = 4;
+  const KnotCriterionOptions no_intercept{.intercept = false, .noise_variance = {}};
+  const LarsPath path = HandMadePath({{30.0, 0}, {10.0, 2}, {2.0, 4}, {1.0, 5}});
+  const Selection fixed =
+      SelectKnot(path, Criterion::kBicFixedVariance, kN, 30.0, 2.0, kRank, no_intercept);
+  EXPECT_DOUBLE_EQ(fixed.noise_variance, 2.0 / (kN - kRank));
+  for (size_t t = 0; t < path.knots.size(); ++t) {
+    const double expected = kN * std::log(2.0 * std::numbers::pi * 2.0) + path.knots[t].rss / 2.0 +
+                            path.knots[t].df * std::log(kN);
+    EXPECT_NEAR(fixed.values[t], expected, kFormulaTolerance * std::abs(expected)) << t;
+  }
+  // With an intercept the same N and rank leave no residual degree of freedom.
+  EXPECT_THROW(SelectKnot(path, Criterion::kBicFixedVariance, kN, 30.0, 2.0, kRank), Error);
+  EXPECT_THROW(
+      SelectKnot(path, Criterion::kBicFixedVariance, kN, 30.0, 2.0, kRank + 1, no_intercept),
+      Error);
+  // ML variance: df = N - 1 = 4 is finite without an intercept (+inf with one), df = N is not.
+  const Selection ml = SelectKnot(path, Criterion::kBic, kN, 30.0, 2.0, kRank, no_intercept);
+  EXPECT_TRUE(std::isfinite(ml.values[2]));
+  EXPECT_EQ(ml.values[3], std::numeric_limits<double>::infinity());
+  EXPECT_EQ(SelectKnot(path, Criterion::kBic, kN, 30.0, 2.0, kRank).values[2],
+            std::numeric_limits<double>::infinity());
+}
+
+// A known noise variance is used as given: no least-squares fit, no sample requirement,
+// and every knot scores finite (the fixed variance needs no residual degree of freedom).
+TEST(CriterionTest, GivenNoiseVarianceIsUsedAsIs) {
+  constexpr long kN = 4;
+  constexpr double kS2 = 0.25;
+  const KnotCriterionOptions given{.intercept = true, .noise_variance = kS2};
+  const LarsPath path = HandMadePath({{8.0, 0}, {3.0, 1}, {0.0, 3}});
+  const Selection s = SelectKnot(path, Criterion::kAicFixedVariance, kN, 8.0, 0.0, 10, given);
+  EXPECT_EQ(s.noise_variance, kS2);
+  for (size_t t = 0; t < path.knots.size(); ++t) {
+    const double rss = std::max(path.knots[t].rss, 1e-12 * 8.0);  // the exact-fit floor
+    const double expected =
+        kN * std::log(2.0 * std::numbers::pi * kS2) + rss / kS2 + 2.0 * path.knots[t].df;
+    EXPECT_NEAR(s.values[t], expected, kFormulaTolerance * std::abs(expected)) << t;
+  }
+  EXPECT_EQ(s.knot, 2);  // RSS / s2 + 2 df: 32, 14, 6
+  for (const double bad : {0.0, -1.0, std::numeric_limits<double>::quiet_NaN()}) {
+    EXPECT_THROW(SelectKnot(path, Criterion::kAicFixedVariance, kN, 8.0, 0.0, 10,
+                            KnotCriterionOptions{.intercept = true, .noise_variance = bad}),
+                 Error);
+  }
+}
+
 TEST(CriterionTest, RejectsOlsAndBadInput) {
   const LarsPath path = HandMadePath({{10.0, 0}});
   EXPECT_THROW(SelectKnot(path, Criterion::kOls, 10, 10.0, 1.0, 1), Error);
