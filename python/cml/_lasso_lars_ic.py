@@ -88,7 +88,18 @@ class LassoLarsIC(*_BASES):
         self.noise_variance = noise_variance
 
     def _more_tags(self):
-        return {"multioutput": True}
+        tags = {"multioutput": True}
+        if self._estimates_variance() and self.fit_intercept:
+            tags["_xfail_checks"] = {"check_regressor_multioutput": (
+                "11 samples of 10 features and an intercept leave no degree of freedom for "
+                "the least-squares noise variance of 'aic' and 'bic' (scikit-learn's "
+                "LassoLarsIC raises too); 'aic-ml', 'bic-ml' or a noise_variance pass")}
+        return tags
+
+    def _estimates_variance(self):
+        """Whether the criterion fixes s2 and s2 is to be estimated by least squares."""
+        fixed = CRITERIA.get(self.criterion, "").endswith("fixed-variance")
+        return fixed and self.noise_variance is None
 
     def _check_params(self):
         """ValueError for values out of range, NotImplementedError for what cml lacks."""
@@ -101,7 +112,8 @@ class LassoLarsIC(*_BASES):
         if self.normalize not in ("deprecated", False):
             raise NotImplementedError("LassoLarsIC: normalize=True is not supported (deprecated "
                                       "in scikit-learn 1.2): put a StandardScaler before it")
-        if not (isinstance(self.precompute, bool) or self.precompute == "auto"):
+        if not (isinstance(self.precompute, bool) or isinstance(self.precompute, str)
+                and self.precompute == "auto"):
             raise NotImplementedError("LassoLarsIC: a precomputed Gram is not supported: cml "
                                       "forms X^T X itself; pass precompute='auto', True or False")
         if not isinstance(self.max_iter, numbers.Integral) or self.max_iter < 0:
@@ -123,9 +135,7 @@ class LassoLarsIC(*_BASES):
         self._check_params()
         X, y = self._validate_data(X, y, dtype=np.float64, y_numeric=True, multi_output=True)
         n_samples, n_features = X.shape
-        criterion = CRITERIA[self.criterion]
-        estimates_variance = criterion.endswith("fixed-variance") and self.noise_variance is None
-        if estimates_variance and n_samples <= n_features + bool(self.fit_intercept):
+        if self._estimates_variance() and n_samples <= n_features + bool(self.fit_intercept):
             raise ValueError(
                 f"LassoLarsIC: criterion {self.criterion!r} estimates the noise variance by "
                 f"least squares, which needs n_samples > n_features + fit_intercept, got "
@@ -133,7 +143,7 @@ class LassoLarsIC(*_BASES):
                 f"use 'aic-ml' or 'bic-ml'")
         Y = y.reshape(n_samples, -1)
         result = _cml.lasso_lars_ic(
-            X, Y, bool(self.fit_intercept), criterion,
+            X, Y, bool(self.fit_intercept), CRITERIA[self.criterion],
             None if self.noise_variance is None else float(self.noise_variance),
             int(self.max_iter))
         outputs = result["outputs"]
