@@ -54,14 +54,12 @@ inline StridedVector VectorView(const DoubleArray& a, const std::string& what) {
   return StridedVector(a.data(), a.shape(0), Eigen::InnerStride<Eigen::Dynamic>(ElementStride(a, 0, what)));
 }
 
-// Rows copied from the caller's arrays into each block a computation streams (bounded memory).
-constexpr Eigen::Index kStreamRows = 4096;
-
-// visit(xb, yb) on consecutive blocks of at most kStreamRows rows of x and y (same row count),
-// copied into contiguous matrices: strided input of any layout in bounded memory.
+// visit(xb, yb) on consecutive blocks of at most block_rows rows of x and y (same row
+// count), copied into contiguous matrices: strided input of any layout in bounded memory.
 template <typename Visit>
-void ForEachRowBlock(const StridedMatrix& x, const StridedMatrix& y, Visit&& visit) {
-  const Eigen::Index block = std::max<Eigen::Index>(1, std::min(kStreamRows, x.rows()));
+void ForEachRowBlock(const StridedMatrix& x, const StridedMatrix& y, Eigen::Index block_rows,
+                     Visit&& visit) {
+  const Eigen::Index block = std::max<Eigen::Index>(1, std::min(block_rows, x.rows()));
   Eigen::MatrixXd xb(block, x.cols()), yb(block, y.cols());
   for (Eigen::Index begin = 0; begin < x.rows(); begin += block) {
     const Eigen::Index rows = std::min(block, x.rows() - begin);
