@@ -12,6 +12,8 @@ build_packages=(
   libmujoco-dev libqhull-dev libgl1-mesa-dev libglvnd-dev
   libegl-dev libegl-mesa0 libgl1-mesa-dri
   python3 python3-dev pybind11-dev python3-numpy python3-pytest
+  # scikit-learn for the parity tests and cml.LassoLarsIC's check_estimator (20 MB of .debs)
+  python3-sklearn
 )
 demo_packages=(python3-matplotlib ffmpeg)
 fuzz_packages=(clang libclang-rt-14-dev)
