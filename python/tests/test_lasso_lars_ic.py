@@ -1,7 +1,10 @@
 """cml.LassoLarsIC against scikit-learn's LassoLarsIC (skipped without python3-sklearn)."""
 
 import json
+import os
 import pathlib
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -136,6 +139,40 @@ def test_small_scale_is_the_unit_problem_scaled_where_sklearn_cuts_its_path():
         np.testing.assert_allclose(ours_small.coef_, 1e-6 * ours_unit.coef_, rtol=0,
                                    atol=1e-6 * tolerance * np.abs(ours_unit.coef_).max())
         assert np.argmin(ours_small.criterion_) == np.argmin(ours_unit.criterion_)
+
+
+def test_tied_blocks_enter_together_and_the_choice_satisfies_kkt():
+    """Two identical blocks (features j and j + 4 tie along the whole path; scikit-learn's
+    reference is not trusted there): cml adds each tied pair at one knot (no zero-length
+    steps), and the chosen coefficients satisfy the lasso optimality conditions at alpha_
+    with the two halves equal."""
+    X, y, condition = design_from_moments(json.loads((DATA / "tied_blocks.json").read_text()))
+    n = X.shape[0]
+    for criterion in ("aic", "bic", "bic-ml"):
+        ours = cml.LassoLarsIC(criterion).fit(X, y)
+        assert np.all(np.diff(ours.alphas_) < 0)
+        b = ours.coef_
+        correlation = X.T @ (y - X @ b) / n
+        tolerance = SAFETY * EPS * condition * ours.alphas_[0]
+        assert np.all(np.abs(correlation) <= ours.alpha_ + tolerance)
+        active = b != 0
+        np.testing.assert_allclose(correlation[active], ours.alpha_ * np.sign(b[active]),
+                                   rtol=0, atol=tolerance)
+        np.testing.assert_allclose(b[:4], b[4:], rtol=0, atol=tolerance)
+
+
+def test_import_cml_leaves_sklearn_alone_until_used():
+    """import cml does not import scikit-learn (seconds); without it fit says what is needed."""
+    code = ("import sys, cml\n"
+            "assert 'sklearn' not in sys.modules\n"
+            "sys.modules['sklearn'] = None\n"
+            "try:\n"
+            "    cml.LassoLarsIC().fit([[0.0], [1.0], [2.0]], [0.0, 1.0, 2.0])\n"
+            "except ImportError as e:\n"
+            "    print(e)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=dict(os.environ), check=True).stdout
+    assert "needs scikit-learn" in out
 
 
 @pytest.mark.parametrize("fit_intercept", [True, False])
