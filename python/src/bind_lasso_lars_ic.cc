@@ -83,8 +83,9 @@ py::dict LassoLarsIc(const DoubleArray& X, const DoubleArray& Y, bool fit_interc
   if (!x.allFinite() || !y.allFinite()) {
     throw Error("LassoLarsIC: X and y must be finite (no NaN or Inf)");
   }
-  if (max_iter < 0)
+  if (max_iter < 0) {
     throw Error("LassoLarsIC: expected max_iter >= 0, got " + std::to_string(max_iter));
+  }
   const Criterion criterion = ParseCriterion(criterion_name);
   if (criterion == Criterion::kOls) throw Error("LassoLarsIC: 'ols' selects no knot");
   const bool fixed_variance =
