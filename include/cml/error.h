@@ -2,8 +2,11 @@
 // for input a caller can fix (a file, an argument, a field), with what is wrong and where.
 #pragma once
 
+#include <cstddef>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <vector>
 
 namespace cml {
 
@@ -18,8 +21,19 @@ class MissingFileError : public Error {
   using Error::Error;
 };
 
-// "file:line:column: what" (line and column 1-based; 0 leaves them out).
+// "file:line:column: what" (line and column 1-based; 0 leaves them out); the file name
+// as Printable text, whole.
 std::string Where(const std::string& file, long line = 0, long column = 0);
+
+// Input text as it may appear in a message, whatever bytes it holds: valid UTF-8 is kept,
+// control characters and bytes that are not UTF-8 become \xNN, and text longer than
+// max_chars characters (0: no limit) is cut there and marked with "...".
+inline constexpr std::size_t kQuotedChars = 60;
+std::string Printable(std::string_view text, std::size_t max_chars = kQuotedChars);
+// 'text' as Printable text.
+std::string Quoted(std::string_view text);
+// "a, b, c", each name as Printable text; "none" for no names.
+std::string JoinNames(const std::vector<std::string>& names);
 
 // Throws "<path>: cannot open: <reason for err>", a MissingFileError when err is ENOENT.
 [[noreturn]] void ThrowCannotOpen(const std::string& path, int err);

@@ -50,7 +50,7 @@ Criterion ParseCriterion(std::string_view name) {
     accepted += accepted.empty() ? "" : ", ";
     accepted += entry.name;
   }
-  throw Error("unknown criterion '" + std::string(name) + "': expected one of " + accepted);
+  throw Error("unknown criterion " + Quoted(name) + ": expected one of " + accepted);
 }
 
 KnotCriterion::KnotCriterion(Criterion criterion, long num_samples, double yty, double ols_rss,

@@ -65,7 +65,7 @@ ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::stri
   std::set<std::string> seen;
   for (const auto& t : targets_) {
     if (t.empty()) throw Error("fit: a target name is empty");
-    if (!seen.insert(t).second) throw Error("fit: target '" + t + "' appears twice");
+    if (!seen.insert(t).second) throw Error("fit: target " + Quoted(t) + " appears twice");
   }
   // Delta mode predicts s_{t+1} - s_t: each target must be a state input.
   delta_index_.assign(targets_.size(), -1);
@@ -75,8 +75,9 @@ ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::stri
         if (state_[j] == targets_[i]) delta_index_[i] = static_cast<int>(j);
       }
       if (delta_index_[i] < 0) {
-        throw Error("fit: target '" + targets_[i] +
-                    "' is not a state input, so it cannot be fitted in delta mode (use --target-mode next)");
+        throw Error("fit: target " + Quoted(targets_[i]) +
+                    " is not a state input, so it cannot be fitted in delta mode (fit its next "
+                    "value instead: target mode next)");
       }
     }
   }
@@ -334,7 +335,7 @@ OutputPath ModelBuilder::Path(int target) const {
   const Problem p = Prepare();
   const auto it = std::find(p.kept_targets.begin(), p.kept_targets.end(), target);
   if (it == p.kept_targets.end()) {
-    throw Error("path: target '" + targets_[target] + "' is a constant state variable");
+    throw Error("path: target " + Quoted(targets_[target]) + " is a constant state variable");
   }
   // All targets' least squares at once, as Fit() solves them, so that the criterion
   // values agree to the last bit.

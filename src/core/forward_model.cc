@@ -29,7 +29,7 @@ const char* ToString(TargetMode m) { return m == TargetMode::kNext ? "next" : "d
 TargetMode ParseTargetMode(std::string_view s) {
   if (s == "next") return TargetMode::kNext;
   if (s == "delta") return TargetMode::kDelta;
-  throw Error("target mode: expected 'next' or 'delta', got '" + std::string(s) + "'");
+  throw Error("target mode: expected 'next' or 'delta', got " + Quoted(s));
 }
 
 ForwardModel::ForwardModel(ForwardModelData data)
@@ -49,7 +49,7 @@ ForwardModel::ForwardModel(ForwardModelData data)
     const std::string field = "outputs[" + std::to_string(i) + "]";
     if (out.target.empty()) throw Error(field + ".target: expected a name, got an empty string");
     if (!targets.insert(out.target).second) {
-      throw Error(field + ".target: '" + out.target + "' is predicted twice");
+      throw Error(field + ".target: " + Quoted(out.target) + " is predicted twice");
     }
     if (out.coefficients.size() != k) {
       throw Error(field + ".coefficients: expected " + std::to_string(k) + " numbers, got " +
@@ -73,8 +73,8 @@ ForwardModel::ForwardModel(ForwardModelData data)
     for (int i = 0; i < n_y; ++i) {
       delta_state_index_[i] = IndexOf(data_.state, data_.outputs[i].target);
       if (delta_state_index_[i] < 0) {
-        throw Error("forward model: target '" + data_.outputs[i].target +
-                    "' is not a state input, so it cannot be predicted in delta mode");
+        throw Error("forward model: target " + Quoted(data_.outputs[i].target) +
+                    " is not a state input, so it cannot be predicted in delta mode");
       }
     }
   }

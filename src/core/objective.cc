@@ -24,7 +24,7 @@ class SpecParser {
       spec.terms.push_back(ParseTerm());
       SkipSpaces();
       if (pos_ < text_.size() && text_[pos_] != ',') {
-        Fail("expected ',' or the end after a term, got '" + std::string(1, text_[pos_]) + "'");
+        Fail("expected ',' or the end after a term, got " + Quoted(text_.substr(pos_, 1)));
       }
     } while (pos_++ < text_.size());
     return spec;
@@ -44,15 +44,15 @@ class SpecParser {
     if (term.variable.empty()) Fail("expected a variable name");
     SkipSpaces();
     if (pos_ >= text_.size() || text_[pos_] != '=') {
-      Fail("expected '=' after the variable name '" + term.variable + "'");
+      Fail("expected '=' after the variable name " + Quoted(term.variable));
     }
     ++pos_;
     // The target, then an optional ':weight'
-    term.target = ParseNumber("target of '" + term.variable + "'");
+    term.target = ParseNumber("target of " + Quoted(term.variable));
     SkipSpaces();
     if (pos_ < text_.size() && text_[pos_] == ':') {
       ++pos_;
-      term.weight = ParseNumber("weight of '" + term.variable + "'");
+      term.weight = ParseNumber("weight of " + Quoted(term.variable));
     }
     return term;
   }
@@ -80,7 +80,7 @@ class SpecParser {
   }
 
   [[noreturn]] void Fail(const std::string& what) const {
-    throw Error("objective spec \"" + std::string(text_) + "\" column " +
+    throw Error("objective spec " + Quoted(text_) + " column " +
                 std::to_string(pos_ + 1) + ": " + what + " (" + kSpecForm + ")");
   }
 
@@ -93,12 +93,6 @@ std::string ExactNumber(double x) {
   char buffer[64];
   const auto [end, ec] = std::to_chars(buffer, buffer + sizeof(buffer), x);
   return std::string(buffer, end);
-}
-
-std::string JoinNames(const std::vector<std::string>& names) {
-  std::string out;
-  for (size_t i = 0; i < names.size(); ++i) out += (i ? ", " : "") + names[i];
-  return out;
 }
 
 }  // namespace
@@ -128,7 +122,7 @@ Objective::Objective(ObjectiveSpec spec, std::vector<std::string> variables)
   // Check every term's numbers and find its variable
   for (size_t i = 0; i < spec_.terms.size(); ++i) {
     const ObjectiveTerm& t = spec_.terms[i];
-    const std::string where = "objective term " + std::to_string(i + 1) + " ('" + t.variable + "')";
+    const std::string where = "objective term " + std::to_string(i + 1) + " (" + Quoted(t.variable) + ")";
     if (!std::isfinite(t.target)) throw Error(where + ": expected a finite target");
     if (!std::isfinite(t.weight) || t.weight <= 0.0) {
       throw Error(where + ": expected a finite weight > 0, got " + ExactNumber(t.weight));
@@ -138,7 +132,7 @@ Objective::Objective(ObjectiveSpec spec, std::vector<std::string> variables)
       if (variables_[j] == t.variable) found = static_cast<int>(j);
     }
     if (found < 0) {
-      throw Error(where + ": unknown variable '" + t.variable + "'; known variables: " +
+      throw Error(where + ": unknown variable " + Quoted(t.variable) + "; known variables: " +
                   JoinNames(variables_));
     }
     index_.push_back(found);

@@ -32,31 +32,7 @@ std::string_view Trim(std::string_view field, std::size_t& offset) {
   return field.substr(b, e - b);
 }
 
-std::string JoinNames(const std::vector<std::string>& names) {
-  std::string out;
-  for (std::size_t i = 0; i < names.size(); ++i) out += (i ? ", " : "") + names[i];
-  return out;
-}
-
 }  // namespace
-
-std::string CsvReader::Quote(std::string_view text) {
-  constexpr std::size_t kShown = 40;
-  std::string out = "'";
-  for (std::size_t i = 0; i < text.size() && i < kShown; ++i) {
-    const unsigned char c = static_cast<unsigned char>(text[i]);
-    if (c >= 0x20 && c < 0x7f) {
-      out += static_cast<char>(c);
-    } else {
-      static const char* kHex = "0123456789abcdef";
-      out += "\\x";
-      out += kHex[c >> 4];
-      out += kHex[c & 15];
-    }
-  }
-  if (text.size() > kShown) out += "...";
-  return out + "'";
-}
 
 CsvReader::CsvReader(std::string path) : path_(std::move(path)) {
   // Open the file and learn its size (for progress reports).
@@ -100,11 +76,11 @@ CsvReader::CsvReader(std::string path) : path_(std::move(path)) {
                        " has no name; every column needs a unique name");
     }
     if (name.front() == '"') {
-      Fail(column, "quoted column names are not supported: " + Quote(name));
+      Fail(column, "quoted column names are not supported: " + Quoted(name));
     }
     const auto [it, inserted] = index.emplace(std::string(name), static_cast<int>(columns_.size()));
     if (!inserted) {
-      Fail(column, "duplicate column name '" + std::string(name) + "' (columns " +
+      Fail(column, "duplicate column name " + Quoted(name) + " (columns " +
                        std::to_string(it->second + 1) + " and " +
                        std::to_string(columns_.size() + 1) + "); rename one of them");
     }
@@ -129,8 +105,8 @@ int CsvReader::FindColumn(std::string_view name) const {
 int CsvReader::RequireColumn(std::string_view name) const {
   const int i = FindColumn(name);
   if (i < 0) {
-    throw Error(Where(path_, 1) + ": no column '" + std::string(name) +
-                "' in the header; the columns are: " + JoinNames(columns_));
+    throw Error(Where(path_, 1) + ": no column " + Quoted(name) +
+                " in the header; the columns are: " + JoinNames(columns_));
   }
   return i;
 }
@@ -143,7 +119,7 @@ void CsvReader::Select(std::vector<int> columns) {
       throw Error(Where(path_) + ": column index " + std::to_string(c) + " out of range");
     }
     if (slot_of_column_[c] >= 0) {
-      throw Error(Where(path_) + ": column '" + columns_[c] + "' is asked for twice");
+      throw Error(Where(path_) + ": column " + Quoted(columns_[c]) + " is asked for twice");
     }
     slot_of_column_[c] = static_cast<int>(s);
   }
@@ -206,10 +182,10 @@ double CsvReader::ParseNumber(std::string_view field, long column, int index) co
   std::size_t offset = 0;
   std::string_view text = Trim(field, offset);
   column += static_cast<long>(offset);
-  if (text.empty()) Fail(column, "empty field in column '" + name + "'; expected a number");
+  if (text.empty()) Fail(column, "empty field in column " + Quoted(name) + "; expected a number");
   if (text.size() > kMaxNumberBytes) {
-    Fail(column, "field of " + std::to_string(text.size()) + " bytes in column '" + name +
-                     "' is too long to be a number (limit " + std::to_string(kMaxNumberBytes) + ")");
+    Fail(column, "field of " + std::to_string(text.size()) + " bytes in column " + Quoted(name) +
+                     " is too long to be a number (limit " + std::to_string(kMaxNumberBytes) + ")");
   }
   // from_chars takes no leading '+'; accept one before a digit or a point.
   std::string_view digits = text;
@@ -219,14 +195,14 @@ double CsvReader::ParseNumber(std::string_view field, long column, int index) co
   double value = 0.0;
   const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), value);
   if (ec == std::errc::result_out_of_range) {
-    Fail(column, Quote(text) + " in column '" + name + "' is out of the range of a double");
+    Fail(column, Quoted(text) + " in column " + Quoted(name) + " is out of the range of a double");
   }
   if (ec != std::errc() || end != digits.data() + digits.size()) {
-    Fail(column, Quote(text) + " in column '" + name + "' is not a number");
+    Fail(column, Quoted(text) + " in column " + Quoted(name) + " is not a number");
   }
   if (!std::isfinite(value)) {
-    Fail(column, Quote(text) + " in column '" + name +
-                     "' is not finite; logs must hold finite numbers (drop or repair the row)");
+    Fail(column, Quoted(text) + " in column " + Quoted(name) +
+                     " is not finite; logs must hold finite numbers (drop or repair the row)");
   }
   return value;
 }
@@ -260,7 +236,7 @@ bool CsvReader::ReadRow(double* values) {
   if (field < num_columns) {
     Fail(static_cast<long>(line.size()) + 1,
          "row has " + std::to_string(field) + " fields, the header has " +
-             std::to_string(num_columns) + " columns (first missing: '" + columns_[field] + "')");
+             std::to_string(num_columns) + " columns (first missing: " + Quoted(columns_[field]) + ")");
   }
   return true;
 }

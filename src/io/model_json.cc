@@ -17,6 +17,9 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
+// A string read from the file, as JSON writes it, for a message.
+std::string JsonQuoted(const std::string& text) { return "\"" + Printable(text) + "\""; }
+
 Json ToJson(const Eigen::VectorXd& v) {
   Json a = Json::array();
   for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
@@ -209,15 +212,13 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
     const std::size_t first = text.find_first_not_of(" \t\r\n");
     if (first != std::string_view::npos && text[first] != '{') {
       const std::string_view head = text.substr(first, text.find_first_of("\r\n", first) - first);
-      constexpr std::size_t kShown = 40;
       throw Error(Where(source) + ": is not a cml model file (a JSON object written by cml fit); " +
-                  "it starts with '" + std::string(head.substr(0, kShown)) +
-                  (head.size() > kShown ? "...'" : "'"));
+                  "it starts with " + Quoted(head));
     }
     const auto [line, column] = LineColumn(text, e.byte > 0 ? e.byte - 1 : 0);
     std::string what = e.what();
     const std::size_t reason = what.find(": ", what.find("column"));
-    what = reason == std::string::npos ? what : what.substr(reason + 2);
+    what = Printable(reason == std::string::npos ? what : what.substr(reason + 2), 2 * kQuotedChars);
     throw Error(Where(source, line, column) + ": not valid JSON (" + what +
                 "); the model file is truncated or damaged: fit it again");
   } catch (const Json::out_of_range& e) {
@@ -229,7 +230,7 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
     const std::size_t at = token.empty() ? std::string_view::npos : text.find(token);
     const auto [line, column] = LineColumn(text, at == std::string_view::npos ? 0 : at);
     throw Error(Where(source, line, column) + ": not valid JSON (number " +
-                (token.empty() ? what : "'" + token + "'") + " is out of the range of a double)");
+                (token.empty() ? Printable(what) : Quoted(token)) + " is out of the range of a double)");
   }
   const FieldReader r(source);
 
@@ -237,8 +238,8 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
   if (!j.is_object()) r.Fail("(top level)", "expected a JSON object");
   const std::string format = r.String(r.Field(j, "", "format"), "format");
   if (format != kModelFormat) {
-    r.Fail("format", "expected \"" + std::string(kModelFormat) + "\", got \"" + format +
-                         "\": this is not a cml model file");
+    r.Fail("format", "expected \"" + std::string(kModelFormat) + "\", got " + JsonQuoted(format) +
+                         ": this is not a cml model file");
   }
   const long version = r.Integer(r.Field(j, "", "version"), "version", 0);
   if (version != kModelVersion) {
@@ -267,7 +268,7 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
   // Basis: rebuild it from the inputs and the degree, and check the stored description.
   const Json& basis_json = r.Field(j, "", "basis");
   const std::string kind = r.String(r.Field(basis_json, "basis", "kind"), "basis.kind");
-  if (kind != "polynomial") r.Fail("basis.kind", "expected \"polynomial\", got \"" + kind + "\"");
+  if (kind != "polynomial") r.Fail("basis.kind", "expected \"polynomial\", got " + JsonQuoted(kind));
   d.degree = static_cast<int>(r.Integer(r.Field(basis_json, "basis", "degree"), "basis.degree", 1));
   std::vector<std::string> inputs = d.state;
   inputs.insert(inputs.end(), d.action.begin(), d.action.end());
@@ -286,7 +287,7 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
   for (long m = 0; m < k; ++m) {
     if (names[m] != expected_names[m]) {
       r.Fail(FieldReader::Item("basis.features", m),
-             "expected \"" + expected_names[m] + "\", got \"" + names[m] + "\"");
+             "expected \"" + expected_names[m] + "\", got " + JsonQuoted(names[m]));
     }
   }
   const Json& powers = r.Array(r.Field(basis_json, "basis", "powers"), "basis.powers", k);

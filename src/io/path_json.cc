@@ -11,12 +11,12 @@ std::string PathToJson(const OutputPath& path) {
   using Json = nlohmann::ordered_json;
   const LarsPath& lars = path.path;
   if (path.intercepts.size() != lars.knots.size()) {
-    throw Error("path of '" + path.target + "': " + std::to_string(lars.knots.size()) +
+    throw Error("path of " + Quoted(path.target) + ": " + std::to_string(lars.knots.size()) +
                 " knots but " + std::to_string(path.intercepts.size()) + " intercepts");
   }
   const auto feature_name = [&](int m) -> const std::string& {
     if (m < 0 || m >= static_cast<int>(path.features.size())) {
-      throw Error("path of '" + path.target + "': feature index " + std::to_string(m) +
+      throw Error("path of " + Quoted(path.target) + ": feature index " + std::to_string(m) +
                   " out of range");
     }
     return path.features[m];

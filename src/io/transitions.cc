@@ -52,8 +52,8 @@ TransitionStats ReadTransitions(const std::string& path, const TransitionSpec& s
   std::set<std::string> used;
   auto add = [&](const std::string& name) {
     if (!used.insert(name).second) {
-      throw Error(Where(path, 1) + ": column '" + name +
-                  "' is used twice (as an input and again as an input or target)");
+      throw Error(Where(path, 1) + ": column " + Quoted(name) +
+                  " is used twice (as an input and again as an input or target)");
     }
     parse.push_back(reader.RequireColumn(name));
     return static_cast<int>(parse.size()) - 1;

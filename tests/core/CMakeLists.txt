@@ -1,4 +1,5 @@
 # tests for src/core
+cml_add_test(error_test SOURCES error_test.cc LIBS cml::cml)
 cml_add_test(basis_test SOURCES basis_test.cc LIBS cml::cml)
 cml_add_test(statistics_test SOURCES statistics_test.cc LIBS cml::cml)
 cml_add_test(forward_model_test SOURCES forward_model_test.cc LIBS cml::cml)

@@ -50,9 +50,6 @@ class CsvReader {
   std::uint64_t bytes_read() const { return bytes_consumed_; }
   std::uint64_t file_size() const { return file_size_; }
 
-  // "'text'" shortened to a readable excerpt, non-printable bytes escaped.
-  static std::string Quote(std::string_view text);
-
  private:
   // Next line without its line end into line; false at end of file.
   bool NextLine(std::string_view& line);
