@@ -32,19 +32,24 @@ enum class ControlStatus {
   kOk,              // a normal step
   kSaturated,       // an action or action-rate limit clipped the step
   kNearSingular,    // sigma_min(J) / sigma_max(J) < singular_ratio (damping active)
+  kNoProgress,      // for progress_window steps the actions could not lower phi, nor did it fall
   kOutsideDomain,   // [s; a] outside the model's training domain: safe action
-  kFrozenInput,     // a state value repeated exactly for frozen_steps steps (a stuck sensor): safe action
+  kFrozenInput,     // a state value repeated exactly for frozen_steps steps (a stuck sensor): safe
+                    // action
   kNonFiniteInput,  // s or a (or a model value computed from them) not finite: safe action
 };
-// "ok", "saturated", "near_singular", "outside_domain", "frozen_input", "non_finite_input".
+// "ok", "saturated", "near_singular", "no_progress", "outside_domain", "frozen_input",
+// "non_finite_input".
 const char* ToString(ControlStatus status);
 
 // How the step becomes the commanded action.
 enum class ActionScheme {
+  kAuto,          // per action, from its kind: velocity references proportional, torques
+                  // incremental (docs/control.md, "Which action scheme")
   kProportional,  // a_t = delta (from a_base = 0): action proportional to the descent direction
   kIncremental,   // a_t = a_{t-1} + delta (from a_base = a_{t-1})
 };
-const char* ToString(ActionScheme scheme);  // "proportional", "incremental"
+const char* ToString(ActionScheme scheme);              // "auto", "proportional", "incremental"
 ActionScheme ParseActionScheme(std::string_view name);  // throws cml::Error
 
 // Where phi and its gradient are evaluated.
@@ -53,15 +58,29 @@ enum class ObjectivePoint {
   kCurrent,    // at the measured state s_t (the paper's grad phi(s_t)); objective
                // variables must then be state inputs of the model
 };
-const char* ToString(ObjectivePoint point);  // "predicted", "current"
+const char* ToString(ObjectivePoint point);                 // "predicted", "current"
 ObjectivePoint ParseObjectivePoint(std::string_view name);  // throws cml::Error
 
+// Which rows of J the pseudoinverse uses.
+enum class JacobianRows {
+  kObjective,  // the objective's variables, each weighted by its Hessian: a Gauss-Newton step
+               // on phi, delta = -eta (J^T H J)^# J^T g, free of the other outputs' units
+  kAll,        // every output's (the paper's J^#): the outputs the objective does not name
+               // are kept where the base action would take them, in least squares
+};
+const char* ToString(JacobianRows rows);                // "objective", "all"
+JacobianRows ParseJacobianRows(std::string_view name);  // throws cml::Error
+
 struct ControllerOptions {
-  ActionScheme scheme = ActionScheme::kProportional;
+  ActionScheme scheme = ActionScheme::kAuto;
+  // Kind of each action in the model's order; empty means the model's (its action_kinds).
+  std::vector<ActionKind> action_kinds;
   ObjectivePoint evaluate_at = ObjectivePoint::kPredicted;
+  JacobianRows jacobian_rows = JacobianRows::kObjective;
   // eta (dimensionless for unit weights): with eta = 1 and a well-conditioned J the
   // first-order prediction of the objective variables moves the whole error to the target
-  // in one step (Gauss-Newton); 0 < eta <= 1 moves that fraction of it.
+  // in one step (Gauss-Newton); 0 < eta <= 1 moves that fraction of it (more would
+  // overshoot the target by design).
   double gain = 0.5;
   // Damping lambda_0 relative to sigma_max(J): lambda^2 = (damping sigma_max)^2
   // (1 - (r / singular_ratio)^2) when r = sigma_min / sigma_max < singular_ratio, else 0.
@@ -69,13 +88,17 @@ struct ControllerOptions {
   // |J^#| <= 1 / (2 lambda) where the damping is active.
   double damping = 0.1;
   double singular_ratio = 1e-2;  // status kNearSingular (and damping) below this ratio
-  // Prediction horizon h >= 1: J = d y_h / d a with a held for h steps, y_h = f applied h
-  // times. h > 1 needs every state input predicted by an output (target mode either).
-  int horizon = 1;
+  // Prediction horizon h: J = d y_h / d a, y_h = f applied h times from (s_t, a). The action
+  // is held for the h steps, except under kAuto, where a velocity reference acts for one
+  // step and returns to 0 (held still) after it. h > 1 needs every state input predicted by
+  // an output. 0 (default): the steps the model needs to settle after such an action, to 2 %
+  // at the middle of its training domain, at most kMaxAutoHorizon; 1 when a state is not
+  // predicted.
+  int horizon = 0;
   // Safe action when [s; a_base] leaves the training domain widened by domain_margin times
   // each input's training range on each side.
   bool check_domain = true;
-  double domain_margin = 0.0;
+  double domain_margin = 0.1;
   // Safe action (status kFrozenInput) once a watched state value has read bit-for-bit the
   // same in frozen_steps + 1 consecutive steps: a stuck sensor. Watch only variables that
   // never rest exactly (a balancing robot's pitch rate and wheel velocities; a joint held
@@ -85,9 +108,19 @@ struct ControllerOptions {
   // Names of the actions the controller may move; empty means all. The others are held
   // at their safe values and their Jacobian columns are left out of J^#.
   std::vector<std::string> effectors;
+  // Status kNoProgress once for this many consecutive steps the applied action was predicted
+  // to lower phi by less than 0.1 % of it (the gradient outside the actions' reach, a step
+  // clipped away at a limit, a Jacobian too small to act) while phi did not fall and
+  // stayed above its value at one residual standard deviation of the model on every
+  // objective variable (within the noise, the target counts as reached). 0: twice the
+  // horizon, at least 10 steps; negative: off.
+  int progress_window = 0;
   // Per action in the model's action order; empty means none / zero.
-  Eigen::VectorXd action_min;   // (n_a) lower limits
-  Eigen::VectorXd action_max;   // (n_a) upper limits
+  Eigen::VectorXd action_min;  // (n_a) lower limits
+  Eigen::VectorXd action_max;  // (n_a) upper limits
+  // Without action_min / action_max, limit each action to the range it had in the model's
+  // training data (the model extrapolates outside it).
+  bool limit_to_training_range = true;
   Eigen::VectorXd max_rate;     // (n_a) max |a_t - a_{t-1}| per step, >= 0
   Eigen::VectorXd safe_action;  // (n_a) default zeros: velocity references 0 hold the arms
 
@@ -106,7 +139,7 @@ struct ControlOutput {
   double objective = 0.0;      // phi at the evaluation point (NaN when not evaluated)
   double sigma_min = 0.0;      // extreme singular values of J over the usable effectors
   double sigma_max = 0.0;
-  double lambda = 0.0;         // damping used
+  double lambda = 0.0;  // damping used
 };
 
 // Picks the model's variables out of a robot's named vector (Gather), or writes them back
@@ -133,6 +166,8 @@ class VariableMap {
 
 class Controller {
  public:
+  static constexpr int kMaxAutoHorizon = 1000;  // steps
+
   // The objective is resolved against the model's outputs (model.output_names()). The
   // model must outlive the controller. Throws cml::Error for invalid options, sizes that
   // do not match the model, unknown effector names, or objective variables the chosen
@@ -152,10 +187,18 @@ class Controller {
   const ControllerOptions& options() const { return options_; }
   // Model action indices the controller may move (ascending).
   const std::vector<int>& effectors() const { return active_; }
+  // The horizon and the progress window in use (the automatic choices resolved), and the
+  // action limits (from the training range unless set).
+  int horizon() const { return horizon_; }
+  int progress_window() const { return progress_window_; }
+  const Eigen::VectorXd& action_min() const { return action_min_; }
+  const Eigen::VectorXd& action_max() const { return action_max_; }
   const ControlOutput& last() const { return out_; }
 
  private:
   const ControlOutput& SafeStep(ControlStatus status);
+  // The 2 % settling steps of the linearized model after each action (held or one-step).
+  int SettlingHorizon();
   // y = f^h(s, a) and J = d y / d a over all actions, into y_ and J_full_.
   void PredictWithJacobian(const Eigen::Ref<const Eigen::VectorXd>& s,
                            const Eigen::Ref<const Eigen::VectorXd>& a);
@@ -164,28 +207,39 @@ class Controller {
   Objective objective_;
   ControllerOptions options_;
   std::vector<int> active_;          // usable action indices (m)
+  std::vector<int> rows_;            // outputs whose rows of J enter J^# (n_r)
+  Eigen::VectorXd row_scale_;        // (n_r) sqrt of their Hessian weights (1 for kAll)
   std::vector<int> output_state_;    // per output: its state index, or -1
   std::vector<int> state_output_;    // per state: the output predicting it, or -1
-  bool small_action_system_ = true;  // m <= n_y: factor J^T J + lambda^2 I (m x m)
+  bool small_action_system_ = true;  // m <= n_r: factor J^T J + lambda^2 I (m x m)
+  std::vector<bool> incremental_;    // per action: a_base = a_{t-1} (else 0)
+  std::vector<bool> held_;           // per action: held over the horizon (else one step)
+  int horizon_ = 1;
+  int progress_window_ = 10;
+  Eigen::VectorXd action_min_, action_max_;  // (n_a), +-inf where unlimited
+  double noise_phi_ = 0.0;     // phi of one residual standard deviation per named variable
+  int idle_steps_ = 0;         // consecutive steps whose action could not lower phi
+  double idle_start_phi_ = 0;  // phi when they began
 
   // Buffers sized at setup.
   ForwardModel::Workspace ws_;
-  Eigen::VectorXd y_;         // (n_y) evaluation point of phi
-  Eigen::VectorXd grad_;      // (n_y)
-  Eigen::VectorXd s_roll_;    // (n_s) rolled-out state for horizon > 1
-  Eigen::VectorXd base_;      // (n_a) a_base
-  Eigen::MatrixXd J_full_;    // (n_y x n_a) d y / d a
-  Eigen::MatrixXd J_step_;    // (n_y x n_a) one step's d f / d a
-  Eigen::MatrixXd Js_;        // (n_y x n_s) one step's d f / d s
-  Eigen::MatrixXd ds_da_;     // (n_s x n_a) sensitivity of the rolled-out state
-  Eigen::MatrixXd J_;         // (n_y x m) usable columns
-  Eigen::MatrixXd gram_;      // (min(m, n_y) square)
-  Eigen::VectorXd rhs_;       // (min(m, n_y))
-  Eigen::VectorXd dir_;       // (m) J^# g
+  Eigen::VectorXd y_;          // (n_y) evaluation point of phi
+  Eigen::VectorXd grad_;       // (n_y)
+  Eigen::VectorXd s_roll_;     // (n_s) rolled-out state for horizon > 1
+  Eigen::VectorXd base_;       // (n_a) a_base
+  Eigen::MatrixXd J_full_;     // (n_y x n_a) d y / d a
+  Eigen::MatrixXd J_step_;     // (n_y x n_a) one step's d f / d a
+  Eigen::MatrixXd Js_;         // (n_y x n_s) one step's d f / d s
+  Eigen::MatrixXd ds_da_;      // (n_s x n_a) sensitivity of the rolled-out state
+  Eigen::MatrixXd J_;          // (n_r x m) usable columns of the used rows, scaled
+  Eigen::VectorXd grad_rows_;  // (n_r) the gradient on the used rows, over the scale
+  Eigen::MatrixXd gram_;       // (min(m, n_r) square)
+  Eigen::VectorXd rhs_;        // (min(m, n_r))
+  Eigen::VectorXd dir_;        // (m) J^# g
   Eigen::LLT<Eigen::MatrixXd> llt_;
-  Eigen::MatrixXd gram_eig_;  // (min(m, n_y) square) diagonalized copy of gram_
-  Eigen::VectorXd last_s_;    // (n_s) the state of the previous step
-  Eigen::VectorXi repeats_;   // (n_s) consecutive steps each state value was unchanged
+  Eigen::MatrixXd gram_eig_;       // (min(m, n_r) square) diagonalized copy of gram_
+  Eigen::VectorXd last_s_;         // (n_s) the state of the previous step
+  Eigen::VectorXi repeats_;        // (n_s) consecutive steps each state value was unchanged
   std::vector<int> frozen_index_;  // state indices the frozen check watches
   bool has_last_s_ = false;
   ControlOutput out_;

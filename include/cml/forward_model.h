@@ -15,8 +15,17 @@
 namespace cml {
 
 enum class TargetMode { kNext, kDelta };
-const char* ToString(TargetMode m);             // "next", "delta"
+const char* ToString(TargetMode m);              // "next", "delta"
 TargetMode ParseTargetMode(std::string_view s);  // throws cml::Error
+
+// What an action is to the plant; the controller's defaults follow from it
+// (docs/control.md, "Which action scheme").
+enum class ActionKind {
+  kVelocity,  // a velocity reference: the plant integrates it, and a = 0 holds still
+  kTorque,    // a torque, force or any level the plant settles under when it is held
+};
+const char* ToString(ActionKind kind);           // "velocity", "torque"
+ActionKind ParseActionKind(std::string_view s);  // throws cml::Error
 
 // What was learned for one output.
 struct OutputModel {
@@ -44,27 +53,35 @@ struct FitTiming {
 
 // Everything a model is made of; validated by the ForwardModel constructor.
 struct ForwardModelData {
-  std::vector<std::string> state;   // state inputs s (n_s)
-  std::vector<std::string> action;  // action inputs a (n_a); z = [s; a]
+  std::vector<std::string> state;        // state inputs s (n_s)
+  std::vector<std::string> action;       // action inputs a (n_a); z = [s; a]
+  std::vector<ActionKind> action_kinds;  // (n_a); empty: every action kVelocity
   std::vector<DroppedInput> dropped;
   TargetMode target_mode = TargetMode::kNext;
   int degree = 2;
   bool standardize = true;
   Criterion criterion = Criterion::kBic;
-  std::vector<OutputModel> outputs;  // n_y
-  Eigen::MatrixXd noise_covariance;  // Sigma (n_y x n_y)
-  long samples = 0;                  // transitions used
+  std::vector<OutputModel> outputs;      // n_y
+  Eigen::MatrixXd noise_covariance;      // Sigma (n_y x n_y)
+  long samples = 0;                      // transitions used
   Eigen::VectorXd input_min, input_max;  // training domain of z (n_z)
   FitTiming timing;
 };
+
+class ForwardModel;
+// The model with the kinds of its actions set by name: kinds[i] is the kind of names[i]
+// (the fit's action columns; an action the fit set aside is skipped). Throws cml::Error
+// when the sizes differ or a model action is not named.
+ForwardModel WithActionKinds(const ForwardModel& model, const std::vector<std::string>& names,
+                             const std::vector<ActionKind>& kinds);
 
 class ForwardModel {
  public:
   // Scratch space for one caller; make it once with MakeWorkspace().
   struct Workspace {
-    Eigen::VectorXd z;         // (n_z)
-    Eigen::VectorXd psi;       // (k)
-    Eigen::MatrixXd dpsi_dz;   // (k x n_z)
+    Eigen::VectorXd z;        // (n_z)
+    Eigen::VectorXd psi;      // (k)
+    Eigen::MatrixXd dpsi_dz;  // (k x n_z)
   };
 
   // Throws cml::Error when the parts are inconsistent (sizes, names, non-finite numbers,
@@ -85,18 +102,21 @@ class ForwardModel {
 
   // Predicted outputs (n_y) at (s, a); in delta mode the state is added back, so the
   // result is always the predicted next value of each target. Allocates nothing.
-  void Predict(const Eigen::Ref<const Eigen::VectorXd>& s, const Eigen::Ref<const Eigen::VectorXd>& a,
-               Eigen::Ref<Eigen::VectorXd> y, Workspace& ws) const;
+  void Predict(const Eigen::Ref<const Eigen::VectorXd>& s,
+               const Eigen::Ref<const Eigen::VectorXd>& a, Eigen::Ref<Eigen::VectorXd> y,
+               Workspace& ws) const;
   // d y / d a (n_y x n_a) and d y / d s (n_y x n_s), analytic. Allocate nothing.
-  void JacobianAction(const Eigen::Ref<const Eigen::VectorXd>& s, const Eigen::Ref<const Eigen::VectorXd>& a,
-                      Eigen::Ref<Eigen::MatrixXd> J, Workspace& ws) const;
-  void JacobianState(const Eigen::Ref<const Eigen::VectorXd>& s, const Eigen::Ref<const Eigen::VectorXd>& a,
-                     Eigen::Ref<Eigen::MatrixXd> J, Workspace& ws) const;
+  void JacobianAction(const Eigen::Ref<const Eigen::VectorXd>& s,
+                      const Eigen::Ref<const Eigen::VectorXd>& a, Eigen::Ref<Eigen::MatrixXd> J,
+                      Workspace& ws) const;
+  void JacobianState(const Eigen::Ref<const Eigen::VectorXd>& s,
+                     const Eigen::Ref<const Eigen::VectorXd>& a, Eigen::Ref<Eigen::MatrixXd> J,
+                     Workspace& ws) const;
 
   // True when every component of z = [s; a] lies within the training range, widened by
   // margin times the range on each side.
-  bool InTrainingDomain(const Eigen::Ref<const Eigen::VectorXd>& s, const Eigen::Ref<const Eigen::VectorXd>& a,
-                        double margin = 0.0) const;
+  bool InTrainingDomain(const Eigen::Ref<const Eigen::VectorXd>& s,
+                        const Eigen::Ref<const Eigen::VectorXd>& a, double margin = 0.0) const;
 
   // Index of a state input / action input / output by name, or -1.
   int StateIndex(std::string_view name) const;

@@ -5,9 +5,10 @@ import numpy as np
 from . import _cml
 from ._estimator import ForwardModel
 
-_OPTIONS = ("scheme", "evaluate_at", "gain", "damping", "singular_ratio", "horizon",
-            "check_domain", "domain_margin", "effectors", "action_min", "action_max",
-            "max_rate", "safe_action")
+_OPTIONS = ("scheme", "action_kinds", "evaluate_at", "jacobian_rows", "gain", "damping",
+            "singular_ratio", "horizon", "check_domain", "domain_margin", "progress_window",
+            "effectors", "action_min", "action_max", "limit_to_training_range", "max_rate",
+            "safe_action")
 
 
 def _core_model(model):
@@ -22,10 +23,13 @@ def _core_model(model):
 class Controller:
     """Damped-pseudoinverse descent of objective (text "name=target[:weight],...", an
     ObjectiveSpec, a list of ObjectiveTerm, or an Objective over the model's outputs)
-    through model (a fitted cml.ForwardModel). Options (defaults in ControllerOptions):
-    scheme ("proportional", "incremental"), evaluate_at ("predicted", "current"), gain,
-    damping, singular_ratio, horizon, check_domain, domain_margin, effectors (action names),
-    action_min, action_max, max_rate, safe_action (per action)."""
+    through model (a fitted cml.ForwardModel). Options (defaults in ControllerOptions, the
+    library's, docs/control.md): scheme ("auto", "proportional", "incremental"),
+    action_kinds ("velocity" or "torque" per action; default the model's), evaluate_at
+    ("predicted", "current"), jacobian_rows ("objective", "all"), gain in (0, 1], damping,
+    singular_ratio, horizon (0: automatic), check_domain, domain_margin, progress_window,
+    effectors (action names), action_min, action_max, limit_to_training_range, max_rate,
+    safe_action (per action)."""
 
     def __init__(self, model, objective, **options):
         self.model = model
@@ -35,7 +39,7 @@ class Controller:
                 raise ValueError(f"controller: unknown option {name!r}; options: {', '.join(_OPTIONS)}")
             if name in ("action_min", "action_max", "max_rate", "safe_action"):
                 value = np.asarray(value, dtype=np.float64)
-            elif name == "effectors":
+            elif name in ("effectors", "action_kinds"):
                 value = [str(v) for v in value]
             setattr(options_, name, value)
         if isinstance(objective, _cml.Objective):
@@ -52,6 +56,11 @@ class Controller:
         """Names of the actions the controller may move."""
         names = _core_model(self.model).action
         return [names[j] for j in self._controller.effectors]
+
+    @property
+    def horizon(self):
+        """The prediction horizon in use (steps; the automatic choice resolved)."""
+        return self._controller.horizon
 
     @property
     def options(self):

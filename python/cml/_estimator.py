@@ -44,6 +44,17 @@ def _names(names, count, prefix, what):
     return names
 
 
+def _kinds(kinds, count):
+    """Action kinds: one string for every action, or one per action."""
+    if isinstance(kinds, str):
+        return [kinds] * count
+    kinds = [str(k) for k in kinds]
+    if len(kinds) != count:
+        raise ValueError(f"fit: expected one action kind, or {count} (one per action), "
+                         f"got {len(kinds)}")
+    return kinds
+
+
 def _table_to_csv(table, path):
     """Writes a table (mapping of names to 1-D arrays, structured array, DataFrame) as CSV."""
     if getattr(getattr(table, "dtype", None), "names", None):
@@ -119,11 +130,14 @@ class ForwardModel:
                     standardize=bool(self.standardize), target_mode=str(self.target_mode),
                     max_steps=int(self.max_steps), with_paths=bool(self.compute_paths))
 
-    def fit(self, S, A, S_next, *, state_names=None, action_names=None, target_names=None):
+    def fit(self, S, A, S_next, *, state_names=None, action_names=None, target_names=None,
+            action_kinds="velocity"):
         """Fits from transitions: S (n x n_s), A (n x n_a, or None), S_next (n x n_y).
 
         Without target_names the outputs are the state variables (S_next has n_s columns).
-        Names default to s0, s1, ... and a0, a1, ...
+        Names default to s0, s1, ... and a0, a1, ... action_kinds: what the actions are to the
+        plant, one for all or one per action, "velocity" (a reference the plant integrates)
+        or "torque" (a level the plant settles under); the controller's defaults follow.
         """
         S = _as_2d(S, "fit: S")
         A = np.empty((S.shape[0], 0)) if A is None else _as_2d(A, "fit: A")
@@ -132,14 +146,16 @@ class ForwardModel:
         action = _names(action_names, A.shape[1], "a", "action")
         targets = state if target_names is None else [str(n) for n in target_names]
         model, paths = _cml.fit(S, A, Y, state, action, targets, **self._options())
+        model = model.with_action_kinds(action, _kinds(action_kinds, len(action)))
         self._set_fitted(model, paths, state, action)
         return self
 
-    def fit_log(self, log, state, action=(), targets=None):
+    def fit_log(self, log, state, action=(), targets=None, action_kinds="velocity"):
         """Fits from a log as `cml fit` does: a CSV path, or a table with column names
         (a mapping of names to 1-D arrays, a structured array, a DataFrame), whose rows are
         control steps; transitions are consecutive rows of one episode (column "episode"),
-        or explicit "<name>_next" / targets columns. Read statistics go to log_info_."""
+        or explicit "<name>_next" / targets columns. Read statistics go to log_info_.
+        action_kinds as in fit."""
         state = [str(n) for n in state]
         action = [str(n) for n in action]
         targets = [] if targets is None else [str(n) for n in targets]
@@ -150,6 +166,7 @@ class ForwardModel:
                 path = os.path.join(folder, "log.csv")
                 _table_to_csv(log, path)
                 model, paths, info = _cml.fit_log(path, state, action, targets, **self._options())
+        model = model.with_action_kinds(action, _kinds(action_kinds, len(action)))
         self._set_fitted(model, paths, state, action)
         self.log_info_ = info
         return self
@@ -161,6 +178,7 @@ class ForwardModel:
         self.action_names_in_ = list(action_in)
         self.state_names_ = model.state
         self.action_names_ = model.action
+        self.action_kinds_ = model.action_kinds
         self.output_names_ = model.output_names
         self.dropped_ = model.dropped
         self.feature_names_ = model.feature_names

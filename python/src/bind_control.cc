@@ -82,12 +82,25 @@ void BindController(py::module_& m) {
                     [](ControllerOptions& o, const std::string& s) { o.scheme = ParseActionScheme(s); })
       .def_property("evaluate_at", [](const ControllerOptions& o) { return std::string(ToString(o.evaluate_at)); },
                     [](ControllerOptions& o, const std::string& s) { o.evaluate_at = ParseObjectivePoint(s); })
+      .def_property("jacobian_rows", [](const ControllerOptions& o) { return std::string(ToString(o.jacobian_rows)); },
+                    [](ControllerOptions& o, const std::string& s) { o.jacobian_rows = ParseJacobianRows(s); })
+      .def_property("action_kinds", [](const ControllerOptions& o) {
+                      std::vector<std::string> kinds;
+                      for (const ActionKind kind : o.action_kinds) kinds.push_back(ToString(kind));
+                      return kinds;
+                    },
+                    [](ControllerOptions& o, const std::vector<std::string>& kinds) {
+                      o.action_kinds.clear();
+                      for (const std::string& kind : kinds) o.action_kinds.push_back(ParseActionKind(kind));
+                    })
       .def_readwrite("gain", &ControllerOptions::gain)
       .def_readwrite("damping", &ControllerOptions::damping)
       .def_readwrite("singular_ratio", &ControllerOptions::singular_ratio)
       .def_readwrite("horizon", &ControllerOptions::horizon)
       .def_readwrite("check_domain", &ControllerOptions::check_domain)
       .def_readwrite("domain_margin", &ControllerOptions::domain_margin)
+      .def_readwrite("progress_window", &ControllerOptions::progress_window)
+      .def_readwrite("limit_to_training_range", &ControllerOptions::limit_to_training_range)
       .def_readwrite("effectors", &ControllerOptions::effectors)
       .def_readwrite("action_min", &ControllerOptions::action_min)
       .def_readwrite("action_max", &ControllerOptions::action_max)
@@ -119,6 +132,10 @@ void BindController(py::module_& m) {
                       const Eigen::Ref<const Eigen::VectorXd>& a) { return c.Step(s, a); },
            "s"_a, "a"_a, "One step from state s_t and the current action a_{t-1}; returns a ControlOutput")
       .def_property_readonly("effectors", &Controller::effectors)
+      .def_property_readonly("horizon", &Controller::horizon, "The horizon in use (steps)")
+      .def_property_readonly("progress_window", &Controller::progress_window)
+      .def_property_readonly("action_min", &Controller::action_min)
+      .def_property_readonly("action_max", &Controller::action_max)
       .def_property_readonly("objective", &Controller::objective)
       .def_property_readonly("options", &Controller::options)
       .def_property_readonly("last", &Controller::last);

@@ -363,6 +363,17 @@ void BindForwardModel(py::module_& m) {
       .def("to_json", &io::ModelToJson)
       .def_property_readonly("state", [](const ForwardModel& mo) { return mo.data().state; })
       .def_property_readonly("action", [](const ForwardModel& mo) { return mo.data().action; })
+      .def_property_readonly("action_kinds", [](const ForwardModel& mo) {
+        std::vector<std::string> kinds;
+        for (const ActionKind kind : mo.data().action_kinds) kinds.push_back(ToString(kind));
+        return kinds;
+      })
+      .def("with_action_kinds", [](const ForwardModel& mo, const std::vector<std::string>& names,
+                                   const std::vector<std::string>& kinds) {
+        std::vector<ActionKind> parsed;
+        for (const std::string& kind : kinds) parsed.push_back(ParseActionKind(kind));
+        return WithActionKinds(mo, names, parsed);
+      }, "names"_a, "kinds"_a, "The model with the kind of each named action ('velocity', 'torque')")
       .def_property_readonly("output_names", &ForwardModel::output_names)
       .def_property_readonly("outputs", [](const ForwardModel& mo) { return mo.data().outputs; })
       .def_property_readonly("dropped", [](const ForwardModel& mo) {

@@ -50,3 +50,40 @@ def test_held_effector_does_not_move(model):
     out = controller.step(np.array([0.0, 0.0, 0.5, 0.0]), np.zeros(2))
     assert out.action[0] == 0.0 and out.action[1] != 0.0
     assert controller.effectors == ["shoulder_right_ref"]
+
+
+def test_gain_outside_zero_one_is_refused(model):
+    for gain in (0.0, 2.0, 3.0):
+        with pytest.raises(ValueError, match=r"gain: expected eta in \(0, 1\]"):
+            cml.Controller(model, "wheel_left_vel=0", gain=gain)
+
+
+def test_a_step_stays_in_the_explored_action_range(model):
+    # An unreachable target asks for a huge step; by default the action stays explored
+    controller = cml.Controller(model, "wheel_left_vel=50")
+    out = controller.step(np.zeros(4), np.zeros(2))
+    assert out.saturated and out.status == "saturated"
+    assert np.all(out.action <= model.model_.input_max[4:] + 0.0)
+    assert np.all(out.action >= model.model_.input_min[4:] - 0.0)
+    free = cml.Controller(model, "wheel_left_vel=50", limit_to_training_range=False)
+    assert np.abs(free.step(np.zeros(4), np.zeros(2)).action).max() > 1.0
+
+
+def test_action_kinds_come_from_the_fit_and_can_be_overridden():
+    S, A, S_next = planted_transitions(3000)
+    torque = cml.ForwardModel().fit(S, A, S_next, state_names=STATE, action_names=ACTION,
+                                    action_kinds="torque")
+    assert torque.action_kinds_ == ["torque", "torque"]
+    assert cml.from_json(torque.to_json()).action_kinds_ == ["torque", "torque"]
+    with pytest.raises(ValueError, match="action kind: expected 'velocity' or 'torque'"):
+        cml.ForwardModel().fit(S, A, S_next, action_kinds=["torque", "thrust"])
+    controller = cml.Controller(torque, "wheel_left_vel=0", action_kinds=["velocity", "torque"])
+    assert controller.options.action_kinds == ["velocity", "torque"]
+
+
+def test_options_defaults_are_the_librarys():
+    options = cml.ControllerOptions()
+    assert (options.scheme, options.evaluate_at, options.jacobian_rows) == \
+        ("auto", "predicted", "objective")
+    assert (options.horizon, options.gain, options.domain_margin) == (0, 0.5, 0.1)
+    assert options.limit_to_training_range and options.action_kinds == []

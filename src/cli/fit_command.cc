@@ -26,8 +26,23 @@ struct FitCommandOptions {
   std::string criterion = "bic";
   bool no_standardize = false;
   std::string target_mode = "next";
+  std::vector<std::string> action_kinds = {"velocity"};
   bool quiet = false;
 };
+
+// One kind per action column, or one for all of them.
+std::vector<ActionKind> ActionKinds(const FitCommandOptions& o) {
+  const std::size_t n = o.spec.action.size();
+  if (o.action_kinds.size() != 1 && o.action_kinds.size() != n) {
+    throw Error("--action-kinds: expected one kind, or one per --action column (" +
+                std::to_string(n) + "), got " + std::to_string(o.action_kinds.size()));
+  }
+  std::vector<ActionKind> kinds;
+  for (std::size_t i = 0; i < n; ++i) {
+    kinds.push_back(ParseActionKind(o.action_kinds[o.action_kinds.size() == 1 ? 0 : i]));
+  }
+  return kinds;
+}
 
 void PrintSummary(const FitCommandOptions& o, const io::TransitionStats& stats,
                   const ForwardModel& model) {
@@ -76,6 +91,7 @@ void RunFit(const FitCommandOptions& o) {
   options.standardize = !o.no_standardize;
   options.target_mode = ParseTargetMode(o.target_mode);
   options.Validate();
+  const std::vector<ActionKind> kinds = ActionKinds(o);
 
   // Stream the log into the builder's sufficient statistics.
   ModelBuilder builder(o.spec.state, o.spec.action, o.spec.TargetNames(), options);
@@ -92,7 +108,7 @@ void RunFit(const FitCommandOptions& o) {
   ForwardModelData data = fitted.data();
   data.timing.read = std::max(0.0, read_and_stats - data.timing.features - data.timing.gram);
   data.timing.total = SecondsSince(start);
-  const ForwardModel model(std::move(data));
+  const ForwardModel model = WithActionKinds(ForwardModel(std::move(data)), o.spec.action, kinds);
   io::SaveModel(model, o.out);
   if (!o.quiet) PrintSummary(o, stats, model);
 }
@@ -108,6 +124,12 @@ void AddFitCommand(CLI::App& app) {
       ->required()
       ->delimiter(',');
   cmd->add_option("--action", o->spec.action, "Action columns, comma separated")->delimiter(',');
+  cmd->add_option("--action-kinds", o->action_kinds,
+                  "What the actions are to the plant, one for all or one per --action column: "
+                  "velocity (a reference the plant integrates) or torque (a torque, force or "
+                  "any level the plant settles under)")
+      ->delimiter(',')
+      ->capture_default_str();
   cmd->add_option("--targets", o->spec.targets,
                   "Output columns of the same row (default: the next values of the state, "
                   "from <name>_next columns or the next row of the episode)")

@@ -45,15 +45,16 @@ void RampFlags::Register(CLI::App& cmd, const std::string& seconds_flag) {
       ->capture_default_str();
   cmd.add_option("--objective", objective, "Objective over model outputs, name=target[:weight],...")
       ->capture_default_str();
-  cmd.add_option("--scheme", scheme, "How a step becomes the action: proportional or incremental")
+  cmd.add_option("--scheme", scheme,
+                 "How a step becomes the action: auto, proportional or incremental")
       ->capture_default_str()
-      ->check(CLI::IsMember({"proportional", "incremental"}));
+      ->check(CLI::IsMember({"auto", "proportional", "incremental"}));
   cmd.add_option("--evaluate-at", evaluate_at,
                  "Where the objective's gradient is taken: predicted or current")
       ->capture_default_str()
       ->check(CLI::IsMember({"predicted", "current"}));
   cmd.add_option("--gain", ramp.controller.gain, "Controller gain eta in (0, 1]")->capture_default_str();
-  cmd.add_option("--horizon", ramp.controller.horizon, "Controller prediction horizon in steps")
+  cmd.add_option("--horizon", ramp.controller.horizon, "Controller prediction horizon in steps (0: the model's settling time)")
       ->capture_default_str();
   cmd.add_option("--domain-margin", ramp.controller.domain_margin,
                  "Widen the model's training domain by this fraction of each input's range per side")

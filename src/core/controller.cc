@@ -52,8 +52,8 @@ void JacobiEigenvaluesInPlace(Eigen::Ref<Eigen::MatrixXd> a) {
       for (Eigen::Index q = p + 1; q < n; ++q) {
         if (a(p, q) == 0.0) continue;
         const double theta = (a(q, q) - a(p, p)) / (2.0 * a(p, q));
-        const double t = (theta >= 0.0 ? 1.0 : -1.0) /
-                         (std::abs(theta) + std::sqrt(theta * theta + 1.0));
+        const double t =
+            (theta >= 0.0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1.0));
         const double c = 1.0 / std::sqrt(t * t + 1.0);
         const double s = t * c;
         for (Eigen::Index k = 0; k < n; ++k) {
@@ -81,6 +81,8 @@ const char* ToString(ControlStatus status) {
       return "saturated";
     case ControlStatus::kNearSingular:
       return "near_singular";
+    case ControlStatus::kNoProgress:
+      return "no_progress";
     case ControlStatus::kOutsideDomain:
       return "outside_domain";
     case ControlStatus::kFrozenInput:
@@ -92,13 +94,22 @@ const char* ToString(ControlStatus status) {
 }
 
 const char* ToString(ActionScheme scheme) {
-  return scheme == ActionScheme::kProportional ? "proportional" : "incremental";
+  switch (scheme) {
+    case ActionScheme::kAuto:
+      return "auto";
+    case ActionScheme::kProportional:
+      return "proportional";
+    case ActionScheme::kIncremental:
+      return "incremental";
+  }
+  return "unknown";
 }
 
 ActionScheme ParseActionScheme(std::string_view name) {
+  if (name == "auto") return ActionScheme::kAuto;
   if (name == "proportional") return ActionScheme::kProportional;
   if (name == "incremental") return ActionScheme::kIncremental;
-  throw Error("action scheme: expected 'proportional' or 'incremental', got '" +
+  throw Error("action scheme: expected 'auto', 'proportional' or 'incremental', got '" +
               std::string(name) + "'");
 }
 
@@ -113,21 +124,33 @@ ObjectivePoint ParseObjectivePoint(std::string_view name) {
               "'");
 }
 
+const char* ToString(JacobianRows rows) {
+  return rows == JacobianRows::kObjective ? "objective" : "all";
+}
+
+JacobianRows ParseJacobianRows(std::string_view name) {
+  if (name == "objective") return JacobianRows::kObjective;
+  if (name == "all") return JacobianRows::kAll;
+  throw Error("jacobian rows: expected 'objective' or 'all', got '" + std::string(name) + "'");
+}
+
 void ControllerOptions::Validate() const {
   // Scalars: finite and in range
-  if (!std::isfinite(gain) || gain <= 0.0) {
-    throw Error("controller options.gain: expected a finite eta > 0, got " + std::to_string(gain));
+  if (!(gain > 0.0 && gain <= 1.0)) {
+    throw Error("controller options.gain: expected eta in (0, 1], got " + std::to_string(gain));
   }
   if (!std::isfinite(damping) || damping <= 0.0) {
-    throw Error("controller options.damping: expected a finite value > 0 (lambda_0 / sigma_max), got " +
-                std::to_string(damping));
+    throw Error(
+        "controller options.damping: expected a finite value > 0 (lambda_0 / sigma_max), got " +
+        std::to_string(damping));
   }
   if (!std::isfinite(singular_ratio) || singular_ratio <= 0.0 || singular_ratio >= 1.0) {
     throw Error("controller options.singular_ratio: expected a value in (0, 1), got " +
                 std::to_string(singular_ratio));
   }
-  if (horizon < 1) {
-    throw Error("controller options.horizon: expected >= 1 steps, got " + std::to_string(horizon));
+  if (horizon < 0) {
+    throw Error("controller options.horizon: expected >= 1 steps, or 0 (automatic), got " +
+                std::to_string(horizon));
   }
   if (frozen_steps < 0) {
     throw Error("controller options.frozen_steps: expected >= 0 steps (0: off), got " +
@@ -260,8 +283,10 @@ Controller::Controller(const ForwardModel& model, Objective objective, Controlle
 
   // Outputs that are states (for the measured-state objective), states that are outputs
   // (for the rollout)
-  for (const std::string& name : model.output_names()) output_state_.push_back(model.StateIndex(name));
-  for (const std::string& name : model.data().state) state_output_.push_back(model.OutputIndex(name));
+  for (const std::string& name : model.output_names())
+    output_state_.push_back(model.StateIndex(name));
+  for (const std::string& name : model.data().state)
+    state_output_.push_back(model.OutputIndex(name));
   if (options_.evaluate_at == ObjectivePoint::kCurrent) {
     for (int i = 0; i < objective_.num_terms(); ++i) {
       if (output_state_[objective_.term_index(i)] < 0) {
@@ -271,22 +296,56 @@ Controller::Controller(const ForwardModel& model, Objective objective, Controlle
       }
     }
   }
-  if (options_.horizon > 1) {
-    std::vector<std::string> unpredicted;
-    for (int j = 0; j < n_s; ++j) {
-      if (state_output_[j] < 0) unpredicted.push_back(model.data().state[j]);
-    }
-    if (!unpredicted.empty()) {
-      throw Error("controller options.horizon: a rollout of " + std::to_string(options_.horizon) +
-                  " steps needs every state predicted, but no output predicts " +
-                  JoinNames(unpredicted) + "; use horizon = 1");
-    }
+  std::vector<std::string> unpredicted;
+  for (int j = 0; j < n_s; ++j) {
+    if (state_output_[j] < 0) unpredicted.push_back(model.data().state[j]);
+  }
+  if (options_.horizon > 1 && !unpredicted.empty()) {
+    throw Error("controller options.horizon: a rollout of " + std::to_string(options_.horizon) +
+                " steps needs every state predicted, but no output predicts " +
+                JoinNames(unpredicted) + "; use horizon = 1");
+  }
+
+  // Per action, from its kind under kAuto: where the step starts, whether the rollout holds it
+  const std::vector<ActionKind>& kinds =
+      options_.action_kinds.empty() ? model.data().action_kinds : options_.action_kinds;
+  if (static_cast<int>(kinds.size()) != n_a) {
+    throw Error("controller options.action_kinds: expected " + std::to_string(n_a) +
+                " kinds (one per model action) or none, got " + std::to_string(kinds.size()));
+  }
+  for (int j = 0; j < n_a; ++j) {
+    const bool torque = kinds[j] == ActionKind::kTorque;
+    incremental_.push_back(options_.scheme == ActionScheme::kAuto
+                               ? torque
+                               : options_.scheme == ActionScheme::kIncremental);
+    held_.push_back(options_.scheme != ActionScheme::kAuto || torque);
+  }
+
+  // Action limits: the options', else the training range
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const bool from_training = options_.limit_to_training_range;
+  action_min_ = options_.action_min.size() != 0 ? options_.action_min
+                : from_training                 ? Eigen::VectorXd(model.data().input_min.tail(n_a))
+                                                : Eigen::VectorXd::Constant(n_a, -kInf);
+  action_max_ = options_.action_max.size() != 0 ? options_.action_max
+                : from_training                 ? Eigen::VectorXd(model.data().input_max.tail(n_a))
+                                                : Eigen::VectorXd::Constant(n_a, kInf);
+
+  // Rows of J in J^#: the objective's, scaled by the square root of their Hessian, or all
+  const Eigen::VectorXd hessian = objective_.HessianDiagonal();
+  for (int i = 0; i < n_y; ++i) {
+    if (options_.jacobian_rows == JacobianRows::kAll || hessian[i] > 0.0) rows_.push_back(i);
+  }
+  const int n_r = static_cast<int>(rows_.size());
+  row_scale_ = Eigen::VectorXd::Ones(n_r);
+  if (options_.jacobian_rows == JacobianRows::kObjective) {
+    for (int r = 0; r < n_r; ++r) row_scale_[r] = std::sqrt(hessian[rows_[r]]);
   }
 
   // Every buffer Step uses, at its final size
   const int m = static_cast<int>(active_.size());
-  small_action_system_ = m <= n_y;
-  const int p = std::min(m, n_y);
+  small_action_system_ = m <= n_r;
+  const int p = std::min(m, n_r);
   ws_ = model.MakeWorkspace();
   y_ = Eigen::VectorXd::Zero(n_y);
   grad_ = Eigen::VectorXd::Zero(n_y);
@@ -296,7 +355,8 @@ Controller::Controller(const ForwardModel& model, Objective objective, Controlle
   J_step_ = Eigen::MatrixXd::Zero(n_y, n_a);
   Js_ = Eigen::MatrixXd::Zero(n_y, n_s);
   ds_da_ = Eigen::MatrixXd::Zero(n_s, n_a);
-  J_ = Eigen::MatrixXd::Zero(n_y, m);
+  J_ = Eigen::MatrixXd::Zero(n_r, m);
+  grad_rows_ = Eigen::VectorXd::Zero(n_r);
   gram_ = Eigen::MatrixXd::Zero(p, p);
   rhs_ = Eigen::VectorXd::Zero(p);
   dir_ = Eigen::VectorXd::Zero(m);
@@ -308,9 +368,74 @@ Controller::Controller(const ForwardModel& model, Objective objective, Controlle
   repeats_ = Eigen::VectorXi::Zero(model.num_state());
   out_.action = options_.safe_action;
   out_.step = Eigen::VectorXd::Zero(n_a);
+
+  // phi of one residual standard deviation on every named variable: the model cannot tell
+  // a smaller error from none
+  noise_phi_ = 0.0;
+  for (int i = 0; i < objective_.num_terms(); ++i) {
+    const int v = objective_.term_index(i);
+    noise_phi_ += 0.5 * objective_.spec().terms[i].weight * model.data().noise_covariance(v, v);
+  }
+
+  // Automatic horizon and progress window
+  horizon_ = options_.horizon > 0 ? options_.horizon : unpredicted.empty() ? SettlingHorizon() : 1;
+  constexpr int kMinProgressWindow = 10;
+  progress_window_ = options_.progress_window != 0 ? options_.progress_window
+                                                   : std::max(2 * horizon_, kMinProgressWindow);
+}
+
+int Controller::SettlingHorizon() {
+  // The 2 % settling time of control textbooks
+  constexpr double kSettleTolerance = 0.02;
+  const ForwardModel& model = *model_;
+  const int n_s = model.num_state();
+  const int n_a = model.num_action();
+  // Linearize at the middle of the training domain (0 where unbounded), from the base action
+  const ForwardModelData& d = model.data();
+  Eigen::VectorXd mid = 0.5 * (d.input_min + d.input_max);
+  for (Eigen::Index i = 0; i < mid.size(); ++i) {
+    if (!std::isfinite(mid[i])) mid[i] = 0.0;
+  }
+  for (int j = 0; j < n_a; ++j) {
+    if (!incremental_[j]) mid[n_s + j] = 0.0;
+  }
+  model.JacobianState(mid.head(n_s), mid.tail(n_a), Js_, ws_);
+  model.JacobianAction(mid.head(n_s), mid.tail(n_a), J_step_, ws_);
+  Eigen::MatrixXd A(n_s, n_s), B(n_s, n_a);
+  for (int j = 0; j < n_s; ++j) {
+    A.row(j) = Js_.row(state_output_[j]);
+    B.row(j) = J_step_.row(state_output_[j]);
+  }
+  // Responses R_k to each action (held, or for one step) up to twice the cap; R_2K the limit
+  std::vector<Eigen::MatrixXd> response(2 * kMaxAutoHorizon, B);
+  for (int k = 1; k < 2 * kMaxAutoHorizon; ++k) {
+    response[k] = A * response[k - 1];
+    for (int j = 0; j < n_a; ++j) {
+      if (held_[j]) response[k].col(j) += B.col(j);
+    }
+  }
+  // Per action: the last step outside the band around its limit, plus one. The band is 2 %
+  // of the largest response, so that an effect that dies out settles too. A response that
+  // has not settled by the cap (an unstable model, an integrator held) has no settling time
+  // to look ahead to: one step.
+  int horizon = 1;
+  for (int j = 0; j < n_a; ++j) {
+    const Eigen::VectorXd limit = response.back().col(j);
+    if (!limit.allFinite()) return 1;
+    double peak = 0.0;
+    for (const Eigen::MatrixXd& r : response) peak = std::max(peak, r.col(j).norm());
+    int settled = 0;
+    for (int k = 2 * kMaxAutoHorizon - 1; k >= 0 && settled == 0; --k) {
+      if ((response[k].col(j) - limit).norm() > kSettleTolerance * peak) settled = k + 2;
+    }
+    if (settled > kMaxAutoHorizon) return 1;
+    horizon = std::max(horizon, settled);
+  }
+  return horizon;
 }
 
 const ControlOutput& Controller::SafeStep(ControlStatus status) {
+  idle_steps_ = 0;
   out_.action = options_.safe_action;
   out_.step.setZero();
   out_.status = status;
@@ -324,7 +449,7 @@ void Controller::PredictWithJacobian(const Eigen::Ref<const Eigen::VectorXd>& s,
   model.Predict(s, a, y_, ws_);
   model.JacobianAction(s, a, J_full_, ws_);
   // Further steps with a held: s_{k+1} = f(s_k, a), d s_{k+1}/da = f_s ds_k/da + f_a
-  for (int k = 1; k < options_.horizon; ++k) {
+  for (int k = 1; k < horizon_; ++k) {
     for (int j = 0; j < model.num_state(); ++j) {
       s_roll_[j] = y_[state_output_[j]];
       ds_da_.row(j) = J_full_.row(state_output_[j]);
@@ -332,6 +457,10 @@ void Controller::PredictWithJacobian(const Eigen::Ref<const Eigen::VectorXd>& s,
     model.Predict(s_roll_, a, y_, ws_);
     model.JacobianAction(s_roll_, a, J_step_, ws_);
     model.JacobianState(s_roll_, a, Js_, ws_);
+    // An action not held acted in the first step only
+    for (int j = 0; j < model.num_action(); ++j) {
+      if (!held_[j]) J_step_.col(j).setZero();
+    }
     J_full_.noalias() = Js_.lazyProduct(ds_da_);
     J_full_ += J_step_;
   }
@@ -368,7 +497,7 @@ const ControlOutput& Controller::Step(const Eigen::Ref<const Eigen::VectorXd>& s
   // The base action the step starts from: 0 (proportional) or a_{t-1} (incremental) for
   // usable effectors, the safe value for held ones
   base_ = options_.safe_action;
-  for (const int j : active_) base_[j] = options_.scheme == ActionScheme::kIncremental ? a[j] : 0.0;
+  for (const int j : active_) base_[j] = incremental_[j] ? a[j] : 0.0;
   if (options_.check_domain && !model.InTrainingDomain(s, base_, options_.domain_margin)) {
     return SafeStep(ControlStatus::kOutsideDomain);
   }
@@ -382,8 +511,13 @@ const ControlOutput& Controller::Step(const Eigen::Ref<const Eigen::VectorXd>& s
     }
   }
   out_.objective = objective_.ValueAndGradient(y_, grad_);
-  for (size_t k = 0; k < active_.size(); ++k) J_.col(k) = J_full_.col(active_[k]);
-  if (!std::isfinite(out_.objective) || !grad_.allFinite() || !J_.allFinite()) {
+  for (size_t r = 0; r < rows_.size(); ++r) {
+    for (size_t k = 0; k < active_.size(); ++k) {
+      J_(r, k) = row_scale_[r] * J_full_(rows_[r], active_[k]);
+    }
+    grad_rows_[r] = grad_[rows_[r]] / row_scale_[r];
+  }
+  if (!std::isfinite(out_.objective) || !grad_rows_.allFinite() || !J_.allFinite()) {
     return SafeStep(ControlStatus::kNonFiniteInput);
   }
 
@@ -411,11 +545,11 @@ const ControlOutput& Controller::Step(const Eigen::Ref<const Eigen::VectorXd>& s
     llt_.compute(gram_);
     // J^# g through the factorization of the smaller system
     if (small_action_system_) {
-      rhs_.noalias() = J_.transpose() * grad_;
+      rhs_.noalias() = J_.transpose() * grad_rows_;
       llt_.solveInPlace(rhs_);
       dir_ = rhs_;
     } else {
-      rhs_ = grad_;
+      rhs_ = grad_rows_;
       llt_.solveInPlace(rhs_);
       dir_.noalias() = J_.transpose() * rhs_;
     }
@@ -435,12 +569,27 @@ const ControlOutput& Controller::Step(const Eigen::Ref<const Eigen::VectorXd>& s
     if (options_.max_rate.size() != 0) {
       value = std::clamp(value, a[j] - options_.max_rate[j], a[j] + options_.max_rate[j]);
     }
-    if (options_.action_min.size() != 0) value = std::max(value, options_.action_min[j]);
-    if (options_.action_max.size() != 0) value = std::min(value, options_.action_max[j]);
+    value = std::min(std::max(value, action_min_[j]), action_max_[j]);
     if (value != out_.action[j]) out_.saturated = true;
     out_.action[j] = value;
   }
   if (!out_.action.allFinite()) return SafeStep(ControlStatus::kNonFiniteInput);
+
+  // No progress: the applied action predicted to lower phi by almost nothing, step after
+  // step, and phi not lower than when that began
+  constexpr double kIdleRatio = 1e-3;
+  double decrease = 0.0;
+  for (const int j : active_) decrease -= (out_.action[j] - base_[j]) * grad_.dot(J_full_.col(j));
+  if (decrease < kIdleRatio * out_.objective) {
+    if (idle_steps_++ == 0) idle_start_phi_ = out_.objective;
+  } else {
+    idle_steps_ = 0;
+  }
+  if (progress_window_ > 0 && idle_steps_ >= progress_window_ && out_.objective > noise_phi_ &&
+      out_.objective >= idle_start_phi_) {
+    out_.status = ControlStatus::kNoProgress;
+    return out_;
+  }
 
   out_.status = out_.near_singular ? ControlStatus::kNearSingular
                 : out_.saturated   ? ControlStatus::kSaturated

@@ -9,7 +9,8 @@
 namespace cml {
 namespace {
 
-std::vector<std::string> Concat(const std::vector<std::string>& a, const std::vector<std::string>& b) {
+std::vector<std::string> Concat(const std::vector<std::string>& a,
+                                const std::vector<std::string>& b) {
   std::vector<std::string> c = a;
   c.insert(c.end(), b.begin(), b.end());
   return c;
@@ -32,12 +33,38 @@ TargetMode ParseTargetMode(std::string_view s) {
   throw Error("target mode: expected 'next' or 'delta', got '" + std::string(s) + "'");
 }
 
+const char* ToString(ActionKind kind) {
+  return kind == ActionKind::kVelocity ? "velocity" : "torque";
+}
+
+ActionKind ParseActionKind(std::string_view s) {
+  if (s == "velocity") return ActionKind::kVelocity;
+  if (s == "torque") return ActionKind::kTorque;
+  throw Error("action kind: expected 'velocity' or 'torque', got '" + std::string(s) + "'");
+}
+
+ForwardModel WithActionKinds(const ForwardModel& model, const std::vector<std::string>& names,
+                             const std::vector<ActionKind>& kinds) {
+  if (kinds.size() != names.size()) {
+    throw Error("action kinds: expected " + std::to_string(names.size()) +
+                " kinds (one per action), got " + std::to_string(kinds.size()));
+  }
+  ForwardModelData data = model.data();
+  for (int j = 0; j < model.num_action(); ++j) {
+    const int i = IndexOf(names, data.action[j]);
+    if (i < 0) throw Error("action kinds: no kind given for action '" + data.action[j] + "'");
+    data.action_kinds[j] = kinds[i];
+  }
+  return ForwardModel(std::move(data));
+}
+
 ForwardModel::ForwardModel(ForwardModelData data)
     : data_(std::move(data)), basis_(Concat(data_.state, data_.action), data_.degree) {
   const int k = basis_.num_features();
   const int n_z = basis_.num_inputs();
   const int n_y = num_outputs();
-  if (data_.state.empty()) throw Error("forward model: expected at least one state input, got none");
+  if (data_.state.empty())
+    throw Error("forward model: expected at least one state input, got none");
   if (n_y == 0) throw Error("forward model: expected at least one output, got none");
 
   // Coefficients: one row of W and one intercept per output, finite, in original units.
@@ -77,6 +104,13 @@ ForwardModel::ForwardModel(ForwardModelData data)
                     "' is not a state input, so it cannot be predicted in delta mode");
       }
     }
+  }
+
+  // Action kinds (empty means velocity references, the uBot's)
+  if (data_.action_kinds.empty()) data_.action_kinds.assign(num_action(), ActionKind::kVelocity);
+  if (static_cast<int>(data_.action_kinds.size()) != num_action()) {
+    throw Error("action_kinds: expected " + std::to_string(num_action()) +
+                " kinds (one per action), got " + std::to_string(data_.action_kinds.size()));
   }
 
   // Noise covariance (empty means unknown: zero) and training domain (empty means unbounded).
@@ -134,8 +168,8 @@ void LoadInput(const ForwardModel& model, const Eigen::Ref<const Eigen::VectorXd
 }  // namespace
 
 void ForwardModel::Predict(const Eigen::Ref<const Eigen::VectorXd>& s,
-                           const Eigen::Ref<const Eigen::VectorXd>& a, Eigen::Ref<Eigen::VectorXd> y,
-                           Workspace& ws) const {
+                           const Eigen::Ref<const Eigen::VectorXd>& a,
+                           Eigen::Ref<Eigen::VectorXd> y, Workspace& ws) const {
   LoadInput(*this, s, a, y.size(), 1, 1, ws);
   basis_.Evaluate(ws.z, ws.psi);
   y.noalias() = W_ * ws.psi;
@@ -166,7 +200,8 @@ void ForwardModel::JacobianState(const Eigen::Ref<const Eigen::VectorXd>& s,
 }
 
 bool ForwardModel::InTrainingDomain(const Eigen::Ref<const Eigen::VectorXd>& s,
-                                    const Eigen::Ref<const Eigen::VectorXd>& a, double margin) const {
+                                    const Eigen::Ref<const Eigen::VectorXd>& a,
+                                    double margin) const {
   CheckSizes(*this, s.size(), a.size());
   const int n_s = num_state();
   for (int j = 0; j < basis_.num_inputs(); ++j) {

@@ -68,7 +68,8 @@ class FieldReader {
     if (!j.is_number_integer()) Fail(path, std::string("expected an integer, got ") + TypeName(j));
     const long v = j.get<long>();
     if (v < min_value) {
-      Fail(path, "expected an integer >= " + std::to_string(min_value) + ", got " + std::to_string(v));
+      Fail(path,
+           "expected an integer >= " + std::to_string(min_value) + ", got " + std::to_string(v));
     }
     return v;
   }
@@ -94,7 +95,8 @@ class FieldReader {
 
   std::vector<std::string> Strings(const Json& j, const std::string& path) const {
     std::vector<std::string> out;
-    for (std::size_t i = 0; i < Array(j, path).size(); ++i) out.push_back(String(j[i], Item(path, i)));
+    for (std::size_t i = 0; i < Array(j, path).size(); ++i)
+      out.push_back(String(j[i], Item(path, i)));
     return out;
   }
 
@@ -142,6 +144,9 @@ std::string ModelToJson(const ForwardModel& model) {
   j["version"] = kModelVersion;
   j["state"] = d.state;
   j["action"] = d.action;
+  Json kinds = Json::array();
+  for (const ActionKind kind : d.action_kinds) kinds.push_back(ToString(kind));
+  j["action_kinds"] = kinds;
   Json dropped = Json::array();
   for (const auto& in : d.dropped) dropped.push_back({{"name", in.name}, {"reason", in.reason}});
   j["dropped"] = dropped;
@@ -242,6 +247,22 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
   ForwardModelData d;
   d.state = r.Strings(r.Field(j, "", "state"), "state");
   d.action = r.Strings(r.Field(j, "", "action"), "action");
+  // Optional: files written before it existed hold velocity references (the uBot's)
+  if (j.contains("action_kinds")) {
+    const std::vector<std::string> kinds = r.Strings(j["action_kinds"], "action_kinds");
+    for (std::size_t i = 0; i < kinds.size(); ++i) {
+      try {
+        d.action_kinds.push_back(ParseActionKind(kinds[i]));
+      } catch (const Error& e) {
+        r.Fail(FieldReader::Item("action_kinds", i), e.what());
+      }
+    }
+    if (d.action_kinds.size() != d.action.size()) {
+      r.Fail("action_kinds", "expected " + std::to_string(d.action.size()) +
+                                 " kinds (one per action), got " +
+                                 std::to_string(d.action_kinds.size()));
+    }
+  }
   const Json& dropped = r.Array(r.Field(j, "", "dropped"), "dropped");
   for (std::size_t i = 0; i < dropped.size(); ++i) {
     const std::string p = FieldReader::Item("dropped", i);
@@ -270,9 +291,8 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
   }
   const long k = basis->num_features();
   const long n_z = basis->num_inputs();
-  const std::vector<std::string> names =
-      r.Strings(r.Array(r.Field(basis_json, "basis", "features"), "basis.features", k),
-                "basis.features");
+  const std::vector<std::string> names = r.Strings(
+      r.Array(r.Field(basis_json, "basis", "features"), "basis.features", k), "basis.features");
   const std::vector<std::string> expected_names = basis->feature_names();
   for (long m = 0; m < k; ++m) {
     if (names[m] != expected_names[m]) {
@@ -347,7 +367,8 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
   for (const char* bound : {"min", "max"}) {
     const std::string p = std::string("training.") + bound;
     const Json& values = r.Field(training, "training", bound);
-    if (!values.is_object()) r.Fail(p, std::string("expected an object, got ") + FieldReader::TypeName(values));
+    if (!values.is_object())
+      r.Fail(p, std::string("expected an object, got ") + FieldReader::TypeName(values));
     Eigen::VectorXd& target = bound[1] == 'i' ? d.input_min : d.input_max;
     for (long i = 0; i < n_z; ++i) {
       target[i] = r.Number(r.Field(values, p, inputs[i].c_str()), p + "." + inputs[i]);

@@ -41,8 +41,8 @@ void AppendNumber(std::string& out, double value) {
   out.append(buffer, result.ptr);
 }
 
-void Record(double t, const Robot& robot, double action_left, double action_right, std::string status,
-            RampSeries& series) {
+void Record(double t, const Robot& robot, double action_left, double action_right,
+            std::string status, RampSeries& series) {
   const Eigen::VectorXd& s = robot.state();
   series.t.push_back(t);
   series.ground_position_m.push_back(robot.ground_position_m());
@@ -63,20 +63,25 @@ void Record(double t, const Robot& robot, double action_left, double action_righ
 
 std::string_view ToString(RampCondition condition) {
   switch (condition) {
-    case RampCondition::kDefaultLqr: return "default_lqr";
-    case RampCondition::kLearnedArms: return "learned_arms";
-    case RampCondition::kPositionLqr: return "position_lqr";
+    case RampCondition::kDefaultLqr:
+      return "default_lqr";
+    case RampCondition::kLearnedArms:
+      return "learned_arms";
+    case RampCondition::kPositionLqr:
+      return "position_lqr";
   }
   return "unknown";
 }
 
-ControllerOptions DefaultRampControllerOptions() {
+ControllerOptions PaperRampControllerOptions() {
   ControllerOptions options;
   options.scheme = ActionScheme::kProportional;
   options.evaluate_at = ObjectivePoint::kCurrent;
+  options.jacobian_rows = JacobianRows::kAll;
   options.gain = 0.5;
   options.horizon = 10;
   options.domain_margin = 0.1;
+  options.limit_to_training_range = false;  // RampOptions.limit_actions_to_training_range
   return options;
 }
 
@@ -108,8 +113,10 @@ Controller MakeRampController(const ForwardModel& model, const RampOptions& opti
                 " (fit the model on a log of `cml explore`)");
   }
   if (d.action != robot_action) {
-    throw Error("model actions must be shoulder_left_vel_ref, shoulder_right_vel_ref in this "
-                "order; the model has: " + Join(d.action));
+    throw Error(
+        "model actions must be shoulder_left_vel_ref, shoulder_right_vel_ref in this "
+        "order; the model has: " +
+        Join(d.action));
   }
   // Action limits from the training data unless the options set them.
   ControllerOptions controller = options.controller;
@@ -144,10 +151,12 @@ RampMetrics ComputeRampMetrics(const RampSeries& series, const RampOptions& opti
   for (double x : series.ground_position_m) m.max_rolled_m = std::max(m.max_rolled_m, start - x);
   // Settling: the first sample after the last one at or above the threshold.
   std::size_t first_settled = n;
-  while (first_settled > 0 && std::abs(series.ground_speed_mps[first_settled - 1]) < options.settle_speed_mps) {
+  while (first_settled > 0 &&
+         std::abs(series.ground_speed_mps[first_settled - 1]) < options.settle_speed_mps) {
     --first_settled;
   }
-  if (!fell && first_settled < n && t_end - series.t[first_settled] >= options.final_window_s - 1e-9) {
+  if (!fell && first_settled < n &&
+      t_end - series.t[first_settled] >= options.final_window_s - 1e-9) {
     m.settle_time_s = series.t[first_settled];
   }
   m.final_shoulder_left_rad = series.shoulder_left_pos[n - 1];
@@ -231,11 +240,11 @@ std::string FormatRampCsv(const RampSeries& series) {
       "shoulder_left_vel_ref,shoulder_right_vel_ref,"
       "controller_status\n";
   for (std::size_t i = 0; i < series.size(); ++i) {
-    for (double value : {series.t[i], series.ground_position_m[i], series.ground_speed_mps[i],
-                         series.pitch_rad[i], series.wheel_left_vel[i], series.wheel_right_vel[i],
-                         series.wheel_left_torque[i], series.wheel_right_torque[i],
-                         series.shoulder_left_pos[i], series.shoulder_right_pos[i],
-                         series.action_left[i], series.action_right[i]}) {
+    for (double value :
+         {series.t[i], series.ground_position_m[i], series.ground_speed_mps[i], series.pitch_rad[i],
+          series.wheel_left_vel[i], series.wheel_right_vel[i], series.wheel_left_torque[i],
+          series.wheel_right_torque[i], series.shoulder_left_pos[i], series.shoulder_right_pos[i],
+          series.action_left[i], series.action_right[i]}) {
       AppendNumber(out, value);
       out += ',';
     }

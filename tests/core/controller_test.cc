@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <functional>
 #include <limits>
 #include <new>
 #include <random>
@@ -14,6 +15,7 @@
 #include <vector>
 
 #include "cml/error.h"
+#include "cml/fit.h"
 #include "test_util.h"
 
 // Counting allocator: every heap allocation in this binary while g_counting is set.
@@ -201,6 +203,7 @@ TEST(Controller, IncrementalSettlesTheRampLikePlant) {
   const ForwardModel model = RampLikeModel();
   ControllerOptions options;
   options.scheme = ActionScheme::kIncremental;
+  options.horizon = 1;
   Controller controller(model, ParseObjectiveSpec("s2=0,s3=0"), options);
   EXPECT_LT(RunClosedLoop(model, controller, VectorXd::Zero(4), 200), kConvergedObjective);
 }
@@ -228,6 +231,172 @@ TEST(Controller, DrivesQuadraticModelsToTheMinimum) {
   Controller proportional(integrating, ParseObjectiveSpec("s0=1,s1=-0.5:2"), ControllerOptions{});
   EXPECT_LT(RunClosedLoop(integrating, proportional, VectorXd::Zero(2), 200), kConvergedObjective);
   EXPECT_LT(proportional.last().action.norm(), 1e-5);
+}
+
+ForwardModel RampLikeModelOnUnitBox();
+
+// A plant s_{t+1} = plant(s_t, a_t) the controller only sees through a learned model.
+using Plant = std::function<VectorXd(const VectorXd& s, const VectorXd& a)>;
+
+// Two joints on springs with dampers, torque-driven, a mild quadratic coupling; semi-implicit
+// Euler at 50 Hz. s = [q0, q1, w0, w1]. Settles in about 4 s under a held torque.
+VectorXd TorqueArm(const VectorXd& s, const VectorXd& a) {
+  constexpr double dt = 0.02;
+  const double acc0 = -5.5 * s[0] + 0.5 * s[1] - 2.0 * s[2] + 0.3 * s[0] * s[1] + a[0];
+  const double acc1 = (0.5 * s[0] - 3.5 * s[1] - 1.5 * s[3] + a[1]) / 0.6;
+  VectorXd next(4);
+  next[2] = s[2] + dt * acc0;
+  next[3] = s[3] + dt * acc1;
+  next[0] = s[0] + dt * next[2];
+  next[1] = s[1] + dt * next[3];
+  return next;
+}
+
+// Two joints under velocity servos (first order, 0.16 s) that integrate their references,
+// the second dragged a little by the first; 25 Hz. s = [p0, p1, v0, v1].
+VectorXd VelocityArm(const VectorXd& s, const VectorXd& a) {
+  constexpr double dt = 0.04;
+  VectorXd next(4);
+  next[2] = 0.8 * s[2] + 0.2 * a[0];
+  next[3] = 0.8 * s[3] + 0.2 * a[1] + 0.05 * s[2] * s[2];
+  next[0] = s[0] + dt * next[2];
+  next[1] = s[1] + dt * next[3];
+  return next;
+}
+
+// A model of the plant fitted by ModelBuilder on a seeded random exploration: each action
+// uniform in +-amplitude, held for 5 to 25 steps; a little sensor noise on the next state.
+ForwardModel LearnedModel(const Plant& plant, double amplitude, ActionKind kind) {
+  constexpr int kSteps = 2000;
+  constexpr double kNoise = 1e-4;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> level(-amplitude, amplitude);
+  std::uniform_int_distribution<int> hold(5, 25);
+  std::normal_distribution<double> noise(0.0, kNoise);
+  MatrixXd Z(kSteps, 6), Y(kSteps, 4);
+  VectorXd s = VectorXd::Zero(4), a = VectorXd::Zero(2);
+  int left = 0;
+  for (int t = 0; t < kSteps; ++t) {
+    if (left-- <= 0) {
+      a << level(rng), level(rng);
+      left = hold(rng);
+    }
+    const VectorXd next = plant(s, a);
+    Z.row(t) << s.transpose(), a.transpose();
+    Y.row(t) = next.transpose() + VectorXd::NullaryExpr(4, [&] { return noise(rng); }).transpose();
+    s = next;
+  }
+  const std::vector<std::string> state = {"q0", "q1", "w0", "w1"};
+  ModelBuilder builder(state, {"u0", "u1"}, state, FitOptions{});
+  builder.AddRows(Z, Y);
+  return WithActionKinds(builder.Fit(), {"u0", "u1"}, {kind, kind});
+}
+
+// The controller with default options drives q0 from rest to the point 70 % up its explored
+// range, on the plant itself; returns the largest |q0 - target| over the last hold_steps,
+// relative to that range.
+double DefaultControlError(const Plant& plant, double amplitude, ActionKind kind, int steps,
+                           int hold_steps) {
+  const ForwardModel model = LearnedModel(plant, amplitude, kind);
+  const double lo = model.data().input_min[0], hi = model.data().input_max[0];
+  const double target = lo + 0.7 * (hi - lo);
+  Controller controller(model, ParseObjectiveSpec("q0=" + std::to_string(target)),
+                        ControllerOptions{});
+  VectorXd s = VectorXd::Zero(4), a = VectorXd::Zero(2);
+  double worst = 0.0;
+  for (int t = 0; t < steps; ++t) {
+    a = controller.Step(s, a).action;
+    s = plant(s, a);
+    if (t >= steps - hold_steps) worst = std::max(worst, std::abs(s[0] - target));
+  }
+  EXPECT_NE(controller.last().status, ControlStatus::kNoProgress);
+  return worst / (hi - lo);
+}
+
+// The measure: within 2 % of the objective variable's explored range, held.
+constexpr double kReachedFraction = 0.02;
+
+TEST(Controller, DefaultsReachTheTargetOnATorqueDrivenPlant) {
+  // 10 s at 50 Hz; held over the last 2 s
+  EXPECT_LT(DefaultControlError(TorqueArm, 1.5, ActionKind::kTorque, 500, 100), kReachedFraction);
+}
+
+TEST(Controller, DefaultsReachTheTargetOnAVelocityDrivenPlant) {
+  // 10 s at 25 Hz; held over the last 2 s
+  EXPECT_LT(DefaultControlError(VelocityArm, 1.0, ActionKind::kVelocity, 250, 50),
+            kReachedFraction);
+}
+
+TEST(Controller, AutomaticHorizonIsTheModelsSettlingTime) {
+  // A first-order plant s' = p s + u held: |p^k| falls below 2 % after
+  // ceil(log 0.02 / log p) steps; a velocity reference on an integrator settles at once
+  for (const double p : {0.5, 0.9}) {
+    const ForwardModel model =
+        MakeModel(MatrixXd::Constant(1, 1, p), MatrixXd::Identity(1, 1), VectorXd::Zero(1));
+    ControllerOptions options;
+    options.action_kinds = {ActionKind::kTorque};
+    const Controller controller(model, ParseObjectiveSpec("s0=1"), options);
+    EXPECT_EQ(controller.horizon(), static_cast<int>(std::ceil(std::log(0.02) / std::log(p))));
+  }
+  const ForwardModel integrator =
+      MakeModel(MatrixXd::Identity(1, 1), MatrixXd::Identity(1, 1), VectorXd::Zero(1));
+  EXPECT_EQ(Controller(integrator, ParseObjectiveSpec("s0=1"), ControllerOptions{}).horizon(), 1);
+  // Nothing settles: an unstable plant, an integrator under a held torque
+  ControllerOptions torque;
+  torque.action_kinds = {ActionKind::kTorque};
+  EXPECT_EQ(Controller(integrator, ParseObjectiveSpec("s0=1"), torque).horizon(), 1);
+  const ForwardModel unstable =
+      MakeModel(MatrixXd::Constant(1, 1, 1.01), MatrixXd::Identity(1, 1), VectorXd::Zero(1));
+  EXPECT_EQ(Controller(unstable, ParseObjectiveSpec("s0=1"), torque).horizon(), 1);
+}
+
+TEST(Controller, ActionsThatCannotActReportNoProgress) {
+  // The ramp-like plant whose wheels ignore the arms: J^T g = 0, the actions stay at 0
+  ForwardModelData data = RampLikeModel().data();
+  for (int i = 2; i < 4; ++i) data.outputs[i].coefficients.segment(0, 2).setZero();
+  for (int i = 2; i < 4; ++i) data.outputs[i].coefficients.segment(4, 2).setZero();
+  const ForwardModel deaf(std::move(data));
+  ControllerOptions options;
+  options.horizon = 1;
+  // The paper's rows see the arms' own positions move (ok); the objective's rows see J = 0
+  for (const JacobianRows rows : {JacobianRows::kAll, JacobianRows::kObjective}) {
+    options.jacobian_rows = rows;
+    Controller controller(deaf, ParseObjectiveSpec("s2=0,s3=0"), options);
+    ASSERT_EQ(controller.progress_window(), 10);
+    const ControlStatus before =
+        rows == JacobianRows::kAll ? ControlStatus::kOk : ControlStatus::kNearSingular;
+    VectorXd s = VectorXd::Zero(4), a = VectorXd::Zero(2), next(4);
+    ForwardModel::Workspace ws = deaf.MakeWorkspace();
+    for (int t = 0; t < 30; ++t) {
+      const ControlOutput& out = controller.Step(s, a);
+      EXPECT_EQ(out.action.norm(), 0.0);
+      EXPECT_EQ(out.status, t + 1 >= 10 ? ControlStatus::kNoProgress : before) << t;
+      a = out.action;
+      deaf.Predict(s, a, next, ws);
+      s = next;
+    }
+  }
+  EXPECT_STREQ(ToString(ControlStatus::kNoProgress), "no_progress");
+
+  // The same objective on the plant that can act: progress, then the target, never flagged
+  Controller able(RampLikeModel(), ParseObjectiveSpec("s2=0,s3=0"), options);
+  RunClosedLoop(RampLikeModel(), able, VectorXd::Zero(4), 200);
+  EXPECT_EQ(able.last().status, ControlStatus::kOk);
+}
+
+TEST(Controller, StepsStayInTheTrainingRangeOfTheActions) {
+  // An objective far out of reach asks for a huge step; the training range bounds it
+  const ForwardModel model = RampLikeModelOnUnitBox();
+  ControllerOptions options;
+  options.horizon = 1;
+  Controller bounded(model, ParseObjectiveSpec("s2=50"), options);
+  const ControlOutput& out = bounded.Step(VectorXd::Zero(4), VectorXd::Zero(2));
+  EXPECT_TRUE(out.saturated);
+  EXPECT_LE(out.action.cwiseAbs().maxCoeff(), 1.0);
+  EXPECT_GT(out.step.cwiseAbs().maxCoeff(), 1.0);
+  options.limit_to_training_range = false;
+  Controller free(model, ParseObjectiveSpec("s2=50"), options);
+  EXPECT_GT(free.Step(VectorXd::Zero(4), VectorXd::Zero(2)).action.cwiseAbs().maxCoeff(), 1.0);
 }
 
 // delta = -eta V diag(sigma / (sigma^2 + lambda^2)) U^T g, from an SVD.
@@ -258,6 +427,8 @@ TEST(Controller, DampedPseudoinverseMatchesTheSvdFormula) {
       const ForwardModel model = MakeModel(A, B, c);
       ControllerOptions options;
       options.gain = 0.7;
+      options.horizon = 1;
+      options.jacobian_rows = JacobianRows::kAll;  // the paper's J^#, unweighted
       std::string spec;
       for (int i = 0; i < n_y; ++i) spec += (i ? "," : "") + ("s" + std::to_string(i)) + "=0.1:1.5";
       Controller controller(model, ParseObjectiveSpec(spec), options);
@@ -281,6 +452,32 @@ TEST(Controller, DampedPseudoinverseMatchesTheSvdFormula) {
   }
 }
 
+TEST(Controller, ObjectiveRowsGiveAGaussNewtonStepOnPhi) {
+  // y = 0.3 s + B a + c; the objective names s0 (weight 4) and s1 (weight 1), not s2
+  MatrixXd B(3, 2);
+  B << 1.0, 0.2, -0.3, 0.8, 0.5, 0.5;
+  const VectorXd c = VectorXd::LinSpaced(3, 0.5, -0.5);
+  const ObjectiveSpec spec = ParseObjectiveSpec("s0=0.1:4,s1=-0.2");
+  ControllerOptions options;
+  options.horizon = 1;
+  const VectorXd s = VectorXd::LinSpaced(3, -1.0, 1.0);
+  const VectorXd y = 0.3 * s + c;
+  // Gauss-Newton on phi: residuals sqrt(w) (y - r), Jacobian sqrt(w) J over the named rows
+  const Eigen::Vector2d residual(2.0 * (y[0] - 0.1), y[1] + 0.2);
+  MatrixXd Jw(2, 2);
+  Jw << 2.0 * B.row(0), B.row(1);
+  const VectorXd expected = -options.gain * Jw.inverse() * residual;
+  for (const double unit : {1.0, 1000.0}) {
+    // The unnamed output's units do not matter
+    MatrixXd B_unit = B;
+    B_unit.row(2) *= unit;
+    const ForwardModel model = MakeModel(0.3 * MatrixXd::Identity(3, 3), B_unit, c);
+    Controller controller(model, spec, options);
+    const ControlOutput& out = controller.Step(s, VectorXd::Zero(2));
+    EXPECT_TRUE(testing::MatrixNear(out.step, expected, kSolveTol)) << unit;
+  }
+}
+
 TEST(Controller, SingularJacobianGivesABoundedStep) {
   // Two actions with the same effect: rank 1
   MatrixXd B(2, 2);
@@ -301,7 +498,8 @@ TEST(Controller, SingularJacobianGivesABoundedStep) {
   }
 
   // No effect at all: J = 0, no step
-  const ForwardModel inert = MakeModel(MatrixXd::Identity(2, 2), MatrixXd::Zero(2, 2), VectorXd::Zero(2));
+  const ForwardModel inert =
+      MakeModel(MatrixXd::Identity(2, 2), MatrixXd::Zero(2, 2), VectorXd::Zero(2));
   Controller stuck(inert, ParseObjectiveSpec("s0=0"), ControllerOptions{});
   const ControlOutput& out = stuck.Step(Eigen::Vector2d(1.0, 1.0), VectorXd::Zero(2));
   EXPECT_EQ(out.status, ControlStatus::kNearSingular);
@@ -312,6 +510,8 @@ TEST(Controller, ActionAndRateLimitsHold) {
   const ForwardModel model = RampLikeModel();
   ControllerOptions options;
   options.scheme = ActionScheme::kIncremental;
+  options.horizon = 1;
+  options.progress_window = -1;  // the limits, not the stall, are under test
   options.gain = 1.0;
   options.action_min = Eigen::Vector2d(-0.5, -0.2);
   options.action_max = Eigen::Vector2d(0.4, 0.3);
@@ -357,9 +557,10 @@ TEST(Controller, UntrustworthyInputGivesTheSafeAction) {
   const double inf = std::numeric_limits<double>::infinity();
   const VectorXd a = Eigen::Vector2d(0.5, 0.5);
   // Non-finite state or action
-  for (const auto& [s, a_in] : {std::pair<VectorXd, VectorXd>{Eigen::Vector4d(0, nan, 0, 0), a},
-                                std::pair<VectorXd, VectorXd>{Eigen::Vector4d(0, 0, inf, 0), a},
-                                std::pair<VectorXd, VectorXd>{VectorXd::Zero(4), Eigen::Vector2d(0, -inf)}}) {
+  for (const auto& [s, a_in] :
+       {std::pair<VectorXd, VectorXd>{Eigen::Vector4d(0, nan, 0, 0), a},
+        std::pair<VectorXd, VectorXd>{Eigen::Vector4d(0, 0, inf, 0), a},
+        std::pair<VectorXd, VectorXd>{VectorXd::Zero(4), Eigen::Vector2d(0, -inf)}}) {
     const ControlOutput& out = controller.Step(s, a_in);
     EXPECT_EQ(out.status, ControlStatus::kNonFiniteInput);
     EXPECT_TRUE(testing::MatrixNear(out.action, options.safe_action, 0.0));
@@ -418,7 +619,9 @@ TEST(Controller, FrozenStateValueGivesTheSafeAction) {
     EXPECT_NE(watching.Step(s, a).status, ControlStatus::kFrozenInput) << t;
   }
   options.frozen_watch = {"nope"};
-  EXPECT_NE(ErrorOf([&] { Controller(model, ParseObjectiveSpec("s2=0,s3=0"), options); }).find("frozen_watch"),
+  EXPECT_NE(ErrorOf([&] {
+              Controller(model, ParseObjectiveSpec("s2=0,s3=0"), options);
+            }).find("frozen_watch"),
             std::string::npos);
   options.frozen_steps = -1;
   EXPECT_NE(ErrorOf([&] { options.Validate(); }).find("frozen_steps"), std::string::npos);
@@ -428,6 +631,8 @@ TEST(Controller, HeldEffectorsStayAtTheirSafeValues) {
   const ForwardModel model = RampLikeModel();
   ControllerOptions options;
   options.effectors = {"u1"};
+  options.horizon = 1;
+  options.jacobian_rows = JacobianRows::kAll;  // J^# over every output, as checked below
   options.safe_action = Eigen::Vector2d(0.3, 0.0);
   Controller controller(model, ParseObjectiveSpec("s2=0,s3=0"), options);
   ASSERT_EQ(controller.effectors(), std::vector<int>{1});
@@ -497,24 +702,31 @@ TEST(Controller, RejectsBadSetup) {
   ControllerOptions options;
   options.effectors = {"u0", "shoulder"};
   std::string message = ErrorOf([&] { Controller(model, wheels, options); });
-  EXPECT_NE(message.find("unknown action 'shoulder'; the model's actions: u0, u1"), std::string::npos)
+  EXPECT_NE(message.find("unknown action 'shoulder'; the model's actions: u0, u1"),
+            std::string::npos)
       << message;
-  options = ControllerOptions{};
-  options.gain = 0.0;
-  EXPECT_NE(ErrorOf([&] { Controller(model, wheels, options); }).find("options.gain"), std::string::npos);
+  for (const double gain : {0.0, 2.0}) {
+    options = ControllerOptions{};
+    options.gain = gain;
+    message = ErrorOf([&] { Controller(model, wheels, options); });
+    EXPECT_NE(message.find("options.gain: expected eta in (0, 1]"), std::string::npos) << message;
+  }
   options = ControllerOptions{};
   options.action_min = VectorXd::Zero(3);
   EXPECT_NE(ErrorOf([&] { Controller(model, wheels, options); }).find("options.action_min"),
             std::string::npos);
   options = ControllerOptions{};
   options.action_min = Eigen::Vector2d(0.1, 0.1);
-  EXPECT_NE(ErrorOf([&] { Controller(model, wheels, options); }).find("safe_action"), std::string::npos);
-  EXPECT_NE(ErrorOf([&] { Controller(model, ParseObjectiveSpec("wheel=0"), ControllerOptions{}); })
-                .find("known variables: s0, s1, s2, s3"),
+  EXPECT_NE(ErrorOf([&] { Controller(model, wheels, options); }).find("safe_action"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] {
+              Controller(model, ParseObjectiveSpec("wheel=0"), ControllerOptions{});
+            }).find("known variables: s0, s1, s2, s3"),
             std::string::npos);
   Controller controller(model, wheels, ControllerOptions{});
-  EXPECT_NE(ErrorOf([&] { controller.Step(VectorXd::Zero(3), VectorXd::Zero(2)); }).find("expected 4"),
-            std::string::npos);
+  EXPECT_NE(
+      ErrorOf([&] { controller.Step(VectorXd::Zero(3), VectorXd::Zero(2)); }).find("expected 4"),
+      std::string::npos);
 
   // An output that is not a state: no measured-state objective on it, no rollout
   ForwardModelData data = model.data();
@@ -540,8 +752,9 @@ TEST(VariableMap, GathersAndScattersByName) {
   map.Scatter(model_order, back);
   EXPECT_TRUE(testing::MatrixNear(back, Eigen::Vector4d(0.0, 0.1, 0.0, 3.0), 0.0));
   const std::string message = ErrorOf([] { VariableMap({"a", "b"}, {"b", "c", "d"}, "state"); });
-  EXPECT_NE(message.find("state: the model's variable(s) c, d are not in the given names; known: a, b"),
-            std::string::npos)
+  EXPECT_NE(
+      message.find("state: the model's variable(s) c, d are not in the given names; known: a, b"),
+      std::string::npos)
       << message;
 }
 
@@ -570,7 +783,8 @@ TEST(Controller, StepAllocatesNothing) {
   std::normal_distribution<double> normal;
   const ForwardModel model = PaperSizedModel(rng);
   const ObjectiveSpec wheels = ParseObjectiveSpec("s3=0,s4=0:2");
-  std::vector<ControllerOptions> configurations(4);
+  std::vector<ControllerOptions> configurations(5);
+  configurations[4].action_kinds = {ActionKind::kTorque, ActionKind::kVelocity};
   configurations[1].scheme = ActionScheme::kIncremental;
   configurations[1].horizon = 3;
   configurations[1].action_min = Eigen::Vector2d(-0.01, -0.01);

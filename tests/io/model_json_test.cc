@@ -37,7 +37,9 @@ ForwardModel PlantedModel(TargetMode mode = TargetMode::kNext) {
   return builder.Fit();
 }
 
-nlohmann::json SavedJson(const ForwardModel& model) { return nlohmann::json::parse(ModelToJson(model)); }
+nlohmann::json SavedJson(const ForwardModel& model) {
+  return nlohmann::json::parse(ModelToJson(model));
+}
 
 // The error LoadModel gives for a file holding text ("" if none).
 std::string LoadError(const std::string& text) {
@@ -116,10 +118,11 @@ TEST(ModelJsonTest, FileHoldsEveryDocumentedField) {
   EXPECT_EQ(j["version"], 1);
   EXPECT_EQ(j["target_mode"], "delta");
   EXPECT_EQ(j["basis"]["kind"], "polynomial");
-  EXPECT_EQ(j["basis"]["features"].size(), 14u);  // 4 kept inputs at degree 2
+  EXPECT_EQ(j["basis"]["features"].size(), 14u);                     // 4 kept inputs at degree 2
   EXPECT_EQ(j["basis"]["powers"][5], (nlohmann::json{1, 1, 0, 0}));  // x*y
   EXPECT_EQ(j["outputs"][0]["coefficients"].size(), 14u);
-  for (const char* key : {"target", "intercept", "selected", "criterion_value", "alpha", "rss", "r2", "knots"}) {
+  for (const char* key :
+       {"target", "intercept", "selected", "criterion_value", "alpha", "rss", "r2", "knots"}) {
     EXPECT_TRUE(j["outputs"][2].contains(key)) << key;
   }
   EXPECT_EQ(j["training"]["min"].size(), 4u);
@@ -156,7 +159,8 @@ TEST(ModelJsonTest, AlteredValueType) {
 TEST(ModelJsonTest, MissingField) {
   nlohmann::json j = SavedJson(PlantedModel());
   j["outputs"][2].erase("rss");
-  EXPECT_TRUE(Contains(LoadError(j.dump()), "outputs[2].rss: missing field")) << LoadError(j.dump());
+  EXPECT_TRUE(Contains(LoadError(j.dump()), "outputs[2].rss: missing field"))
+      << LoadError(j.dump());
   j = SavedJson(PlantedModel());
   j.erase("noise_covariance");
   EXPECT_TRUE(Contains(LoadError(j.dump()), "noise_covariance: missing field"));
@@ -165,11 +169,44 @@ TEST(ModelJsonTest, MissingField) {
   EXPECT_TRUE(Contains(LoadError(j.dump()), "training.max.y: missing field"));
 }
 
+TEST(ModelJsonTest, ActionKindsRoundTripAndAreOptional) {
+  // Set by name: the fit set "brake" aside, so only "u" is in the model
+  const ForwardModel model =
+      WithActionKinds(PlantedModel(), {"brake", "u"}, {ActionKind::kVelocity, ActionKind::kTorque});
+  ASSERT_EQ(model.data().action_kinds, std::vector<ActionKind>{ActionKind::kTorque});
+  nlohmann::json j = SavedJson(model);
+  EXPECT_EQ(j["action_kinds"], nlohmann::json::array({"torque"}));
+  EXPECT_EQ(ModelFromJson(j.dump(), "m.json").data().action_kinds, model.data().action_kinds);
+
+  // Without the field every action is a velocity reference; a bad kind names its place
+  j.erase("action_kinds");
+  EXPECT_EQ(ModelFromJson(j.dump(), "m.json").data().action_kinds,
+            std::vector<ActionKind>{ActionKind::kVelocity});
+  j["action_kinds"] = {"thrust"};
+  std::string e = LoadError(j.dump());
+  EXPECT_TRUE(Contains(e,
+                       "action_kinds[0]: action kind: expected 'velocity' or 'torque', got "
+                       "'thrust'"))
+      << e;
+  j["action_kinds"] = {"torque", "torque"};
+  e = LoadError(j.dump());
+  EXPECT_TRUE(Contains(e, "action_kinds: expected 1 kinds (one per action), got 2")) << e;
+}
+
+TEST(ModelJsonTest, LoadsAVersionOneFileOfTheFirstRelease) {
+  // Written by `cml fit` before action kinds existed (tests/data/model_v1.json)
+  const ForwardModel model = LoadModel(std::string(CML_TEST_DATA_DIR) + "/model_v1.json");
+  EXPECT_EQ(model.data().action, std::vector<std::string>{"tau"});
+  EXPECT_EQ(model.data().action_kinds, std::vector<ActionKind>{ActionKind::kVelocity});
+}
+
 TEST(ModelJsonTest, OtherVersion) {
   nlohmann::json j = SavedJson(PlantedModel());
   j["version"] = 2;
   const std::string e = LoadError(j.dump());
-  EXPECT_TRUE(Contains(e, "version: model file version 2 is not supported; this cml reads version 1")) << e;
+  EXPECT_TRUE(
+      Contains(e, "version: model file version 2 is not supported; this cml reads version 1"))
+      << e;
   j["version"] = "1";
   EXPECT_TRUE(Contains(LoadError(j.dump()), "version: expected an integer, got a string"));
 }
@@ -211,7 +248,8 @@ TEST(ModelJsonTest, NonFiniteNumber) {
   text.replace(at, text.find(',', at) - at, "1e999");
   const std::string e = LoadError(text);
   const auto [line, column] = [&] {
-    const long l = static_cast<long>(std::count(text.begin(), text.begin() + static_cast<long>(at), '\n')) + 1;
+    const long l =
+        static_cast<long>(std::count(text.begin(), text.begin() + static_cast<long>(at), '\n')) + 1;
     return std::pair<long, long>(l, static_cast<long>(at - text.rfind('\n', at)));
   }();
   EXPECT_TRUE(Contains(e, "model.json:" + std::to_string(line) + ":" + std::to_string(column) +

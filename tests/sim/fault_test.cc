@@ -71,7 +71,7 @@ const ForwardModel& LearnedModel() {
 // The ramp experiment's controller (cml/sim/ramp.h), with action limits, a domain margin
 // and the frozen-sensor check on the variables that never rest while balancing.
 ControllerOptions SafeOptions(double max_speed) {
-  ControllerOptions options = DefaultRampControllerOptions();
+  ControllerOptions options = PaperRampControllerOptions();
   options.action_min = Eigen::Vector2d::Constant(-max_speed);
   options.action_max = Eigen::Vector2d::Constant(max_speed);
   options.domain_margin = 0.25;

@@ -25,14 +25,17 @@ inline constexpr int kNumRampConditions = 3;
 // "default_lqr", "learned_arms", "position_lqr".
 std::string_view ToString(RampCondition condition);
 
-// The learned arm controller's defaults for the ramp (docs/reproduction.md says why):
-// proportional scheme (arm position integrates the gradient), the gradient at the measured
-// state (evaluate_at = current: the flat-ground model predicts that the LQR alone brings
-// the wheels to rest, so the predicted error vanishes before the real one does), horizon
-// 10 steps (0.4 s; the one-step Jacobian has the opposite sign to an arm's lasting effect
-// on the wheels), gain 0.5, domain check on with a margin of 10 % of each input's range
-// (a 15 deg ramp needs the arms at the edge of the explored box).
-ControllerOptions DefaultRampControllerOptions();
+// The learned arm controller's configuration in the paper's experiment, explicit options
+// of this experiment rather than the library's defaults (docs/reproduction.md says why):
+// proportional scheme with the velocity references held over the horizon (arm position
+// integrates the gradient), J^# over every output (the paper's), the gradient at the
+// measured state (evaluate_at = current: the flat-ground model predicts that the LQR alone
+// brings the wheels to rest, so the predicted error vanishes before the real one does),
+// horizon 10 steps (0.4 s; the one-step Jacobian has the opposite sign to an arm's lasting
+// effect on the wheels), gain 0.5, domain check on with a margin of 10 % of each input's
+// range (a 15 deg ramp needs the arms at the edge of the explored box); action limits set
+// by RampOptions.limit_actions_to_training_range.
+ControllerOptions PaperRampControllerOptions();
 
 struct RampOptions {
   double slope_deg = 10.0;  // (0, 20]
@@ -41,7 +44,7 @@ struct RampOptions {
   RobotPose start;
   // Robot parameters; slope_deg and balancer are set per condition by the experiment.
   RobotOptions robot;
-  ControllerOptions controller = DefaultRampControllerOptions();
+  ControllerOptions controller = PaperRampControllerOptions();
   // Objective over the model's outputs; the paper's: both wheel velocities to 0.
   ObjectiveSpec objective = ParseObjectiveSpec("wheel_left_vel=0,wheel_right_vel=0");
   // Action limits: when the controller options give none, the range of the actions in
@@ -60,10 +63,10 @@ struct RampOptions {
 // the fall. actions are the shoulder velocity references applied from t on (0 without
 // the learned controller); status the controller's status ("" without it).
 struct RampSeries {
-  std::vector<double> t;                 // s
-  std::vector<double> ground_position_m; // along the ramp, > 0 uphill
-  std::vector<double> ground_speed_mps;  // > 0 uphill
-  std::vector<double> pitch_rad;         // from the gravity vertical
+  std::vector<double> t;                                      // s
+  std::vector<double> ground_position_m;                      // along the ramp, > 0 uphill
+  std::vector<double> ground_speed_mps;                       // > 0 uphill
+  std::vector<double> pitch_rad;                              // from the gravity vertical
   std::vector<double> wheel_left_vel, wheel_right_vel;        // rad/s
   std::vector<double> wheel_left_torque, wheel_right_torque;  // N m, the LQR's saturated output
   std::vector<double> shoulder_left_pos, shoulder_right_pos;  // rad
