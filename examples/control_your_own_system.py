@@ -45,10 +45,10 @@ def explore(path, seconds=60.0, seed=1):
             s = arm_step(s, tau)
 
 
-def control(model, objective="q1=0.5", seconds=10.0):
-    """Runs the controller with its defaults on the arm from rest; returns the joint angles
-    (one row per step) and the statuses."""
-    controller = cml.Controller(model, objective)
+def control(model, objective="q1=0.5", seconds=10.0, **options):
+    """Runs the controller (its defaults, or options) on the arm from rest; returns the
+    joint angles (one row per step) and the statuses."""
+    controller = cml.Controller(model, objective, **options)
     s, tau = np.zeros(4), np.zeros(2)
     angles, statuses = [], []
     for _ in range(int(seconds / DT)):
@@ -60,13 +60,33 @@ def control(model, objective="q1=0.5", seconds=10.0):
     return np.array(angles), statuses
 
 
+def fit(cml_binary, log, model_file, kinds="torque"):
+    subprocess.run([cml_binary, "fit", "--data", log, "--state", ",".join(STATE),
+                    "--action", ",".join(ACTION), "--action-kinds", kinds,
+                    "--out", model_file, "-q"], check=True)
+    return cml.load(model_file)
+
+
+def compare(cml_binary, folder):
+    """The defaults beside the options before them and a wrong action kind."""
+    log = os.path.join(folder, "arm.csv")
+    explore(log)
+    before = dict(scheme="proportional", horizon=1, jacobian_rows="all", domain_margin=0.0,
+                  limit_to_training_range=False)
+    for kinds, name, options in [("torque", "defaults", {}), ("torque", "before", before),
+                                 ("torque", "incremental, h = 1",
+                                  dict(scheme="incremental", horizon=1)),
+                                 ("velocity", "defaults", {})]:
+        model = fit(cml_binary, log, os.path.join(folder, kinds + ".json"), kinds)
+        angles, statuses = control(model, **options)
+        h = cml.Controller(model, "q1=0.5", **options).horizon
+        print(f"{kinds} | {name} | {h} | {angles[-1, 0]:.4f} | {', '.join(sorted(set(statuses)))}")
+
+
 def main(cml_binary, folder):
     log, model_file = os.path.join(folder, "arm.csv"), os.path.join(folder, "arm.json")
     explore(log)
-    subprocess.run([cml_binary, "fit", "--data", log, "--state", ",".join(STATE),
-                    "--action", ",".join(ACTION), "--action-kinds", "torque",
-                    "--out", model_file, "-q"], check=True)
-    model = cml.load(model_file)
+    model = fit(cml_binary, log, model_file)
     angles, statuses = control(model)
     print(f"horizon {cml.Controller(model, 'q1=0.5').horizon} steps; q1 after 10 s: "
           f"{angles[-1, 0]:.4f} rad; over the last 2 s: {angles[-100:, 0].min():.4f} to "
@@ -77,6 +97,8 @@ def main(cml_binary, folder):
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cml", default="build/cml", help="the cml command line tool")
+    parser.add_argument("--compare", action="store_true",
+                        help="also run the options before the defaults and a wrong action kind")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="cml-arm-") as tmp:
-        main(args.cml, tmp)
+        (compare if args.compare else main)(args.cml, tmp)

@@ -82,17 +82,23 @@ void BindController(py::module_& m) {
                     [](ControllerOptions& o, const std::string& s) { o.scheme = ParseActionScheme(s); })
       .def_property("evaluate_at", [](const ControllerOptions& o) { return std::string(ToString(o.evaluate_at)); },
                     [](ControllerOptions& o, const std::string& s) { o.evaluate_at = ParseObjectivePoint(s); })
-      .def_property("jacobian_rows", [](const ControllerOptions& o) { return std::string(ToString(o.jacobian_rows)); },
-                    [](ControllerOptions& o, const std::string& s) { o.jacobian_rows = ParseJacobianRows(s); })
-      .def_property("action_kinds", [](const ControllerOptions& o) {
-                      std::vector<std::string> kinds;
-                      for (const ActionKind kind : o.action_kinds) kinds.push_back(ToString(kind));
-                      return kinds;
-                    },
-                    [](ControllerOptions& o, const std::vector<std::string>& kinds) {
-                      o.action_kinds.clear();
-                      for (const std::string& kind : kinds) o.action_kinds.push_back(ParseActionKind(kind));
-                    })
+      .def_property(
+          "jacobian_rows",
+          [](const ControllerOptions& o) { return std::string(ToString(o.jacobian_rows)); },
+          [](ControllerOptions& o, const std::string& s) {
+            o.jacobian_rows = ParseJacobianRows(s);
+          })
+      .def_property(
+          "action_kinds",
+          [](const ControllerOptions& o) {
+            std::vector<std::string> kinds;
+            for (const ActionKind kind : o.action_kinds) kinds.push_back(ToString(kind));
+            return kinds;
+          },
+          [](ControllerOptions& o, const std::vector<std::string>& kinds) {
+            o.action_kinds.clear();
+            for (const std::string& kind : kinds) o.action_kinds.push_back(ParseActionKind(kind));
+          })
       .def_readwrite("gain", &ControllerOptions::gain)
       .def_readwrite("damping", &ControllerOptions::damping)
       .def_readwrite("singular_ratio", &ControllerOptions::singular_ratio)

@@ -373,7 +373,7 @@ void BindForwardModel(py::module_& m) {
         std::vector<ActionKind> parsed;
         for (const std::string& kind : kinds) parsed.push_back(ParseActionKind(kind));
         return WithActionKinds(mo, names, parsed);
-      }, "names"_a, "kinds"_a, "The model with the kind of each named action ('velocity', 'torque')")
+      }, "names"_a, "kinds"_a, "The model with the kind of each named action (velocity, torque)")
       .def_property_readonly("output_names", &ForwardModel::output_names)
       .def_property_readonly("outputs", [](const ForwardModel& mo) { return mo.data().outputs; })
       .def_property_readonly("dropped", [](const ForwardModel& mo) {

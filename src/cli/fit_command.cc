@@ -38,8 +38,12 @@ std::vector<ActionKind> ActionKinds(const FitCommandOptions& o) {
                 std::to_string(n) + "), got " + std::to_string(o.action_kinds.size()));
   }
   std::vector<ActionKind> kinds;
-  for (std::size_t i = 0; i < n; ++i) {
-    kinds.push_back(ParseActionKind(o.action_kinds[o.action_kinds.size() == 1 ? 0 : i]));
+  try {
+    for (std::size_t i = 0; i < n; ++i) {
+      kinds.push_back(ParseActionKind(o.action_kinds[o.action_kinds.size() == 1 ? 0 : i]));
+    }
+  } catch (const Error& e) {
+    throw Error(std::string("--action-kinds: ") + e.what());
   }
   return kinds;
 }

@@ -54,7 +54,8 @@ void RampFlags::Register(CLI::App& cmd, const std::string& seconds_flag) {
       ->capture_default_str()
       ->check(CLI::IsMember({"predicted", "current"}));
   cmd.add_option("--gain", ramp.controller.gain, "Controller gain eta in (0, 1]")->capture_default_str();
-  cmd.add_option("--horizon", ramp.controller.horizon, "Controller prediction horizon in steps (0: the model's settling time)")
+  cmd.add_option("--horizon", ramp.controller.horizon,
+                 "Controller prediction horizon in steps (0: the model's settling time)")
       ->capture_default_str();
   cmd.add_option("--domain-margin", ramp.controller.domain_margin,
                  "Widen the model's training domain by this fraction of each input's range per side")

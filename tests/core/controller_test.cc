@@ -785,6 +785,7 @@ TEST(Controller, StepAllocatesNothing) {
   const ObjectiveSpec wheels = ParseObjectiveSpec("s3=0,s4=0:2");
   std::vector<ControllerOptions> configurations(5);
   configurations[4].action_kinds = {ActionKind::kTorque, ActionKind::kVelocity};
+  configurations[4].horizon = 3;  // one action held, one acting for a step
   configurations[1].scheme = ActionScheme::kIncremental;
   configurations[1].horizon = 3;
   configurations[1].action_min = Eigen::Vector2d(-0.01, -0.01);
