@@ -95,6 +95,11 @@ struct ControllerOptions {
   // at the middle of its training domain, at most kMaxAutoHorizon; 1 when a state is not
   // predicted.
   int horizon = 0;
+  // Offset-free prediction (Muske & Badgwell 2002; Pannocchia & Rawlings 2003): the model's
+  // error on each state in the last step, s_t - f(s_{t-1}, a_{t-1}), is added to every step
+  // of the prediction as a constant disturbance, so that a steady state the model gets
+  // wrong still settles on the target.
+  bool estimate_disturbance = true;
   // Safe action when [s; a_base] leaves the training domain widened by domain_margin times
   // each input's training range on each side.
   bool check_domain = true;
@@ -237,8 +242,11 @@ class Controller {
   Eigen::VectorXd rhs_;        // (min(m, n_r))
   Eigen::VectorXd dir_;        // (m) J^# g
   Eigen::LLT<Eigen::MatrixXd> llt_;
-  Eigen::MatrixXd gram_eig_;       // (min(m, n_r) square) diagonalized copy of gram_
-  Eigen::VectorXd last_s_;         // (n_s) the state of the previous step
+  Eigen::MatrixXd gram_eig_;     // (min(m, n_r) square) diagonalized copy of gram_
+  Eigen::VectorXd last_s_;       // (n_s) the state of the previous step
+  Eigen::VectorXd prev_s_;       // (n_s) the state of the previous step, for the disturbance
+  Eigen::VectorXd disturbance_;  // (n_y) the model's last one-step error, 0 off the states
+  bool has_prev_s_ = false;
   Eigen::VectorXi repeats_;        // (n_s) consecutive steps each state value was unchanged
   std::vector<int> frozen_index_;  // state indices the frozen check watches
   bool has_last_s_ = false;

@@ -7,7 +7,7 @@ from ._estimator import ForwardModel
 
 _OPTIONS = ("scheme", "action_kinds", "evaluate_at", "jacobian_rows", "gain", "damping",
             "singular_ratio", "horizon", "check_domain", "domain_margin", "progress_window",
-            "effectors", "action_min", "action_max", "limit_to_training_range", "max_rate",
+            "estimate_disturbance", "effectors", "action_min", "action_max", "limit_to_training_range", "max_rate",
             "safe_action")
 
 
@@ -28,7 +28,7 @@ class Controller:
     action_kinds ("velocity" or "torque" per action; default the model's), evaluate_at
     ("predicted", "current"), jacobian_rows ("objective", "all"), gain in (0, 1], damping,
     singular_ratio, horizon (0: automatic), check_domain, domain_margin, progress_window,
-    effectors (action names), action_min, action_max, limit_to_training_range, max_rate,
+    estimate_disturbance, effectors (action names), action_min, action_max, limit_to_training_range, max_rate,
     safe_action (per action)."""
 
     def __init__(self, model, objective, **options):

@@ -106,6 +106,7 @@ void BindController(py::module_& m) {
       .def_readwrite("check_domain", &ControllerOptions::check_domain)
       .def_readwrite("domain_margin", &ControllerOptions::domain_margin)
       .def_readwrite("progress_window", &ControllerOptions::progress_window)
+      .def_readwrite("estimate_disturbance", &ControllerOptions::estimate_disturbance)
       .def_readwrite("limit_to_training_range", &ControllerOptions::limit_to_training_range)
       .def_readwrite("effectors", &ControllerOptions::effectors)
       .def_readwrite("action_min", &ControllerOptions::action_min)

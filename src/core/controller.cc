@@ -365,6 +365,8 @@ Controller::Controller(const ForwardModel& model, Objective objective, Controlle
   llt_.compute(Eigen::MatrixXd::Identity(p, p));
   gram_eig_ = Eigen::MatrixXd::Zero(p, p);
   last_s_ = Eigen::VectorXd::Zero(model.num_state());
+  prev_s_ = Eigen::VectorXd::Zero(n_s);
+  disturbance_ = Eigen::VectorXd::Zero(n_y);
   repeats_ = Eigen::VectorXi::Zero(model.num_state());
   out_.action = options_.safe_action;
   out_.step = Eigen::VectorXd::Zero(n_a);
@@ -436,6 +438,7 @@ int Controller::SettlingHorizon() {
 
 const ControlOutput& Controller::SafeStep(ControlStatus status) {
   idle_steps_ = 0;
+  has_prev_s_ = false;
   out_.action = options_.safe_action;
   out_.step.setZero();
   out_.status = status;
@@ -445,8 +448,9 @@ const ControlOutput& Controller::SafeStep(ControlStatus status) {
 void Controller::PredictWithJacobian(const Eigen::Ref<const Eigen::VectorXd>& s,
                                      const Eigen::Ref<const Eigen::VectorXd>& a) {
   const ForwardModel& model = *model_;
-  // One step: y = f(s, a), J = d f / d a
+  // One step: y = f(s, a) + disturbance, J = d f / d a
   model.Predict(s, a, y_, ws_);
+  y_ += disturbance_;
   model.JacobianAction(s, a, J_full_, ws_);
   // Further steps with a held: s_{k+1} = f(s_k, a), d s_{k+1}/da = f_s ds_k/da + f_a
   for (int k = 1; k < horizon_; ++k) {
@@ -455,6 +459,7 @@ void Controller::PredictWithJacobian(const Eigen::Ref<const Eigen::VectorXd>& s,
       ds_da_.row(j) = J_full_.row(state_output_[j]);
     }
     model.Predict(s_roll_, a, y_, ws_);
+    y_ += disturbance_;
     model.JacobianAction(s_roll_, a, J_step_, ws_);
     model.JacobianState(s_roll_, a, Js_, ws_);
     // An action not held acted in the first step only
@@ -492,6 +497,20 @@ const ControlOutput& Controller::Step(const Eigen::Ref<const Eigen::VectorXd>& s
     last_s_ = s;
     has_last_s_ = true;
     if (frozen) return SafeStep(ControlStatus::kFrozenInput);
+  }
+
+  // The model's error in the last step, from the action applied in it
+  if (options_.estimate_disturbance) {
+    disturbance_.setZero();
+    if (has_prev_s_) {
+      model.Predict(prev_s_, a, y_, ws_);
+      for (int i = 0; i < model.num_outputs(); ++i) {
+        if (output_state_[i] >= 0) disturbance_[i] = s[output_state_[i]] - y_[i];
+      }
+      if (!disturbance_.allFinite()) disturbance_.setZero();
+    }
+    prev_s_ = s;
+    has_prev_s_ = true;
   }
 
   // The base action the step starts from: 0 (proportional) or a_{t-1} (incremental) for

@@ -82,6 +82,7 @@ ControllerOptions PaperRampControllerOptions() {
   options.horizon = 10;
   options.domain_margin = 0.1;
   options.limit_to_training_range = false;  // RampOptions.limit_actions_to_training_range
+  options.estimate_disturbance = false;
   return options;
 }
 

@@ -327,6 +327,30 @@ TEST(Controller, DefaultsReachTheTargetOnAVelocityDrivenPlant) {
             kReachedFraction);
 }
 
+TEST(Controller, DisturbanceEstimateRemovesTheModelsOffset) {
+  // The plant s' = 0.9 s + 0.1 u + 0.02 under a model with 20 % more gain and no bias
+  const ForwardModel model =
+      MakeModel(MatrixXd::Constant(1, 1, 0.9), MatrixXd::Constant(1, 1, 0.12), VectorXd::Zero(1));
+  const auto plant = [](double s, double u) { return 0.9 * s + 0.1 * u + 0.02; };
+  for (const bool estimate : {true, false}) {
+    ControllerOptions options;
+    options.action_kinds = {ActionKind::kTorque};
+    options.estimate_disturbance = estimate;
+    Controller controller(model, ParseObjectiveSpec("s0=1"), options);
+    VectorXd s = VectorXd::Zero(1), a = VectorXd::Zero(1);
+    for (int t = 0; t < 300; ++t) {
+      a = controller.Step(s, a).action;
+      s[0] = plant(s[0], a[0]);
+    }
+    // Without the estimate it settles near where the model is at 1 (u = 1 / 1.2, s = u + 0.2)
+    if (estimate) {
+      EXPECT_NEAR(s[0], 1.0, 1e-9);
+    } else {
+      EXPECT_GT(s[0] - 1.0, 0.03);
+    }
+  }
+}
+
 TEST(Controller, AutomaticHorizonIsTheModelsSettlingTime) {
   // A first-order plant s' = p s + u held: |p^k| falls below 2 % after
   // ceil(log 0.02 / log p) steps; a velocity reference on an integrator settles at once
