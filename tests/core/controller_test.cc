@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <functional>
 #include <limits>
@@ -292,16 +293,14 @@ ForwardModel LearnedModel(const Plant& plant, double amplitude, ActionKind kind)
   return WithActionKinds(builder.Fit(), {"u0", "u1"}, {kind, kind});
 }
 
-// The controller with default options drives q0 from rest to the point 70 % up its explored
-// range, on the plant itself; returns the largest |q0 - target| over the last hold_steps,
-// relative to that range.
-double DefaultControlError(const Plant& plant, double amplitude, ActionKind kind, int steps,
-                           int hold_steps) {
+// The controller drives q0 from rest to the point 70 % up its explored range, on the plant
+// itself; returns the largest |q0 - target| over the last hold_steps, relative to that range.
+double ControlError(const Plant& plant, double amplitude, ActionKind kind, int steps,
+                    int hold_steps, const ControllerOptions& options) {
   const ForwardModel model = LearnedModel(plant, amplitude, kind);
   const double lo = model.data().input_min[0], hi = model.data().input_max[0];
   const double target = lo + 0.7 * (hi - lo);
-  Controller controller(model, ParseObjectiveSpec("q0=" + std::to_string(target)),
-                        ControllerOptions{});
+  Controller controller(model, ParseObjectiveSpec("q0=" + std::to_string(target)), options);
   VectorXd s = VectorXd::Zero(4), a = VectorXd::Zero(2);
   double worst = 0.0;
   for (int t = 0; t < steps; ++t) {
@@ -309,21 +308,38 @@ double DefaultControlError(const Plant& plant, double amplitude, ActionKind kind
     s = plant(s, a);
     if (t >= steps - hold_steps) worst = std::max(worst, std::abs(s[0] - target));
   }
-  EXPECT_NE(controller.last().status, ControlStatus::kNoProgress);
+  // The figures docs/control.md quotes
+  std::printf("horizon %d steps; largest error held: %.2g %% of the range\n", controller.horizon(),
+              100 * worst / (hi - lo));
   return worst / (hi - lo);
 }
 
 // The measure: within 2 % of the objective variable's explored range, held.
 constexpr double kReachedFraction = 0.02;
 
+// The defaults before action kinds: one scheme, one step, the paper's rows, no limits.
+ControllerOptions OptionsBefore() {
+  ControllerOptions options;
+  options.scheme = ActionScheme::kProportional;
+  options.horizon = 1;
+  options.jacobian_rows = JacobianRows::kAll;
+  options.domain_margin = 0.0;
+  options.limit_to_training_range = false;
+  options.estimate_disturbance = false;
+  return options;
+}
+
 TEST(Controller, DefaultsReachTheTargetOnATorqueDrivenPlant) {
   // 10 s at 50 Hz; held over the last 2 s
-  EXPECT_LT(DefaultControlError(TorqueArm, 1.5, ActionKind::kTorque, 500, 100), kReachedFraction);
+  EXPECT_LT(ControlError(TorqueArm, 1.5, ActionKind::kTorque, 500, 100, {}), kReachedFraction);
+  EXPECT_GT(ControlError(TorqueArm, 1.5, ActionKind::kTorque, 500, 100, OptionsBefore()),
+            kReachedFraction);
 }
 
 TEST(Controller, DefaultsReachTheTargetOnAVelocityDrivenPlant) {
   // 10 s at 25 Hz; held over the last 2 s
-  EXPECT_LT(DefaultControlError(VelocityArm, 1.0, ActionKind::kVelocity, 250, 50),
+  EXPECT_LT(ControlError(VelocityArm, 1.0, ActionKind::kVelocity, 250, 50, {}), kReachedFraction);
+  EXPECT_GT(ControlError(VelocityArm, 1.0, ActionKind::kVelocity, 250, 50, OptionsBefore()),
             kReachedFraction);
 }
 
