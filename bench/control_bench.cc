@@ -36,6 +36,7 @@ void BM_ControlStep(benchmark::State& state) {
   // The paper's step (all outputs' rows, the actions held), as measured in docs/benchmarks.md
   options.scheme = cml::ActionScheme::kProportional;
   options.jacobian_rows = cml::JacobianRows::kAll;
+  options.estimate_disturbance = false;
   options.action_min = Eigen::Vector2d(-1.0, -1.0);
   options.action_max = Eigen::Vector2d(1.0, 1.0);
   options.max_rate = Eigen::Vector2d(0.5, 0.5);

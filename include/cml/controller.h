@@ -2,19 +2,19 @@
 // Each step descends a convex objective phi through the model's action Jacobian with a
 // damped pseudoinverse (Nakamura, "Advanced Robotics: Redundancy and Optimization", 1991;
 // damping after Nakamura & Hanafusa 1986 and Maciejewski & Klein 1988):
-//   a_base = 0 (kProportional) or a_{t-1} (kIncremental); held effectors at their safe value
-//   J      = d f / d a  at (s_t, a_base)             (n_y x m, the m usable effectors)
-//   g      = grad phi(y)  at y = f(s_t, a_base)      (or y = s_t; see ObjectivePoint)
+//   a_base = 0 or a_{t-1} per action (ActionScheme); held effectors at their safe value
+//   y      = f^h(s_t, a_base) + the model's last error, rolled out over the horizon h
+//   J      = d y / d a  at (s_t, a_base)           (rows: JacobianRows; m usable effectors)
+//   g      = grad phi(y)                           (or at y = s_t; see ObjectivePoint)
 //   J^#    = (J^T J + lambda^2 I)^-1 J^T  or  J^T (J J^T + lambda^2 I)^-1, the smaller system
 //   delta  = -eta J^# g
 //   a_t    = a_base + delta
-// then rate limits and action limits. J is the Jacobian of every output (the paper's J^#);
-// for an objective over every output with unit weights, delta is a damped Gauss-Newton step
-// on phi(f(s_t, a)) from a_base (docs/control.md). kProportional makes a velocity
-// reference proportional to the descent direction (arm position integrates the gradient:
-// integral action); kIncremental reads the paper's formula as an update of the previous
-// action. Lifecycle as OSQP's: the constructor is the setup (resolves names, allocates
-// every buffer); Step allocates nothing.
+// then rate limits and action limits. By default (kAuto, kObjective, an automatic horizon)
+// delta is a damped Gauss-Newton step on phi of the state the model settles in: velocity
+// references start from 0 (the arm position integrates the gradient), torques from
+// a_{t-1} (the torque integrates the steps), both integral action. Lifecycle as OSQP's:
+// the constructor is the setup (resolves names, allocates every buffer); Step allocates
+// nothing.
 #pragma once
 
 #include <Eigen/Dense>
@@ -27,15 +27,15 @@
 
 namespace cml {
 
-// What happened in one step, most severe first in this order of precedence.
+// What happened in one step, from the least severe to the most; a step reports the most
+// severe that applies.
 enum class ControlStatus {
   kOk,              // a normal step
   kSaturated,       // an action or action-rate limit clipped the step
   kNearSingular,    // sigma_min(J) / sigma_max(J) < singular_ratio (damping active)
   kNoProgress,      // for progress_window steps the actions could not lower phi, nor did it fall
   kOutsideDomain,   // [s; a] outside the model's training domain: safe action
-  kFrozenInput,     // a state value repeated exactly for frozen_steps steps (a stuck sensor): safe
-                    // action
+  kFrozenInput,     // a state value repeated exactly for frozen_steps steps: safe action
   kNonFiniteInput,  // s or a (or a model value computed from them) not finite: safe action
 };
 // "ok", "saturated", "near_singular", "no_progress", "outside_domain", "frozen_input",
@@ -54,7 +54,7 @@ ActionScheme ParseActionScheme(std::string_view name);  // throws cml::Error
 
 // Where phi and its gradient are evaluated.
 enum class ObjectivePoint {
-  kPredicted,  // at the model's prediction y = f^h(s_t, a_base) (horizon h, default 1)
+  kPredicted,  // at the model's prediction y = f^h(s_t, a_base) (horizon h)
   kCurrent,    // at the measured state s_t (the paper's grad phi(s_t)); objective
                // variables must then be state inputs of the model
 };
@@ -77,7 +77,7 @@ struct ControllerOptions {
   std::vector<ActionKind> action_kinds;
   ObjectivePoint evaluate_at = ObjectivePoint::kPredicted;
   JacobianRows jacobian_rows = JacobianRows::kObjective;
-  // eta (dimensionless for unit weights): with eta = 1 and a well-conditioned J the
+  // eta (dimensionless): with eta = 1 and a well-conditioned J the
   // first-order prediction of the objective variables moves the whole error to the target
   // in one step (Gauss-Newton); 0 < eta <= 1 moves that fraction of it (more would
   // overshoot the target by design).
