@@ -72,7 +72,7 @@ def compare(cml_binary, folder):
     log = os.path.join(folder, "arm.csv")
     explore(log)
     before = dict(scheme="proportional", horizon=1, jacobian_rows="all", domain_margin=0.0,
-                  limit_to_training_range=False)
+                  limit_to_training_range=False, estimate_disturbance=False)
     for kinds, name, options in [("torque", "defaults", {}), ("torque", "before", before),
                                  ("torque", "incremental, h = 1",
                                   dict(scheme="incremental", horizon=1)),
@@ -81,6 +81,7 @@ def compare(cml_binary, folder):
         angles, statuses = control(model, **options)
         h = cml.Controller(model, "q1=0.5", **options).horizon
         print(f"{kinds} | {name} | {h} | {angles[-1, 0]:.4f} | {', '.join(sorted(set(statuses)))}")
+    print(f"q1 explored in [{model.model_.input_min[0]:.2f}, {model.model_.input_max[0]:.2f}] rad")
 
 
 def main(cml_binary, folder):
