@@ -3,7 +3,8 @@
 Each plant is explored with random actions held for 5 to 25 steps (seeded), fitted with
 cml.ForwardModel (its action kinds given), and driven with the default options from rest to
 the point `frac` up its explored range; the table gives the largest error over the last
-fifth of the run, in % of that range, with and without the disturbance estimate.
+fifth of the run, in % of that range: with the defaults, without the disturbance estimate,
+and with the defaults on sensors with Gaussian noise of 1 % of each state's explored range.
 
     PYTHONPATH=build/python /usr/bin/python3 scripts/control_study.py
 """
@@ -29,13 +30,14 @@ def explore(step, n_s, n_a, amplitude, steps=3000, seed=3, noise=1e-4):
     return np.array(S), np.array(A), np.array(S_next)
 
 
-def error(step, model, variable, frac, steps, **options):
+def error(step, model, variable, frac, steps, sensor_noise=0.0, **options):
     lo, hi = model.model_.input_min[variable], model.model_.input_max[variable]
     target = lo + frac * (hi - lo)
     controller = cml.Controller(model, f"s{variable}={target}", **options)
     s, a, xs = np.zeros(len(model.state_names_)), np.zeros(len(model.action_names_)), []
+    rng = np.random.default_rng(5)
     for _ in range(steps):
-        a = controller.step(s, a).action
+        a = controller.step(s + sensor_noise * rng.normal(size=s.size), a).action
         s = step(s, a)
         xs.append(s[variable])
     return controller.horizon, 100 * np.abs(np.array(xs[-steps // 5:]) - target).max() / (hi - lo)
@@ -85,11 +87,13 @@ PLANTS = [
 ]
 
 if __name__ == "__main__":
-    print("| plant | h | error, defaults | without the disturbance estimate |")
-    print("|---|---|---|---|")
+    print("| plant | h | defaults | without the disturbance estimate | defaults, noisy sensors |")
+    print("|---|---|---|---|---|")
     for name, step, n_s, n_a, amplitude, kinds, variable, frac, steps in PLANTS:
         S, A, S_next = explore(step, n_s, n_a, amplitude)
         model = cml.ForwardModel().fit(S, A, S_next, action_kinds=kinds)
         h, with_estimate = error(step, model, variable, frac, steps)
         _, without = error(step, model, variable, frac, steps, estimate_disturbance=False)
-        print(f"| {name} | {h} | {with_estimate:.3f} % | {without:.3f} % |")
+        noise = 0.01 * (model.model_.input_max[:n_s] - model.model_.input_min[:n_s])
+        _, noisy = error(step, model, variable, frac, steps, sensor_noise=noise)
+        print(f"| {name} | {h} | {with_estimate:.3f} % | {without:.3f} % | {noisy:.3f} % |")

@@ -96,9 +96,9 @@ struct ControllerOptions {
   // predicted.
   int horizon = 0;
   // Offset-free prediction (Muske & Badgwell 2002; Pannocchia & Rawlings 2003): the model's
-  // error on each state in the last step, s_t - f(s_{t-1}, a_{t-1}), is added to every step
-  // of the prediction as a constant disturbance, so that a steady state the model gets
-  // wrong still settles on the target.
+  // error on each state in one step, s_t - f(s_{t-1}, a_{t-1}), averaged over the horizon,
+  // is added to every step of the prediction as a constant disturbance, so that a steady
+  // state the model gets wrong still settles on the target.
   bool estimate_disturbance = true;
   // Safe action when [s; a_base] leaves the training domain widened by domain_margin times
   // each input's training range on each side.

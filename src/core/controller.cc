@@ -439,6 +439,7 @@ int Controller::SettlingHorizon() {
 const ControlOutput& Controller::SafeStep(ControlStatus status) {
   idle_steps_ = 0;
   has_prev_s_ = false;
+  disturbance_.setZero();
   out_.action = options_.safe_action;
   out_.step.setZero();
   out_.status = status;
@@ -499,13 +500,14 @@ const ControlOutput& Controller::Step(const Eigen::Ref<const Eigen::VectorXd>& s
     if (frozen) return SafeStep(ControlStatus::kFrozenInput);
   }
 
-  // The model's error in the last step, from the action applied in it
+  // The model's error in the last step, from the action applied in it, averaged over the
+  // horizon (a disturbance constant over the time the prediction looks ahead)
   if (options_.estimate_disturbance) {
-    disturbance_.setZero();
     if (has_prev_s_) {
       model.Predict(prev_s_, a, y_, ws_);
       for (int i = 0; i < model.num_outputs(); ++i) {
-        if (output_state_[i] >= 0) disturbance_[i] = s[output_state_[i]] - y_[i];
+        if (output_state_[i] < 0) continue;
+        disturbance_[i] += (s[output_state_[i]] - y_[i] - disturbance_[i]) / horizon_;
       }
       if (!disturbance_.allFinite()) disturbance_.setZero();
     }

@@ -354,7 +354,7 @@ TEST(Controller, DisturbanceEstimateRemovesTheModelsOffset) {
     options.estimate_disturbance = estimate;
     Controller controller(model, ParseObjectiveSpec("s0=1"), options);
     VectorXd s = VectorXd::Zero(1), a = VectorXd::Zero(1);
-    for (int t = 0; t < 300; ++t) {
+    for (int t = 0; t < 1000; ++t) {
       a = controller.Step(s, a).action;
       s[0] = plant(s[0], a[0]);
     }
