@@ -245,7 +245,7 @@ class Controller {
   Eigen::MatrixXd gram_eig_;     // (min(m, n_r) square) diagonalized copy of gram_
   Eigen::VectorXd last_s_;       // (n_s) the state of the previous step
   Eigen::VectorXd prev_s_;       // (n_s) the state of the previous step, for the disturbance
-  Eigen::VectorXd disturbance_;  // (n_y) the model's last one-step error, 0 off the states
+  Eigen::VectorXd disturbance_;  // (n_y) the model's one-step error averaged, 0 off states
   bool has_prev_s_ = false;
   Eigen::VectorXi repeats_;        // (n_s) consecutive steps each state value was unchanged
   std::vector<int> frozen_index_;  // state indices the frozen check watches
