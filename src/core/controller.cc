@@ -408,32 +408,38 @@ int Controller::SettlingHorizon() {
     A.row(j) = Js_.row(state_output_[j]);
     B.row(j) = J_step_.row(state_output_[j]);
   }
-  // Responses R_k to each action (held, or for one step) up to twice the cap; R_2K the limit
-  std::vector<Eigen::MatrixXd> response(2 * kMaxAutoHorizon, B);
-  for (int k = 1; k < 2 * kMaxAutoHorizon; ++k) {
-    response[k] = A * response[k - 1];
+  // Responses R_k to each action, held or for one step: R_1 = B, R_{k+1} = A R_k + B (held)
+  const auto next = [&](Eigen::MatrixXd& R) {
+    R = A * R;
     for (int j = 0; j < n_a; ++j) {
-      if (held_[j]) response[k].col(j) += B.col(j);
+      if (held_[j]) R.col(j) += B.col(j);
     }
+  };
+  // First pass to twice the cap: the end value (the limit) and the largest response
+  constexpr int kSteps = 2 * kMaxAutoHorizon;
+  Eigen::MatrixXd R = B;
+  Eigen::VectorXd peak = R.colwise().norm().transpose();
+  for (int k = 1; k < kSteps; ++k) {
+    next(R);
+    peak = peak.cwiseMax(R.colwise().norm().transpose());
   }
-  // Per action: the last step outside the band around its limit, plus one. The band is 2 %
-  // of the largest response, so that an effect that dies out settles too. A response that
-  // has not settled by the cap (an unstable model, an integrator held) has no settling time
-  // to look ahead to: one step.
-  int horizon = 1;
-  for (int j = 0; j < n_a; ++j) {
-    const Eigen::VectorXd limit = response.back().col(j);
-    if (!limit.allFinite()) return 1;
-    double peak = 0.0;
-    for (const Eigen::MatrixXd& r : response) peak = std::max(peak, r.col(j).norm());
-    int settled = 0;
-    for (int k = 2 * kMaxAutoHorizon - 1; k >= 0 && settled == 0; --k) {
-      if ((response[k].col(j) - limit).norm() > kSettleTolerance * peak) settled = k + 2;
+  const Eigen::MatrixXd limit = R;
+  if (!limit.allFinite()) return 1;
+  // Second pass: per action the last step outside 2 % of its largest response around the
+  // limit, plus one (the band is relative to the peak, so that an effect that dies out
+  // settles too)
+  Eigen::VectorXi last = Eigen::VectorXi::Constant(n_a, -1);
+  R = B;
+  for (int k = 0; k < kSteps; ++k) {
+    for (int j = 0; j < n_a; ++j) {
+      if ((R.col(j) - limit.col(j)).norm() > kSettleTolerance * peak[j]) last[j] = k;
     }
-    if (settled > kMaxAutoHorizon) return 1;
-    horizon = std::max(horizon, settled);
+    next(R);
   }
-  return horizon;
+  // A response that has not settled by the cap (an unstable model, an integrator held) has
+  // no settling time to look ahead to: one step
+  const int horizon = std::max(last.maxCoeff() + 2, 1);
+  return horizon > kMaxAutoHorizon ? 1 : horizon;
 }
 
 const ControlOutput& Controller::SafeStep(ControlStatus status) {
