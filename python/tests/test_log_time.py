@@ -3,7 +3,6 @@
 import numpy as np
 
 import cml
-from cml import _cml
 
 
 def test_a_dropped_second_splits_the_episode(tmp_path):
@@ -20,5 +19,5 @@ def test_a_dropped_second_splits_the_episode(tmp_path):
     np.testing.assert_allclose([steps["nominal"], steps["max"], steps["longest_gap"]],
                                [0.04, 0.04, 1.04], rtol=1e-9)
     # Without the split the pair across the gap is a transition.
-    unsplit = _cml.fit_log(str(path), ["x"], [], degree=1, gap_ratio=0.0)[2]
+    unsplit = cml.ForwardModel(degree=1).fit_log(path, ["x"], gap_ratio=0).log_info_
     assert unsplit["transitions"] == 199 and unsplit["time_steps"]["gaps"] == 0
