@@ -86,6 +86,13 @@ std::vector<std::string> FitArgs(const std::string& data, const std::string& out
   return args;
 }
 
+// A model file without its timing, which differs from run to run.
+nlohmann::json ModelApartFromTiming(const std::string& path) {
+  nlohmann::json model = nlohmann::json::parse(ReadFile(path));
+  model.erase("timing_s");
+  return model;
+}
+
 // Names of the selected features of every output.
 std::vector<std::vector<std::string>> SelectedNames(const nlohmann::json& model) {
   std::vector<std::vector<std::string>> names;
@@ -150,11 +157,7 @@ TEST(CliTest, CrlfAndByteOrderMarkFitIdentically) {
   ASSERT_EQ(RunCml(dir, FitArgs(dir.File("plain.csv"), dir.File("a.json"))).exit_code, 0);
   const RunResult r = RunCml(dir, FitArgs(dir.File("dos.csv"), dir.File("b.json")));
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  nlohmann::json a = nlohmann::json::parse(ReadFile(dir.File("a.json")));
-  nlohmann::json b = nlohmann::json::parse(ReadFile(dir.File("b.json")));
-  a.erase("timing_s");
-  b.erase("timing_s");
-  EXPECT_EQ(a, b);
+  EXPECT_EQ(ModelApartFromTiming(dir.File("a.json")), ModelApartFromTiming(dir.File("b.json")));
 }
 
 TEST(CliTest, FewerTransitionsThanFeaturesSaysHowManyAreNeeded) {
@@ -436,11 +439,7 @@ TEST(CliTest, CommaListsAreTrimmed) {
       RunCml(dir, {"fit", "--data", dir.File("log.csv"), "--state", " x1, x2 ,x3, mode", "--action",
                    "u1, u2", "--out", dir.File("b.json")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  nlohmann::json a = nlohmann::json::parse(ReadFile(dir.File("a.json")));
-  nlohmann::json b = nlohmann::json::parse(ReadFile(dir.File("b.json")));
-  a.erase("timing_s");
-  b.erase("timing_s");
-  EXPECT_EQ(a, b);
+  EXPECT_EQ(ModelApartFromTiming(dir.File("a.json")), ModelApartFromTiming(dir.File("b.json")));
 }
 
 // Item 4: a file that is not JSON at all is called what it is, not a damaged model.

@@ -6,19 +6,20 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
-#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "cml/lars.h"
+#include "reference_data.h"
 #include "test_util.h"
 
 namespace cml {
 namespace {
 
 using nlohmann::json;
+using testing::ToVector;
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 // The floating-point path differs from the exact one by the rounding of its linear solves,
@@ -38,18 +39,9 @@ struct Reference {
   long n = 0;
 };
 
-Eigen::VectorXd ToVector(const json& values) {
-  Eigen::VectorXd v(values.size());
-  for (size_t i = 0; i < values.size(); ++i) v(i) = values[i].get<double>();
-  return v;
-}
-
 Reference Load(const std::string& name) {
-  const std::string file = std::string(CML_TEST_DATA_DIR) + "/lars_exact/" + name + ".json";
-  std::ifstream in(file);
-  EXPECT_TRUE(in.good()) << "cannot open " << file;
   Reference r;
-  r.data = json::parse(in);
+  r.data = testing::ReadReference("lars_exact/" + name + ".json");
   const json& rows = r.data["x"];
   Eigen::MatrixXd x(rows.size(), rows[0].size());
   for (Eigen::Index i = 0; i < x.rows(); ++i) x.row(i) = ToVector(rows[i]).transpose();

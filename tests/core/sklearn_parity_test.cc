@@ -7,7 +7,6 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -16,12 +15,14 @@
 
 #include "cml/criterion.h"
 #include "cml/lars.h"
+#include "reference_data.h"
 #include "test_util.h"
 
 namespace cml {
 namespace {
 
 using nlohmann::json;
+using testing::ToVector;
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 // scikit-learn ends its path once alpha <= float32 epsilon (absolute); knots below that
@@ -46,18 +47,9 @@ struct Reference {
   double condition = 1.0;
 };
 
-Eigen::VectorXd ToVector(const json& values) {
-  Eigen::VectorXd v(values.size());
-  for (size_t i = 0; i < values.size(); ++i) v(i) = values[i].get<double>();
-  return v;
-}
-
 Reference Load(const std::string& name) {
-  const std::string file = std::string(CML_TEST_DATA_DIR) + "/sklearn/" + name + ".json";
-  std::ifstream in(file);
-  EXPECT_TRUE(in.good()) << "cannot open " << file;
   Reference r;
-  r.data = json::parse(in);
+  r.data = testing::ReadReference("sklearn/" + name + ".json");
   const int k = r.data["n_features"].get<int>();
   r.n = r.data["n_samples"].get<long>();
   r.gram.resize(k, k);

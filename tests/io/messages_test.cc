@@ -15,10 +15,12 @@
 #include "cml/io/transitions.h"
 #include "cml/objective.h"
 #include "io_test_util.h"
+#include "test_util.h"
 
 namespace cml {
 namespace {
 
+using cml::testing::ErrorOf;
 using cml::testing::ScratchDir;
 using cml::testing::WriteFile;
 
@@ -58,17 +60,6 @@ constexpr std::size_t kMaxMessageBytes = 2000;
   return ::testing::AssertionSuccess();
 }
 
-// The message of the cml::Error f throws, or "" when it returns.
-template <typename F>
-std::string MessageOf(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
-
 // Random bytes, biased towards the characters the readers look for.
 std::string RandomBytes(std::mt19937& rng, std::size_t size) {
   static constexpr char kSyntax[] = ",\n\"{}[]:=. 0123456789e-+abc";
@@ -91,7 +82,7 @@ TEST(MessagesTest, RandomBytesGivePrintableMessagesFromEveryReader) {
     std::vector<std::string> messages;
     // A log: its header and rows, and columns asked for by random names.
     WriteFile(file, bytes);
-    messages.push_back(MessageOf([&] {
+    messages.push_back(ErrorOf([&] {
       io::CsvReader reader(file);
       reader.Select({0});
       std::vector<double> row(1);
@@ -101,19 +92,19 @@ TEST(MessagesTest, RandomBytesGivePrintableMessagesFromEveryReader) {
     WriteFile(file, "t,x,u\n0,1,2\n0.1,2,3\n");
     const io::TransitionSpec spec{{"x", bytes.substr(0, 30)}, {"u"}, {}};
     messages.push_back(
-        MessageOf([&] { io::ReadTransitions(file, spec, [](const auto&, const auto&) {}); }));
+        ErrorOf([&] { io::ReadTransitions(file, spec, [](const auto&, const auto&) {}); }));
     // A model file: random bytes, and a JSON string field holding escaped control bytes.
-    messages.push_back(MessageOf([&] { io::ModelFromJson(bytes, "model.json"); }));
-    messages.push_back(MessageOf([&] {
+    messages.push_back(ErrorOf([&] { io::ModelFromJson(bytes, "model.json"); }));
+    messages.push_back(ErrorOf([&] {
       io::ModelFromJson("{\"format\": \"\\u001b[31m\\u0007" + std::to_string(trial) + "\"}",
                         "model.json");
     }));
     // Specs and names typed on a command line or read from a file.
-    messages.push_back(MessageOf([&] { ParseObjectiveSpec(bytes); }));
+    messages.push_back(ErrorOf([&] { ParseObjectiveSpec(bytes); }));
     messages.push_back(
-        MessageOf([&] { Objective(ParseObjectiveSpec(bytes.substr(0, 20) + "=1"), {"x"}); }));
-    messages.push_back(MessageOf([&] { ParseCriterion(bytes); }));
-    messages.push_back(MessageOf([&] { ParseTargetMode(bytes); }));
+        ErrorOf([&] { Objective(ParseObjectiveSpec(bytes.substr(0, 20) + "=1"), {"x"}); }));
+    messages.push_back(ErrorOf([&] { ParseCriterion(bytes); }));
+    messages.push_back(ErrorOf([&] { ParseTargetMode(bytes); }));
     for (const std::string& m : messages) {
       EXPECT_TRUE(IsPrintableText(m));
       errors += !m.empty();

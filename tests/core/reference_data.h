@@ -1,0 +1,28 @@
+// Reading the reference files of tests/data (JSON written by the scripts in scripts/).
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace cml::testing {
+
+// tests/data/<relative>, parsed; a test failure when it cannot be opened.
+inline nlohmann::json ReadReference(const std::string& relative) {
+  const std::string file = std::string(CML_TEST_DATA_DIR) + "/" + relative;
+  std::ifstream in(file);
+  EXPECT_TRUE(in.good()) << "cannot open " << file;
+  return nlohmann::json::parse(in);
+}
+
+// A JSON array of numbers as a vector.
+inline Eigen::VectorXd ToVector(const nlohmann::json& values) {
+  Eigen::VectorXd v(values.size());
+  for (size_t i = 0; i < values.size(); ++i) v(i) = values[i].get<double>();
+  return v;
+}
+
+}  // namespace cml::testing
