@@ -26,6 +26,8 @@ enum class Criterion {
 const char* ToString(Criterion c);
 // Throws cml::Error naming the accepted values.
 Criterion ParseCriterion(std::string_view name);
+// Every criterion's name, in the order above: the accepted values of a parser or a flag.
+std::vector<std::string> CriterionNames();
 
 struct Selection {
   int knot = 0;                 // chosen knot (first minimum: the larger alpha on ties)

@@ -463,7 +463,7 @@ void BindBasis(py::module_& m) {
 }  // namespace
 
 void BindModel(py::module_& m) {
-  m.attr("CRITERIA") = std::vector<std::string>{"bic", "bic-fixed-variance", "aic", "aic-fixed-variance", "ols"};
+  m.attr("CRITERIA") = CriterionNames();
   BindBasis(m);
   BindPaths(m);
   BindForwardModel(m);

@@ -21,14 +21,6 @@ inline double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// "a, b, c", or "none".
-inline std::string JoinOrNone(const std::vector<std::string>& names) {
-  if (names.empty()) return "none";
-  std::string out;
-  for (std::size_t i = 0; i < names.size(); ++i) out += (i ? ", " : "") + names[i];
-  return out;
-}
-
 // "1 row", "2 rows".
 inline std::string Plural(long count, const std::string& noun) {
   return std::to_string(count) + " " + noun + (count == 1 ? "" : "s");

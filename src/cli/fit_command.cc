@@ -74,7 +74,7 @@ void PrintSummary(const FitCommandOptions& o, const io::TransitionStats& stats,
               ToString(d.target_mode));
   std::vector<std::string> dropped;
   for (const auto& in : d.dropped) dropped.push_back(in.name + " (" + in.reason + ")");
-  std::printf("dropped inputs: %s\n", JoinOrNone(dropped).c_str());
+  std::printf("dropped inputs: %s\n", JoinNames(dropped).c_str());
 
   // One line per output: selected features, criterion at the chosen knot, R^2.
   std::printf("%-24s %12s %18s %12s\n", "output", "selected", "criterion", "R^2");
@@ -162,7 +162,7 @@ void AddFitCommand(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--criterion", o->criterion, "Model selection criterion")
       ->capture_default_str()
-      ->check(CLI::IsMember({"bic", "bic-fixed-variance", "aic", "aic-fixed-variance", "ols"}));
+      ->check(CLI::IsMember(CriterionNames()));
   cmd->add_flag("--no-standardize", o->no_standardize,
                 "Do not standardize the feature columns before LARS");
   cmd->add_option("--gap-ratio", o->spec.gap_ratio,

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "cli_util.h"
+#include "cml/error.h"
 #include "cml/forward_model.h"
 #include "cml/io/model_json.h"
 #include "commands.h"
@@ -35,11 +36,11 @@ void RunInspect(const std::string& file, bool quiet) {
 
   // What the model maps from and to.
   std::printf("%s: cml forward model, format version %d\n", file.c_str(), io::kModelVersion);
-  std::printf("state (%d): %s\n", model.num_state(), JoinOrNone(d.state).c_str());
-  std::printf("action (%d): %s\n", model.num_action(), JoinOrNone(d.action).c_str());
+  std::printf("state (%d): %s\n", model.num_state(), JoinNames(d.state).c_str());
+  std::printf("action (%d): %s\n", model.num_action(), JoinNames(d.action).c_str());
   std::vector<std::string> dropped;
   for (const auto& in : d.dropped) dropped.push_back(in.name + " (" + in.reason + ")");
-  std::printf("dropped inputs: %s\n", JoinOrNone(dropped).c_str());
+  std::printf("dropped inputs: %s\n", JoinNames(dropped).c_str());
   std::printf("basis: polynomial of degree %d, %d features; %s; criterion %s; target mode %s\n",
               d.degree, model.num_features(), d.standardize ? "standardized" : "not standardized",
               ToString(d.criterion), ToString(d.target_mode));

@@ -62,11 +62,11 @@ void RunPath(const PathCommandOptions& o) {
               Plural(static_cast<long>(path.features.size()), "feature").c_str());
   std::vector<std::string> names;
   for (const auto& in : path.dropped) names.push_back(in.name + " (" + in.reason + ")");
-  std::printf("dropped inputs: %s\n", JoinOrNone(names).c_str());
+  std::printf("dropped inputs: %s\n", JoinNames(names).c_str());
   names.clear();
   for (const auto& s : path.path.set_aside)
     names.push_back(path.features[s.feature] + " (" + s.reason + ")");
-  std::printf("set-aside features: %s\n", JoinOrNone(names).c_str());
+  std::printf("set-aside features: %s\n", JoinNames(names).c_str());
   const LarsKnot& last = path.path.knots.back();
   std::printf("%zu knots, %zu events, ended: %s; last knot: alpha %.6g, %d nonzero, rss %.6g\n",
               path.path.knots.size(), path.path.events.size(), ToString(path.path.termination),

@@ -1,11 +1,8 @@
 #include "ramp_report.h"
 
-#include <sys/stat.h>
-
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
+#include <filesystem>
 
 #include "cml/error.h"
 #include "cml/io/atomic_file.h"
@@ -14,22 +11,13 @@
 namespace cml::cli {
 namespace {
 
-bool IsFolder(const std::string& path) {
-  struct stat st {};
-  return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
-}
-
-bool Exists(const std::string& path) {
-  struct stat st {};
-  return ::stat(path.c_str(), &st) == 0;
-}
-
+// The folder that holds folder ("." for a relative name without one; a trailing slash
+// names the same folder).
 std::string ParentOf(const std::string& folder) {
-  std::string trimmed = folder;
-  while (trimmed.size() > 1 && trimmed.back() == '/') trimmed.pop_back();
-  const auto slash = trimmed.rfind('/');
-  if (slash == std::string::npos) return ".";
-  return slash == 0 ? "/" : trimmed.substr(0, slash);
+  std::filesystem::path path(folder);
+  if (!path.has_filename()) path = path.parent_path();
+  const std::filesystem::path parent = path.parent_path();
+  return parent.empty() ? "." : parent.string();
 }
 
 // A number for JSON: null where it is not finite.
@@ -100,12 +88,15 @@ std::string InFolder(const std::string& folder, const std::string& name) {
 void CheckOutputFolder(const std::string& folder, const std::vector<std::string>& result_files,
                        bool force, const std::vector<std::string>& inputs) {
   if (folder.empty()) throw Error("--out: the output folder name is empty");
-  if (Exists(folder) && !IsFolder(folder)) {
+  // Queries that fail (a folder that cannot be searched) count as "no".
+  namespace fs = std::filesystem;
+  std::error_code no;
+  if (fs::exists(folder, no) && !fs::is_directory(folder, no)) {
     throw Error(Where(folder) + ": exists and is not a folder; give a folder name for --out");
   }
-  if (!IsFolder(folder)) {
+  if (!fs::is_directory(folder, no)) {
     const std::string parent = ParentOf(folder);
-    if (!IsFolder(parent)) {
+    if (!fs::is_directory(parent, no)) {
       throw Error(Where(folder) + ": its parent folder '" + parent + "' does not exist; create it first");
     }
     return;
@@ -113,7 +104,7 @@ void CheckOutputFolder(const std::string& folder, const std::vector<std::string>
   // An existing folder: never replace an input, nor earlier results without --force.
   for (const auto& name : result_files) io::CheckNotAnInput(InFolder(folder, name), inputs);
   for (const auto& name : result_files) {
-    if (!force && Exists(InFolder(folder, name))) {
+    if (!force && fs::exists(InFolder(folder, name), no)) {
       throw Error(Where(folder) + ": already holds results (" + name +
                   "); pass --force to replace them, or choose another --out");
     }
@@ -122,10 +113,9 @@ void CheckOutputFolder(const std::string& folder, const std::vector<std::string>
 }
 
 void CreateOutputFolder(const std::string& folder) {
-  if (IsFolder(folder)) return;
-  if (::mkdir(folder.c_str(), 0777) != 0) {
-    throw Error(Where(folder) + ": cannot create the folder: " + std::strerror(errno));
-  }
+  std::error_code error;
+  std::filesystem::create_directory(folder, error);
+  if (error) throw Error(Where(folder) + ": cannot create the folder: " + error.message());
 }
 
 std::vector<std::string> RampResultFiles() {

@@ -1,13 +1,13 @@
 // cml reproduce: the paper's whole study from nothing. Explore on flat ground, fit the
 // sparse model (degree 2, lasso + BIC), run the ramp experiment with it, then write a
 // summary (JSON and a Markdown table beside the paper's numbers) and the figures.
-#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iterator>
 #include <memory>
 #include <optional>
@@ -58,8 +58,8 @@ std::vector<std::string> ResultFiles() {
 }
 
 bool IsFile(const std::string& path) {
-  struct stat st {};
-  return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+  std::error_code no;  // a path that cannot be looked at is not a file here
+  return std::filesystem::is_regular_file(path, no);
 }
 
 // The plotting script: installed (<prefix>/share/cml, found from this program's folder),
@@ -206,7 +206,7 @@ std::string SummaryMarkdown(const nlohmann::json& summary, const ForwardModel& m
   md += "\nDropped inputs (constant): ";
   std::vector<std::string> dropped;
   for (const auto& in : model.data().dropped) dropped.push_back(in.name);
-  md += JoinOrNone(dropped) + ".\n\n";
+  md += JoinNames(dropped) + ".\n\n";
   md += "Metrics: final speed = mean |ground speed| over the last " + Fixed(summary["ramp"]["final_window_s"].get<double>(), 0) +
         " s; rolled = net distance down the ramp; settled = first time after which |ground speed| "
         "stays below " + Fixed(summary["ramp"]["settle_speed_mps"].get<double>() * 100, 0) +

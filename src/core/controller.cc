@@ -17,7 +17,8 @@ int IndexOf(const std::vector<std::string>& names, std::string_view name) {
   return -1;
 }
 
-// Checks that an optional per-action vector is empty or has one finite entry per action.
+// Checks that an optional per-action vector is empty or has one entry per action (its
+// values are checked by ControllerOptions::Validate).
 void CheckActionVector(const Eigen::VectorXd& v, int num_action, const char* field) {
   if (v.size() != 0 && v.size() != num_action) {
     throw Error(std::string("controller options.") + field + ": expected " +

@@ -45,12 +45,14 @@ Criterion ParseCriterion(std::string_view name) {
   for (const auto& entry : kCriterionNames) {
     if (name == entry.name) return entry.criterion;
   }
-  std::string accepted;
-  for (const auto& entry : kCriterionNames) {
-    accepted += accepted.empty() ? "" : ", ";
-    accepted += entry.name;
-  }
-  throw Error("unknown criterion " + Quoted(name) + ": expected one of " + accepted);
+  throw Error("unknown criterion " + Quoted(name) + ": expected one of " +
+              JoinNames(CriterionNames()));
+}
+
+std::vector<std::string> CriterionNames() {
+  std::vector<std::string> names;
+  for (const auto& entry : kCriterionNames) names.emplace_back(entry.name);
+  return names;
 }
 
 KnotCriterion::KnotCriterion(Criterion criterion, long num_samples, double yty, double ols_rss,

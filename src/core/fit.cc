@@ -85,10 +85,14 @@ ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::stri
 
 void ModelBuilder::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
                            const Eigen::Ref<const Eigen::MatrixXd>& Y) {
-  if (Z.cols() != num_inputs() || Y.cols() != num_targets() || Z.rows() != Y.rows()) {
+  if (Z.cols() != num_inputs() || Y.cols() != num_targets()) {
     throw Error("fit: expected rows of " + std::to_string(num_inputs()) + " inputs and " +
                 std::to_string(num_targets()) + " targets, got " + std::to_string(Z.cols()) +
                 " and " + std::to_string(Y.cols()));
+  }
+  if (Z.rows() != Y.rows()) {
+    throw Error("fit: expected as many rows of targets as of inputs, got " +
+                std::to_string(Y.rows()) + " and " + std::to_string(Z.rows()));
   }
   if (!Z.allFinite() || !Y.allFinite()) throw Error("fit: inputs and targets must be finite");
   if (Z.rows() == 0) return;

@@ -27,13 +27,6 @@ std::string Missing(const std::vector<std::string>& a, const std::vector<std::st
   return out;
 }
 
-// "a, b", or "none".
-std::string Join(const std::vector<std::string>& names) {
-  std::string out;
-  for (const auto& name : names) out += (out.empty() ? "" : ", ") + name;
-  return out.empty() ? "none" : out;
-}
-
 // Appends the shortest text that reads back to the same double.
 void AppendNumber(std::string& out, double value) {
   char buffer[32];
@@ -111,13 +104,13 @@ Controller MakeRampController(const ForwardModel& model, const RampOptions& opti
   const std::string unknown_state = Missing(d.state, robot_state);
   if (!unknown_state.empty()) {
     throw Error("model state variables not sensed by the robot: " + unknown_state +
-                " (fit the model on a log of `cml explore`)");
+                " (fit the model on an exploration log of this robot)");
   }
   if (d.action != robot_action) {
     throw Error(
         "model actions must be shoulder_left_vel_ref, shoulder_right_vel_ref in this "
         "order; the model has: " +
-        Join(d.action));
+        JoinNames(d.action));
   }
   // Action limits from the training data unless the options set them.
   ControllerOptions controller = options.controller;

@@ -404,7 +404,9 @@ struct Robot::Impl {
   // Wheel torques from the active LQR, saturated to the motors' range.
   void UpdateTorques(double period) {
     const BalancerDesign& design = designs[static_cast<int>(balancer)];
-    Eigen::VectorXd x(design.states.size());
+    // At most 8 states (pitch, its rate, wheel positions, velocities and integrals): the
+    // vector lives on the stack, so the 250 Hz tick allocates nothing.
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 8, 1> x(design.states.size());
     int i = 0;
     x[i++] = state[kPitch];
     x[i++] = state[kPitchRate];
@@ -430,6 +432,7 @@ struct Robot::Impl {
 
   // Sets status when the robot fell or the simulation diverged.
   void CheckHealth() {
+    static_assert(mjNWARNING == 8, "a MuJoCo warning without a name below");
     static constexpr const char* kWarnings[mjNWARNING] = {
         "near singular inertia", "contact list full", "constraint list full",
         "visual geom list full", "bad qpos", "bad qvel", "bad qacc", "bad ctrl"};

@@ -125,8 +125,9 @@ RampResult RunRampExperiment(const ForwardModel& model, const RampOptions& optio
 RampMetrics ComputeRampMetrics(const RampSeries& series, const RampOptions& options, bool fell);
 
 // One condition's series as CSV: t, ground_position_m, ground_speed_mps, pitch,
-// wheel_left_vel, wheel_right_vel, shoulder_left_pos, shoulder_right_pos,
-// shoulder_left_vel_ref, shoulder_right_vel_ref, controller_status.
+// wheel_left_vel, wheel_right_vel, wheel_left_torque, wheel_right_torque,
+// shoulder_left_pos, shoulder_right_pos, shoulder_left_vel_ref, shoulder_right_vel_ref,
+// controller_status.
 std::string FormatRampCsv(const RampSeries& series);
 
 }  // namespace cml::sim
