@@ -206,6 +206,13 @@ TEST(Fit, AllStatesConstantIsAnError) {
   EXPECT_THROW(builder.Fit(), Error);
 }
 
+TEST(Fit, RowCountsThatDisagreeAreNamed) {
+  const Planted p = MakePlanted(10, 0.1);
+  ModelBuilder builder = Builder();
+  const std::string e = testing::ErrorOf([&] { builder.AddRows(p.Z, p.Y.topRows(9)); });
+  EXPECT_NE(e.find("as many rows of targets as of inputs, got 9 and 10"), std::string::npos) << e;
+}
+
 TEST(Fit, NonFiniteRowsAreRejected) {
   Planted p = MakePlanted(10, 0.1);
   p.Z(3, 1) = std::nan("");
