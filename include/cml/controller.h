@@ -179,6 +179,9 @@ class Controller {
   // evaluation point cannot see.
   Controller(const ForwardModel& model, const ObjectiveSpec& objective, ControllerOptions options);
   Controller(const ForwardModel& model, Objective objective, ControllerOptions options);
+  // A temporary model would not outlive the controller.
+  Controller(ForwardModel&&, const ObjectiveSpec&, ControllerOptions) = delete;
+  Controller(ForwardModel&&, Objective, ControllerOptions) = delete;
 
   // One control step from the state s_t (n_s, the model's state order) and the action
   // a_{t-1} (n_a) currently applied. Never throws for non-finite or out-of-domain values

@@ -13,6 +13,7 @@
 #include <new>
 #include <random>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "cml/error.h"
@@ -419,8 +420,9 @@ TEST(Controller, ActionsThatCannotActReportNoProgress) {
   EXPECT_STREQ(ToString(ControlStatus::kNoProgress), "no_progress");
 
   // The same objective on the plant that can act: progress, then the target, never flagged
-  Controller able(RampLikeModel(), ParseObjectiveSpec("s2=0,s3=0"), options);
-  RunClosedLoop(RampLikeModel(), able, VectorXd::Zero(4), 200);
+  const ForwardModel able_model = RampLikeModel();
+  Controller able(able_model, ParseObjectiveSpec("s2=0,s3=0"), options);
+  RunClosedLoop(able_model, able, VectorXd::Zero(4), 200);
   EXPECT_EQ(able.last().status, ControlStatus::kOk);
 }
 
@@ -735,6 +737,12 @@ TEST(Controller, HorizonJacobianIsTheRolloutsDerivative) {
   EXPECT_TRUE(testing::MatrixNear(out.step, expected, kJacobianFdTol));
   EXPECT_NEAR(out.objective, 0.5 * g.squaredNorm(), 1e-14);
 }
+
+// The controller keeps a pointer to its model: a temporary one is refused at compile time.
+static_assert(!std::is_constructible_v<Controller, ForwardModel&&, const ObjectiveSpec&,
+                                       ControllerOptions>);
+static_assert(std::is_constructible_v<Controller, const ForwardModel&, const ObjectiveSpec&,
+                                      ControllerOptions>);
 
 TEST(Controller, RejectsBadSetup) {
   const ForwardModel model = RampLikeModel();
