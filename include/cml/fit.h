@@ -65,9 +65,9 @@ class ModelBuilder {
   void AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z, const Eigen::Ref<const Eigen::MatrixXd>& Y);
 
   // Drop constant inputs (and the targets that are their next values) unless
-  // keep_constant_inputs, then fit every output. Throws cml::Error when there are fewer rows than needed (the message says how
-  // many) or every input is constant. With `paths`, also every fitted output's whole path
-  // (as Paths() gives them) from the same LARS runs; without, no path is kept.
+  // keep_constant_inputs, then fit every output. Throws cml::Error when there are fewer rows than
+  // needed (the message says how many) or every input is constant. With `paths`, also every fitted
+  // output's whole path (as Paths() gives them) from the same LARS runs; without, no path is kept.
   ForwardModel Fit(std::vector<OutputPath>* paths = nullptr) const;
 
   // The whole path of one target (index into the constructor's targets), original units.

@@ -76,12 +76,18 @@ void BindObjective(py::module_& m) {
 }
 
 void BindController(py::module_& m) {
-  py::class_<ControllerOptions>(m, "ControllerOptions", "Options of the controller (see controller.h)")
+  py::class_<ControllerOptions>(m, "ControllerOptions",
+                                "Options of the controller (see controller.h)")
       .def(py::init<>())
-      .def_property("scheme", [](const ControllerOptions& o) { return std::string(ToString(o.scheme)); },
-                    [](ControllerOptions& o, const std::string& s) { o.scheme = ParseActionScheme(s); })
-      .def_property("evaluate_at", [](const ControllerOptions& o) { return std::string(ToString(o.evaluate_at)); },
-                    [](ControllerOptions& o, const std::string& s) { o.evaluate_at = ParseObjectivePoint(s); })
+      .def_property(
+          "scheme", [](const ControllerOptions& o) { return std::string(ToString(o.scheme)); },
+          [](ControllerOptions& o, const std::string& s) { o.scheme = ParseActionScheme(s); })
+      .def_property(
+          "evaluate_at",
+          [](const ControllerOptions& o) { return std::string(ToString(o.evaluate_at)); },
+          [](ControllerOptions& o, const std::string& s) {
+            o.evaluate_at = ParseObjectivePoint(s);
+          })
       .def_property(
           "jacobian_rows",
           [](const ControllerOptions& o) { return std::string(ToString(o.jacobian_rows)); },
@@ -131,13 +137,17 @@ void BindController(py::module_& m) {
 
   // The model is kept alive as long as the controller (it holds a pointer to it).
   py::class_<Controller>(m, "Controller", "Descends an objective through a model's action Jacobian")
-      .def(py::init([](const ForwardModel& model, const py::object& objective, ControllerOptions options) {
+      .def(py::init([](const ForwardModel& model, const py::object& objective,
+                       ControllerOptions options) {
              return Controller(model, SpecFrom(objective), std::move(options));
            }),
            "model"_a, "objective"_a, "options"_a = ControllerOptions{}, py::keep_alive<1, 2>())
-      .def("step", [](Controller& c, const Eigen::Ref<const Eigen::VectorXd>& s,
-                      const Eigen::Ref<const Eigen::VectorXd>& a) { return c.Step(s, a); },
-           "s"_a, "a"_a, "One step from state s_t and the current action a_{t-1}; returns a ControlOutput")
+      .def(
+          "step",
+          [](Controller& c, const Eigen::Ref<const Eigen::VectorXd>& s,
+             const Eigen::Ref<const Eigen::VectorXd>& a) { return c.Step(s, a); },
+          "s"_a, "a"_a,
+          "One step from state s_t and the current action a_{t-1}; returns a ControlOutput")
       .def_property_readonly("effectors", &Controller::effectors)
       .def_property_readonly("horizon", &Controller::horizon, "The horizon in use (steps)")
       .def_property_readonly("progress_window", &Controller::progress_window)

@@ -22,6 +22,7 @@
 #include "cml/io/transitions.h"
 #include "cml/lars.h"
 #include "cml/statistics.h"
+#include "moments.h"
 
 namespace cml::python {
 namespace {
@@ -88,8 +89,7 @@ py::tuple FitArrays(const DoubleArray& S, const DoubleArray& A, const DoubleArra
 py::tuple FitLog(const std::string& path, const std::vector<std::string>& state,
                  const std::vector<std::string>& action, const std::vector<std::string>& targets,
                  int degree, const std::string& criterion, bool standardize,
-                 const std::string& target_mode, int max_steps, bool with_paths,
-                 double gap_ratio) {
+                 const std::string& target_mode, int max_steps, bool with_paths, double gap_ratio) {
   const io::TransitionSpec spec{state, action, targets, gap_ratio};
   const std::vector<std::string> names = spec.TargetNames();
   ModelBuilder builder(spec.state, spec.action, names,
@@ -196,15 +196,6 @@ py::array_t<bool> InDomainRows(const ForwardModel& model, const DoubleArray& S, 
   return out;
 }
 
-// The path of X (n x k) against y (n) with X^T X computed in place from either layout.
-template <typename Matrix>
-LarsPath PathOfUncentred(const Matrix& X, const StridedVector& y, const LarsOptions& options) {
-  const Eigen::MatrixXd gram = X.transpose() * X;
-  const Eigen::VectorXd yv = y;
-  const Eigen::VectorXd xty = X.transpose() * yv;
-  return LassoPath(gram, xty, yv.squaredNorm(), static_cast<long>(X.rows()), options);
-}
-
 // The lasso path of one target y (n) on the columns of X (n x k) as given (as
 // scikit-learn's lars_path), or on centred columns and target (fit_intercept).
 LarsPath LassoPathArrays(const DoubleArray& X, const DoubleArray& Y, bool fit_intercept, int max_steps) {
@@ -220,39 +211,20 @@ LarsPath LassoPathArrays(const DoubleArray& X, const DoubleArray& Y, bool fit_in
   options.centred = fit_intercept;
   options.max_steps = max_steps;
   options.Validate();
+  // y as an (n x 1) view, for the moments of any number of targets.
+  const StridedMatrix y_column(
+      y.data(), y.size(), 1,
+      Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(y.size() * y.innerStride(), y.innerStride()));
   py::gil_scoped_release release;
-  if (fit_intercept) {
-    // Centred moments from the streaming statistics, block by block.
-    SufficientStatistics stats(static_cast<int>(x.cols()), 1);
-    const Eigen::Index block = std::min(kBlockRows, x.rows());
-    Eigen::MatrixXd xb(block, x.cols()), yb(block, 1);
-    for (Eigen::Index begin = 0; begin < x.rows(); begin += block) {
-      const Eigen::Index rows = std::min(block, x.rows() - begin);
-      xb.topRows(rows) = x.middleRows(begin, rows);
-      yb.topRows(rows) = y.segment(begin, rows);
-      stats.AddRows(xb.topRows(rows), yb.topRows(rows));
-    }
-    return LassoPath(stats.sxx(), stats.sxy().col(0), stats.syy()(0, 0), static_cast<long>(x.rows()), options);
-  }
-  // Fortran order is read as it is; C order as a row-major map; other strides copied once.
-  const Eigen::Index inner = x.innerStride();
-  const Eigen::Index outer = x.outerStride();
-  if (inner == 1) {
-    return PathOfUncentred(Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>(
-                               x.data(), x.rows(), x.cols(), Eigen::OuterStride<>(outer)), y, options);
-  }
-  if (outer == 1) {
-    return PathOfUncentred(Eigen::Map<const RowMatrixXd, 0, Eigen::OuterStride<>>(
-                               x.data(), x.rows(), x.cols(), Eigen::OuterStride<>(inner)), y, options);
-  }
-  const Eigen::MatrixXd copy = x;
-  return PathOfUncentred(copy, y, options);
+  const Moments m = MomentsOf(x, y_column, fit_intercept);
+  return LassoPath(m.gram, m.xty.col(0), m.yty[0], static_cast<long>(x.rows()), options);
 }
 
 // The lasso path from precomputed moments (scikit-learn's lars_path_gram); centred says
 // that they are of centred columns and target, which allows one feature fewer.
-LarsPath LassoPathGram(const Eigen::Ref<const Eigen::VectorXd>& xty, const Eigen::Ref<const Eigen::MatrixXd>& gram,
-                       long num_samples, double yty, bool centred, int max_steps) {
+LarsPath LassoPathGram(const Eigen::Ref<const Eigen::VectorXd>& xty,
+                       const Eigen::Ref<const Eigen::MatrixXd>& gram, long num_samples, double yty,
+                       bool centred, int max_steps) {
   LarsOptions options;
   options.centred = centred;
   options.max_steps = max_steps;
@@ -369,51 +341,78 @@ void BindForwardModel(py::module_& m) {
   py::class_<ForwardModel>(m, "Model", "A fitted forward model y = W psi(s, a) + b (constant)")
       .def_static("load", &io::LoadModel, "path"_a, "Reads and validates a model file")
       .def_static("from_json", &io::ModelFromJson, "text"_a, "source"_a = "<string>")
-      .def("save", [](const ForwardModel& model, const std::string& path) { io::SaveModel(model, path); }, "path"_a)
+      .def(
+          "save",
+          [](const ForwardModel& model, const std::string& path) { io::SaveModel(model, path); },
+          "path"_a)
       .def("to_json", &io::ModelToJson)
       .def_property_readonly("state", [](const ForwardModel& mo) { return mo.data().state; })
       .def_property_readonly("action", [](const ForwardModel& mo) { return mo.data().action; })
-      .def_property_readonly("action_kinds", [](const ForwardModel& mo) {
-        std::vector<std::string> kinds;
-        for (const ActionKind kind : mo.data().action_kinds) kinds.push_back(ToString(kind));
-        return kinds;
-      })
-      .def("with_action_kinds", [](const ForwardModel& mo, const std::vector<std::string>& names,
-                                   const std::vector<std::string>& kinds) {
-        std::vector<ActionKind> parsed;
-        for (const std::string& kind : kinds) parsed.push_back(ParseActionKind(kind));
-        return WithActionKinds(mo, names, parsed);
-      }, "names"_a, "kinds"_a, "The model with the kind of each named action (velocity, torque)")
+      .def_property_readonly("action_kinds",
+                             [](const ForwardModel& mo) {
+                               std::vector<std::string> kinds;
+                               for (const ActionKind kind : mo.data().action_kinds)
+                                 kinds.push_back(ToString(kind));
+                               return kinds;
+                             })
+      .def(
+          "with_action_kinds",
+          [](const ForwardModel& mo, const std::vector<std::string>& names,
+             const std::vector<std::string>& kinds) {
+            std::vector<ActionKind> parsed;
+            for (const std::string& kind : kinds) parsed.push_back(ParseActionKind(kind));
+            return WithActionKinds(mo, names, parsed);
+          },
+          "names"_a, "kinds"_a, "The model with the kind of each named action (velocity, torque)")
       .def_property_readonly("output_names", &ForwardModel::output_names)
       .def_property_readonly("outputs", [](const ForwardModel& mo) { return mo.data().outputs; })
-      .def_property_readonly("dropped", [](const ForwardModel& mo) {
-        py::list out;
-        for (const DroppedInput& d : mo.data().dropped) out.append(py::make_tuple(d.name, d.reason));
-        return out;
-      })
-      .def_property_readonly("target_mode", [](const ForwardModel& mo) { return std::string(ToString(mo.data().target_mode)); })
-      .def_property_readonly("criterion", [](const ForwardModel& mo) { return std::string(ToString(mo.data().criterion)); })
+      .def_property_readonly("dropped",
+                             [](const ForwardModel& mo) {
+                               py::list out;
+                               for (const DroppedInput& d : mo.data().dropped)
+                                 out.append(py::make_tuple(d.name, d.reason));
+                               return out;
+                             })
+      .def_property_readonly(
+          "target_mode",
+          [](const ForwardModel& mo) { return std::string(ToString(mo.data().target_mode)); })
+      .def_property_readonly(
+          "criterion",
+          [](const ForwardModel& mo) { return std::string(ToString(mo.data().criterion)); })
       .def_property_readonly("degree", [](const ForwardModel& mo) { return mo.data().degree; })
-      .def_property_readonly("standardize", [](const ForwardModel& mo) { return mo.data().standardize; })
+      .def_property_readonly("standardize",
+                             [](const ForwardModel& mo) { return mo.data().standardize; })
       .def_property_readonly("samples", [](const ForwardModel& mo) { return mo.data().samples; })
       .def_property_readonly("num_features", &ForwardModel::num_features)
-      .def_property_readonly("feature_names", [](const ForwardModel& mo) { return mo.basis().feature_names(); })
+      .def_property_readonly("feature_names",
+                             [](const ForwardModel& mo) { return mo.basis().feature_names(); })
       .def_property_readonly("powers", [](const ForwardModel& mo) { return mo.basis().powers(); })
       .def_property_readonly("W", &ForwardModel::W, py::return_value_policy::reference_internal,
                              "coefficients (n_y x k), original units: a read-only view, no copy")
       .def_property_readonly("b", &ForwardModel::b, py::return_value_policy::reference_internal,
                              "intercepts (n_y): a read-only view, no copy")
-      .def_property_readonly("noise_covariance", [](const ForwardModel& mo) { return mo.data().noise_covariance; })
-      .def_property_readonly("input_min", [](const ForwardModel& mo) { return mo.data().input_min; })
-      .def_property_readonly("input_max", [](const ForwardModel& mo) { return mo.data().input_max; })
-      .def_property_readonly("timing", [](const ForwardModel& mo) { return TimingDict(mo.data().timing); })
-      .def("predict", &PredictRows, "S"_a, "A"_a, "Predicted next values (n x n_y) for rows of S, A")
-      .def("jacobian_action", [](const ForwardModel& mo, const DoubleArray& S, const DoubleArray& A) {
-        return JacobianRows(mo, S, A, true);
-      }, "S"_a, "A"_a, "d y / d a (n x n_y x n_a) for rows of S, A")
-      .def("jacobian_state", [](const ForwardModel& mo, const DoubleArray& S, const DoubleArray& A) {
-        return JacobianRows(mo, S, A, false);
-      }, "S"_a, "A"_a, "d y / d s (n x n_y x n_s) for rows of S, A")
+      .def_property_readonly("noise_covariance",
+                             [](const ForwardModel& mo) { return mo.data().noise_covariance; })
+      .def_property_readonly("input_min",
+                             [](const ForwardModel& mo) { return mo.data().input_min; })
+      .def_property_readonly("input_max",
+                             [](const ForwardModel& mo) { return mo.data().input_max; })
+      .def_property_readonly("timing",
+                             [](const ForwardModel& mo) { return TimingDict(mo.data().timing); })
+      .def("predict", &PredictRows, "S"_a, "A"_a,
+           "Predicted next values (n x n_y) for rows of S, A")
+      .def(
+          "jacobian_action",
+          [](const ForwardModel& mo, const DoubleArray& S, const DoubleArray& A) {
+            return JacobianRows(mo, S, A, true);
+          },
+          "S"_a, "A"_a, "d y / d a (n x n_y x n_a) for rows of S, A")
+      .def(
+          "jacobian_state",
+          [](const ForwardModel& mo, const DoubleArray& S, const DoubleArray& A) {
+            return JacobianRows(mo, S, A, false);
+          },
+          "S"_a, "A"_a, "d y / d s (n x n_y x n_s) for rows of S, A")
       .def("in_training_domain", &InDomainRows, "S"_a, "A"_a, "margin"_a = 0.0)
       .def("__repr__", [](const ForwardModel& mo) {
         return "<cml.Model: " + std::to_string(mo.num_state()) + " state, " + std::to_string(mo.num_action()) +
@@ -424,10 +423,11 @@ void BindForwardModel(py::module_& m) {
   m.def("fit", &FitArrays, "S"_a, "A"_a, "Y"_a, "state"_a, "action"_a, "targets"_a, "degree"_a = 2,
         "criterion"_a = "bic", "standardize"_a = true, "target_mode"_a = "next", "max_steps"_a = 0,
         "with_paths"_a = true, "Fits a model from arrays; returns (Model, [OutputPath])");
-  m.def("fit_log", &FitLog, "path"_a, "state"_a, "action"_a, "targets"_a = std::vector<std::string>{},
-        "degree"_a = 2, "criterion"_a = "bic", "standardize"_a = true, "target_mode"_a = "next",
-        "max_steps"_a = 0, "with_paths"_a = true, "gap_ratio"_a = 1.5,
-        "Fits a model from a CSV log (as `cml fit`); returns (Model, [OutputPath], read statistics)");
+  m.def(
+      "fit_log", &FitLog, "path"_a, "state"_a, "action"_a, "targets"_a = std::vector<std::string>{},
+      "degree"_a = 2, "criterion"_a = "bic", "standardize"_a = true, "target_mode"_a = "next",
+      "max_steps"_a = 0, "with_paths"_a = true, "gap_ratio"_a = 1.5,
+      "Fits a model from a CSV log (as `cml fit`); returns (Model, [OutputPath], read statistics)");
 }
 
 void BindBasis(py::module_& m) {

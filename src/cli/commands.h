@@ -11,6 +11,9 @@ namespace cml::cli {
 // 2 for usage errors, 3 for internal errors.
 int Run(CLI::App& app, int argc, char** argv);
 
+// What --version prints, in cml and cml-sim alike.
+inline constexpr const char* kVersion = "cml 0.1.0";
+
 void AddFitCommand(CLI::App& app);
 void AddPathCommand(CLI::App& app);
 void AddInspectCommand(CLI::App& app);

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
@@ -55,11 +56,7 @@ class ProgressBar {
 
 // The file beside the log with its extension replaced: "run/log.csv" -> "run/log.mp4".
 std::string Beside(const std::string& log, const std::string& extension) {
-  const std::size_t slash = log.rfind('/');
-  const std::size_t dot = log.rfind('.');
-  const bool has_extension =
-      dot != std::string::npos && dot > (slash == std::string::npos ? 0 : slash + 1);
-  const std::string file = (has_extension ? log.substr(0, dot) : log) + extension;
+  const std::string file = std::filesystem::path(log).replace_extension(extension).string();
   if (file == log) {
     throw Error(Where(log) + ": the log and its " + extension +
                 " file would share this name; give the log another extension, such as .csv");

@@ -63,9 +63,10 @@ void PrintSummary(const FitCommandOptions& o, const io::TransitionStats& stats,
                 time.sd);
   }
   if (time.gaps > 0) {
-    std::printf("%sgaps in t: %ld, each splits its episode (longest %.6g s, the first ends on "
-                "line %ld)",
-                time.measured ? "; " : "", time.gaps, time.longest_gap, time.first_gap_line);
+    std::printf(
+        "%sgaps in t: %ld, each splits its episode (longest %.6g s, the first ends on "
+        "line %ld)",
+        time.measured ? "; " : "", time.gaps, time.longest_gap, time.first_gap_line);
   }
   if (time.measured || time.gaps > 0) std::printf("\n");
   std::printf("inputs: %d state, %d action; degree %d: %d features; criterion %s%s; target %s\n",

@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
 #endif
   CLI::App app{"cml: learn sparse forward models of a robot's dynamics and control with them"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "cml 0.1.0");
+  app.set_version_flag("--version", cml::cli::kVersion);
   cml::cli::AddFitCommand(app);
   cml::cli::AddPathCommand(app);
   cml::cli::AddInspectCommand(app);

@@ -12,8 +12,8 @@
 #include "cml/io/model_json.h"
 #include "cml/sim/ramp.h"
 #include "commands.h"
-#include "sim_commands.h"
 #include "ramp_report.h"
+#include "sim_commands.h"
 
 namespace cml::cli {
 namespace {

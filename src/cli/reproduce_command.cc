@@ -23,8 +23,8 @@
 #include "cml/sim/exploration.h"
 #include "cml/sim/ramp.h"
 #include "commands.h"
-#include "sim_commands.h"
 #include "ramp_report.h"
+#include "sim_commands.h"
 
 namespace cml::cli {
 namespace {
@@ -322,8 +322,7 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
 void AddReproduceCommand(CLI::App& app) {
   auto o = std::make_shared<ReproduceCommandOptions>();
   o->flags.ramp.seconds = 30.0;
-  CLI::App* cmd =
-      app.add_subcommand("reproduce", std::string(SimCommandDescription("reproduce")));
+  CLI::App* cmd = app.add_subcommand("reproduce", std::string(SimCommandDescription("reproduce")));
   cmd->add_option("--out", o->out, "Output folder (created if missing; its parent must exist)")
       ->required();
   cmd->add_option("--seed", o->exploration.seed, "Exploration random seed")->capture_default_str();

@@ -4,7 +4,7 @@
 int main(int argc, char** argv) {
   CLI::App app{"cml: the simulation commands (run them as cml <command>)", "cml"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "cml 0.1.0");
+  app.set_version_flag("--version", cml::cli::kVersion);
   cml::cli::AddExploreCommand(app);
   cml::cli::AddRampCommand(app);
   cml::cli::AddReproduceCommand(app);

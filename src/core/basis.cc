@@ -26,7 +26,8 @@ PolynomialBasis::PolynomialBasis(std::vector<std::string> input_names, int degre
   std::set<std::string> seen;
   for (const auto& name : input_names_) {
     if (name.empty()) throw Error("polynomial basis: an input name is empty");
-    if (!seen.insert(name).second) throw Error("polynomial basis: input " + Quoted(name) + " appears twice");
+    if (!seen.insert(name).second)
+      throw Error("polynomial basis: input " + Quoted(name) + " appears twice");
   }
   const int n = num_inputs();
 

@@ -104,8 +104,8 @@ ActionScheme ParseActionScheme(std::string_view name) {
   if (name == "auto") return ActionScheme::kAuto;
   if (name == "proportional") return ActionScheme::kProportional;
   if (name == "incremental") return ActionScheme::kIncremental;
-  throw Error("action scheme: expected 'auto', 'proportional' or 'incremental', got '" +
-              std::string(name) + "'");
+  throw Error("action scheme: expected 'auto', 'proportional' or 'incremental', got " +
+              Quoted(name));
 }
 
 const char* ToString(ObjectivePoint point) {
@@ -115,8 +115,7 @@ const char* ToString(ObjectivePoint point) {
 ObjectivePoint ParseObjectivePoint(std::string_view name) {
   if (name == "predicted") return ObjectivePoint::kPredicted;
   if (name == "current") return ObjectivePoint::kCurrent;
-  throw Error("objective point: expected 'predicted' or 'current', got '" + std::string(name) +
-              "'");
+  throw Error("objective point: expected 'predicted' or 'current', got " + Quoted(name));
 }
 
 const char* ToString(JacobianRows rows) {
@@ -126,7 +125,7 @@ const char* ToString(JacobianRows rows) {
 JacobianRows ParseJacobianRows(std::string_view name) {
   if (name == "objective") return JacobianRows::kObjective;
   if (name == "all") return JacobianRows::kAll;
-  throw Error("jacobian rows: expected 'objective' or 'all', got '" + std::string(name) + "'");
+  throw Error("jacobian rows: expected 'objective' or 'all', got " + Quoted(name));
 }
 
 void ControllerOptions::Validate() const {
@@ -248,8 +247,8 @@ Controller::Controller(const ForwardModel& model, Objective objective, Controlle
   for (const std::string& name : options_.frozen_watch) {
     const int j = model.StateIndex(name);
     if (j < 0) {
-      throw Error("controller options.frozen_watch: unknown state '" + name +
-                  "'; the model's states: " + JoinNames(model.data().state));
+      throw Error("controller options.frozen_watch: unknown state " + Quoted(name) +
+                  "; the model's states: " + JoinNames(model.data().state));
     }
     frozen_index_.push_back(j);
   }
@@ -265,10 +264,11 @@ Controller::Controller(const ForwardModel& model, Objective objective, Controlle
     for (const std::string& name : options_.effectors) {
       const int j = model.ActionIndex(name);
       if (j < 0) {
-        throw Error("controller options.effectors: unknown action '" + name +
-                    "'; the model's actions: " + JoinNames(model.data().action));
+        throw Error("controller options.effectors: unknown action " + Quoted(name) +
+                    "; the model's actions: " + JoinNames(model.data().action));
       }
-      if (used[j]) throw Error("controller options.effectors: '" + name + "' is listed twice");
+      if (used[j])
+        throw Error("controller options.effectors: " + Quoted(name) + " is listed twice");
       used[j] = true;
     }
     for (int j = 0; j < n_a; ++j) {

@@ -205,10 +205,12 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
       of_constant_input[m] |= constant_input[p.kept_inputs[j]] && p.basis->powers()(m, j) > 0;
     }
   }
-  const int free = k - static_cast<int>(std::count(of_constant_input.begin(), of_constant_input.end(), true));
+  const int free =
+      k - static_cast<int>(std::count(of_constant_input.begin(), of_constant_input.end(), true));
   if (p.n < free + 1) {
     throw Error("fit: " + std::to_string(p.n) + " samples are too few for " + std::to_string(free) +
-                " features: at least " + std::to_string(free + 1) + " are needed (a longer log, or a lower degree)");
+                " features: at least " + std::to_string(free + 1) +
+                " are needed (a longer log, or a lower degree)");
   }
 
   // Moments of the kept features and targets.

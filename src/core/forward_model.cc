@@ -40,7 +40,7 @@ const char* ToString(ActionKind kind) {
 ActionKind ParseActionKind(std::string_view s) {
   if (s == "velocity") return ActionKind::kVelocity;
   if (s == "torque") return ActionKind::kTorque;
-  throw Error("action kind: expected 'velocity' or 'torque', got '" + std::string(s) + "'");
+  throw Error("action kind: expected 'velocity' or 'torque', got " + Quoted(s));
 }
 
 ForwardModel WithActionKinds(const ForwardModel& model, const std::vector<std::string>& names,
@@ -52,7 +52,7 @@ ForwardModel WithActionKinds(const ForwardModel& model, const std::vector<std::s
   ForwardModelData data = model.data();
   for (int j = 0; j < model.num_action(); ++j) {
     const int i = IndexOf(names, data.action[j]);
-    if (i < 0) throw Error("action kinds: no kind given for action '" + data.action[j] + "'");
+    if (i < 0) throw Error("action kinds: no kind given for action " + Quoted(data.action[j]));
     data.action_kinds[j] = kinds[i];
   }
   return ForwardModel(std::move(data));

@@ -80,8 +80,8 @@ class SpecParser {
   }
 
   [[noreturn]] void Fail(const std::string& what) const {
-    throw Error("objective spec " + Quoted(text_) + " column " +
-                std::to_string(pos_ + 1) + ": " + what + " (" + kSpecForm + ")");
+    throw Error("objective spec " + Quoted(text_) + " column " + std::to_string(pos_ + 1) + ": " +
+                what + " (" + kSpecForm + ")");
   }
 
   std::string_view text_;
@@ -122,7 +122,8 @@ Objective::Objective(ObjectiveSpec spec, std::vector<std::string> variables)
   // Check every term's numbers and find its variable
   for (size_t i = 0; i < spec_.terms.size(); ++i) {
     const ObjectiveTerm& t = spec_.terms[i];
-    const std::string where = "objective term " + std::to_string(i + 1) + " (" + Quoted(t.variable) + ")";
+    const std::string where =
+        "objective term " + std::to_string(i + 1) + " (" + Quoted(t.variable) + ")";
     if (!std::isfinite(t.target)) throw Error(where + ": expected a finite target");
     if (!std::isfinite(t.weight) || t.weight <= 0.0) {
       throw Error(where + ": expected a finite weight > 0, got " + ExactNumber(t.weight));
@@ -132,8 +133,8 @@ Objective::Objective(ObjectiveSpec spec, std::vector<std::string> variables)
       if (variables_[j] == t.variable) found = static_cast<int>(j);
     }
     if (found < 0) {
-      throw Error(where + ": unknown variable " + Quoted(t.variable) + "; known variables: " +
-                  JoinNames(variables_));
+      throw Error(where + ": unknown variable " + Quoted(t.variable) +
+                  "; known variables: " + JoinNames(variables_));
     }
     index_.push_back(found);
   }

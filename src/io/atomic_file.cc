@@ -50,7 +50,7 @@ void CheckNotAnInput(const std::string& output, const std::vector<std::string>& 
     struct stat in {};
     if (input.empty() || ::stat(input.c_str(), &in) != 0) continue;
     if (in.st_dev == out.st_dev && in.st_ino == out.st_ino) {
-      throw Error(Where(output) + ": is the same file as the input " + input +
+      throw Error(Where(output) + ": is the same file as the input " + Printable(input, 0) +
                   "; writing it would destroy the input: choose another output");
     }
   }

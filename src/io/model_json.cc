@@ -223,7 +223,8 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
     const auto [line, column] = LineColumn(text, e.byte > 0 ? e.byte - 1 : 0);
     std::string what = e.what();
     const std::size_t reason = what.find(": ", what.find("column"));
-    what = Printable(reason == std::string::npos ? what : what.substr(reason + 2), 2 * kQuotedChars);
+    what =
+        Printable(reason == std::string::npos ? what : what.substr(reason + 2), 2 * kQuotedChars);
     throw Error(Where(source, line, column) + ": not valid JSON (" + what +
                 "); the model file is truncated or damaged: fit it again");
   } catch (const Json::out_of_range& e) {
@@ -235,7 +236,8 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
     const std::size_t at = token.empty() ? std::string_view::npos : text.find(token);
     const auto [line, column] = LineColumn(text, at == std::string_view::npos ? 0 : at);
     throw Error(Where(source, line, column) + ": not valid JSON (number " +
-                (token.empty() ? Printable(what) : Quoted(token)) + " is out of the range of a double)");
+                (token.empty() ? Printable(what) : Quoted(token)) +
+                " is out of the range of a double)");
   }
   const FieldReader r(source);
 
@@ -289,7 +291,8 @@ ForwardModel ModelFromJson(std::string_view text, const std::string& source) {
   // Basis: rebuild it from the inputs and the degree, and check the stored description.
   const Json& basis_json = r.Field(j, "", "basis");
   const std::string kind = r.String(r.Field(basis_json, "basis", "kind"), "basis.kind");
-  if (kind != "polynomial") r.Fail("basis.kind", "expected \"polynomial\", got " + JsonQuoted(kind));
+  if (kind != "polynomial")
+    r.Fail("basis.kind", "expected \"polynomial\", got " + JsonQuoted(kind));
   d.degree = static_cast<int>(r.Integer(r.Field(basis_json, "basis", "degree"), "basis.degree", 1));
   std::vector<std::string> inputs = d.state;
   inputs.insert(inputs.end(), d.action.begin(), d.action.end());

@@ -20,14 +20,15 @@ struct TargetSource {
 // until they have been read.
 constexpr int kNominalSteps = 32;
 
-// Running moments of the steps that are not gaps (Welford).
-void AddStep(TimeSteps& time, long count, double step) {
+// Running moments of the steps that are not gaps (Welford): count, min, max, mean, and the
+// sum of squared deviations from the mean.
+void AddStep(TimeSteps& time, long count, double& sum_squares, double step) {
   if (count == 1) time.min = time.max = step;
   time.min = std::min(time.min, step);
   time.max = std::max(time.max, step);
   const double delta = step - time.mean;
   time.mean += delta / static_cast<double>(count);
-  time.sd += delta * (step - time.mean);  // the sum of squares until the end of the log
+  sum_squares += delta * (step - time.mean);
 }
 
 }  // namespace
@@ -107,7 +108,8 @@ TransitionStats ReadTransitions(const std::string& path, const TransitionSpec& s
   std::vector<double> previous(parse.size());
   bool have_previous = false;
   TimeSteps& time = stats.time;
-  long steps = 0;  // steps within episodes that are not gaps
+  long steps = 0;            // steps within episodes that are not gaps
+  double sum_squares = 0.0;  // of their deviations from their mean
   auto consume = [&](const double* row, long line) {
     if (!needs_next_row) {
       // Every row is a transition on its own.
@@ -126,7 +128,7 @@ TransitionStats ReadTransitions(const std::string& path, const TransitionSpec& s
           if (time.gaps++ == 0) time.first_gap_line = line;
           same_episode = false;
         } else {
-          AddStep(time, ++steps, step);
+          AddStep(time, ++steps, sum_squares, step);
         }
       }
       if (!same_episode) ++stats.episodes;
@@ -182,7 +184,7 @@ TransitionStats ReadTransitions(const std::string& path, const TransitionSpec& s
   flush();
   if (steps > 0) {
     time.measured = true;
-    time.sd = steps > 1 ? std::sqrt(time.sd / static_cast<double>(steps - 1)) : 0.0;
+    time.sd = steps > 1 ? std::sqrt(sum_squares / static_cast<double>(steps - 1)) : 0.0;
     if (!hold) time.nominal = time.mean;
   }
 

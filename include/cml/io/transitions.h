@@ -37,10 +37,10 @@ struct TransitionSpec {
 
 // The time steps of a log whose targets come from the next row, from its column t.
 struct TimeSteps {
-  bool measured = false;     // the log has a column t and a step within an episode
-  double nominal = 0.0;      // median of the first 32 steps within episodes (s)
-  double min = 0.0;          // shortest, longest, mean and standard deviation of the steps
-  double max = 0.0;          // that are not gaps (s)
+  bool measured = false;  // the log has a column t and a step within an episode
+  double nominal = 0.0;   // median of the first 32 steps within episodes (s)
+  double min = 0.0;       // shortest, longest, mean and standard deviation of the steps
+  double max = 0.0;       // that are not gaps (s)
   double mean = 0.0;
   double sd = 0.0;
   long gaps = 0;             // steps that split an episode
