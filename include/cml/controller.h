@@ -114,7 +114,8 @@ struct ControllerOptions {
   double singular_ratio = 1e-2;  // status kNearSingular (and damping) below this ratio
   // A stack's lower levels: their solve in the null space of the higher levels is damped
   // when its smallest singular value falls below conflict_ratio times sigma_max of the
-  // level's own J_k (docs/control.md, "Task stack"). In [singular_ratio, 1).
+  // level's own J_k (docs/control.md, "Task stack"), or singular_ratio if that is larger.
+  // In (0, 1).
   double conflict_ratio = 0.1;
   // Prediction horizon h: J = d y_h / d a, y_h = f applied h times from (s_t, a). The action
   // is held for the h steps, except under kAuto, where a velocity reference acts for one

@@ -149,7 +149,7 @@ struct TaskStackOptions {
   // its smallest singular value is below conflict_ratio sigma_max(J_k), the level's own: a
   // direction the higher levels leave it only barely would need a step 1 / ratio times its
   // usual size, which a model off its data turns into a disturbance of the higher levels.
-  // At least singular_ratio, below 1.
+  // In (0, 1); singular_ratio where that is larger.
   double conflict_ratio = 0.1;
 };
 

@@ -99,8 +99,8 @@ void ControllerOptions::Validate() const {
     throw Error("controller options.singular_ratio: expected a value in (0, 1), got " +
                 std::to_string(singular_ratio));
   }
-  if (!std::isfinite(conflict_ratio) || conflict_ratio < singular_ratio || conflict_ratio >= 1.0) {
-    throw Error("controller options.conflict_ratio: expected a value in [singular_ratio, 1), got " +
+  if (!std::isfinite(conflict_ratio) || conflict_ratio <= 0.0 || conflict_ratio >= 1.0) {
+    throw Error("controller options.conflict_ratio: expected a value in (0, 1), got " +
                 std::to_string(conflict_ratio));
   }
   if (horizon < 0) {

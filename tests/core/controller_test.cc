@@ -1247,6 +1247,11 @@ TEST(Controller, StackRejectsBadSetup) {
                          "known variables: s0, s1, s2, s3"),
             std::string::npos)
       << message;
+  options = ControllerOptions{};
+  options.conflict_ratio = 1.0;
+  message = ErrorOf([&] { Controller(model, ParseObjectiveSpec("s2=0;s3=0"), options); });
+  EXPECT_NE(message.find("options.conflict_ratio: expected a value in (0, 1)"), std::string::npos)
+      << message;
   EXPECT_EQ(ParseLimitScheme("null_space"), LimitScheme::kNullSpace);
   EXPECT_EQ(LimitSchemeNames(), (std::vector<std::string>{"auto", "clip", "null_space"}));
   EXPECT_NE(ErrorOf([] { ParseLimitScheme("qp"); }).find("limit scheme"), std::string::npos);
