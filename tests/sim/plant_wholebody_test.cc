@@ -1,16 +1,26 @@
 // plants/ubot5_wholebody.json: the uBot as a mobile manipulator. It loads with a stable wheel
 // LQR, stands with its actions held, explores every effector without a fall, drives and turns
-// at its speed and yaw-rate references, and an arm reference moves the hand in the chassis
-// frame.
+// at its speed and yaw-rate references, an arm reference moves the hand in the chassis frame,
+// the heading frame does not lean with the body, the reach offsets follow the base, and the
+// unwrapped heading counts whole turns.
 #include <gtest/gtest.h>
+#include <mujoco/mujoco.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
+#include <cstddef>
+#include <cstdint>
 #include <iterator>
+#include <memory>
+#include <numbers>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "cml/sim/plant.h"
 #include "cml/sim/plant_exploration.h"
+#include "learn_test_util.h"
 
 namespace cml::sim {
 namespace {
@@ -34,7 +44,8 @@ Eigen::VectorXd OnlyAction(const Plant& plant, const char* name, double value) {
 
 TEST(WholeBodyPlant, LoadsWithAStableWheelLqr) {
   const Plant plant(kPlantFile);
-  EXPECT_EQ(plant.state_names().size(), 33u);
+  EXPECT_EQ(plant.state_names().size(), 42u);
+  EXPECT_EQ(plant.target_names(), std::vector<std::string>{"reach"});
   EXPECT_EQ(plant.action_names().size(), 9u);
   ASSERT_EQ(plant.inner_loop().size(), 1u);
   const LqrDesign& lqr = plant.inner_loop()[0].lqr;
@@ -108,6 +119,116 @@ TEST(WholeBodyPlant, AnArmReferenceMovesTheHandInTheChassisFrame) {
   EXPECT_NEAR(run.state("hand_left_z") - start.z(), reach * (1.0 - std::cos(shoulder)), 0.01);
   // The right hand did not move.
   EXPECT_NEAR(run.state("hand_right_x"), 0.0, 1e-3);
+}
+
+TEST(WholeBodyPlant, TheHeadingFrameDoesNotLeanAndTheReachOffsetsFollowTheBase) {
+  const Plant plant(kPlantFile);
+  PlantRun run(plant);
+  // A target 1.5 m ahead of the left hand.
+  const Eigen::Vector3d target(1.5, 0.2, 0.55);
+  run.SetTarget("reach", target);
+  const mjModel* m = run.model();
+  const int hand = mj_name2id(m, mjOBJ_SITE, "hand_left");
+  const int chassis = mj_name2id(m, mjOBJ_BODY, "chassis");
+  const auto hand_world = [&] {
+    return Eigen::Vector3d(run.data()->site_xpos + 3 * std::ptrdiff_t{hand});
+  };
+  EXPECT_NEAR(run.state("reach_left_x"), -1.5, 1e-12);
+  EXPECT_NEAR(run.state("reach_left_y"), 0.0, 1e-12);
+  EXPECT_NEAR(run.state("reach_right_y"), -0.4, 1e-12);
+  // The left arm raised ahead leans the body back, and the base drifts forward.
+  Hold(run, OnlyAction(plant, "shoulder_pitch_left_vel_ref", 1.0), 1.5);
+  Hold(run, Eigen::VectorXd::Zero(std::ssize(plant.action_names())), 2.0);
+  EXPECT_LT(run.state("pitch"), -0.05);
+  EXPECT_GT(run.state("base_x"), 0.1);
+  // The heading frame's z is the hand's height above the axle, whatever the lean; the
+  // chassis frame's z leans with the body.
+  const double axle = run.data()->xpos[3 * chassis + 2];
+  EXPECT_NEAR(run.state("hand_left_hz"), hand_world().z() - axle, 1e-9);
+  EXPECT_GT(std::abs(run.state("hand_left_z") - run.state("hand_left_hz")), 0.01);
+  // The offset from the target, turned by the heading.
+  const Eigen::Vector3d offset =
+      Eigen::AngleAxisd(-run.state("heading"), Eigen::Vector3d::UnitZ()) * (hand_world() - target);
+  EXPECT_NEAR(run.state("reach_left_x"), offset.x(), 1e-9);
+  EXPECT_NEAR(run.state("reach_left_y"), offset.y(), 1e-9);
+  EXPECT_GT(run.state("reach_left_x"), -1.5 + 0.1 + 0.3);  // the base and the arm came closer
+}
+
+// What a model of the offsets relies on (docs/file-formats.md, "Targets"): fitted on a log
+// with the target where the file puts it, it predicts the offsets from a target elsewhere as
+// well as from that one.
+TEST(WholeBodyPlant, AModelOfTheReachOffsetsServesAMovedTarget) {
+  const Plant plant(kPlantFile);
+  const std::vector<std::string> states = {"forward_speed",
+                                           "yaw_rate",
+                                           "trunk_yaw_pos",
+                                           "trunk_yaw_vel",
+                                           "shoulder_pitch_left_pos",
+                                           "shoulder_roll_left_pos",
+                                           "elbow_left_pos",
+                                           "shoulder_pitch_left_vel",
+                                           "shoulder_roll_left_vel",
+                                           "elbow_left_vel",
+                                           "reach_left_x",
+                                           "reach_left_y"};
+  const std::vector<std::string> actions = {
+      "shoulder_pitch_left_vel_ref", "shoulder_roll_left_vel_ref", "elbow_left_vel_ref",
+      "trunk_yaw_vel_ref",           "forward_speed_ref",          "yaw_rate_ref"};
+  const auto explore = [&](std::uint64_t seed, const Eigen::Vector3d& target) {
+    PlantRun run(plant);
+    run.SetTarget("reach", target);
+    PlantExplorationOptions options;
+    options.seconds = 60.0;
+    options.seed = seed;
+    return ExplorePlant(run, options);
+  };
+  const FeatureModel model =
+      fixtures::FitOnLog(plant, explore(1, Eigen::Vector3d::Zero()), states, actions);
+  // RMS over a log's transitions of the offsets' one-step prediction error, and of their
+  // step itself.
+  const auto errors = [&](const ExplorationLog& log) {
+    const auto column = [&](const std::string& name) {
+      return static_cast<std::size_t>(std::find(log.columns.begin(), log.columns.end(), name) -
+                                      log.columns.begin());
+    };
+    std::unique_ptr<ModelWorkspace> ws = model.MakeWorkspace();
+    Eigen::VectorXd s(std::ssize(states)), a(std::ssize(actions)), y(std::ssize(states));
+    double error = 0.0, step = 0.0;
+    for (std::size_t row = 0; row + 1 < log.rows(); ++row) {
+      for (Eigen::Index i = 0; i < s.size(); ++i) s[i] = log.at(row, column(states[i]));
+      for (Eigen::Index i = 0; i < a.size(); ++i) a[i] = log.at(row, column(actions[i]));
+      model.Predict(s, a, y, *ws);
+      for (const char* name : {"reach_left_x", "reach_left_y"}) {
+        const double next = log.at(row + 1, column(name));
+        error += std::pow(y[model.OutputIndex(name)] - next, 2);
+        step += std::pow(next - log.at(row, column(name)), 2);
+      }
+    }
+    const auto rows = static_cast<double>(log.rows());
+    return std::make_pair(std::sqrt(error / rows), std::sqrt(step / rows));
+  };
+  const auto [at_default, step] = errors(explore(2, Eigen::Vector3d::Zero()));
+  const auto [moved, moved_step] = errors(explore(2, Eigen::Vector3d(0.6, -0.4, 0.3)));
+  // This small model takes out more than half of each step (12 mm of 30 mm when measured),
+  // and misses by as much with the target moved (11.9 mm; the moved offsets visit other parts
+  // of the box, and their steps differ, 23 mm: the turning term grows with the offset): 20 %.
+  EXPECT_LT(at_default, 0.5 * step);
+  EXPECT_LT(moved, 1.2 * at_default);
+  EXPECT_GT(std::abs(moved_step - step), 1e-3);  // the moved offsets did differ
+}
+
+TEST(WholeBodyPlant, TheUnwrappedHeadingCountsWholeTurns) {
+  const Plant plant(kPlantFile);
+  PlantRun run(plant);
+  // 1 rad/s for 5 s: past +pi, where the heading wraps.
+  Hold(run, OnlyAction(plant, "yaw_rate_ref", 1.0), 5.0);
+  const double turn = 2.0 * std::numbers::pi;
+  EXPECT_GT(run.state("heading_unwrapped"), std::numbers::pi + 0.5);
+  EXPECT_LT(run.state("heading"), 0.0);
+  EXPECT_NEAR(std::remainder(run.state("heading_unwrapped") - run.state("heading"), turn), 0.0,
+              1e-12);
+  run.Reset();
+  EXPECT_EQ(run.state("heading_unwrapped"), 0.0);
 }
 
 }  // namespace

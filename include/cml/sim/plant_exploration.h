@@ -13,13 +13,21 @@
 //   their hold values (log.safety_steps counts these steps);
 // - otherwise, a velocity that would carry its position out of its box within one action
 //   period is cut to reach the box's edge, and that action's hold ends, so that a new value
-//   is drawn at the next step (log.limit_steps counts the cut actions).
+//   is drawn at the next step (log.limit_steps counts the cut actions). For an action with a
+//   rate limit (max_rate, per second: its applied value changes by at most
+//   step = max_rate x period a step) "within one action period" becomes "before it can stop":
+//   the velocity v must leave room for one period at v and then for braking by step a period
+//   (v - step, v - 2 step, ..., 0), period x ((m + 1) v - step m (m + 1) / 2) in all with m
+//   whole braking steps (m step <= v < (m + 1) step), about v^2 / (2 max_rate) + v period / 2;
+//   a faster v is cut to the fastest that does. Without a rate limit this is the one-period
+//   cut above, exactly.
 // The uBot's shoulders are explored so: plants/ubot5.json gives the paper's scheme. The explored
 // actions and their bounds are the plant file's `exploration.actions`; a plant file without an
 // `exploration` section explores every action over its whole range, held for kDefaultHoldSteps.
 // Actions that an `exploration` section leaves out are held at their hold value (0 clamped into the
-// range). Draws come from std::mt19937_64 seeded with seed, mapped to doubles by bit operations (as
-// Explore), so a seed gives the same log on every platform.
+// range). Draws come from std::mt19937_64 seeded with seed, mapped to doubles by bit operations (no
+// library distributions, whose algorithms differ between standard libraries), so a seed gives the
+// same log on every platform.
 //
 // Failures: a step that ends in a failure (PlantStatus other than ok) ends the episode; its
 // last logged row is the one whose action led to the failure (so the failed state itself,
@@ -30,12 +38,35 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
+#include <string>
 #include <vector>
 
-#include "cml/sim/exploration.h"
 #include "cml/sim/plant.h"
 
 namespace cml::sim {
+
+// One row per action step, row-major: t (s, since the start of the run), episode (from 0),
+// every state, every action (the plant's orders). Row t's action is applied from t to t + 1
+// action period.
+struct ExplorationLog {
+  std::vector<std::string> columns;
+  std::vector<double> values;  // rows() x columns.size()
+  int episodes = 1;
+  int falls = 0;                             // episodes that ended in a failure
+  int safety_steps = 0;                      // action steps where the safety monitor took over
+  int limit_steps = 0;                       // actions cut at a position bound
+  std::vector<std::string> episode_endings;  // status name and message of each failed episode
+  double safety_state_max_abs = 0.0;         // largest |safety state| logged (0 without one)
+
+  std::size_t rows() const { return columns.empty() ? 0 : values.size() / columns.size(); }
+  double at(std::size_t row, std::size_t column) const {
+    return values[row * columns.size() + column];
+  }
+};
+
+// Called with the fraction done (0 to 1) about every percent.
+using ProgressCallback = std::function<void(double fraction)>;
 
 // Hold steps of an action explored without an `exploration` section: the paper's [2, 12].
 inline constexpr int kDefaultMinHoldSteps = 2;
@@ -48,7 +79,14 @@ struct ExploredAction {
   int min_hold_steps = kDefaultMinHoldSteps, max_hold_steps = kDefaultMaxHoldSteps;
   int position = -1;  // index of the state kept in [position_min, position_max]; -1: none
   double position_min = 0.0, position_max = 0.0;
+  double max_rate = std::numeric_limits<double>::infinity();  // the action's, per second
 };
+
+// The fastest speed (>= 0) toward a box's edge room away (in the position's units) from which
+// an action of this rate limit, held one action period, can still brake to 0 inside the box
+// (the scheme above); for room <= 0, room / period (back to the edge in one period); without
+// a rate limit (max_rate infinite), room / period.
+double BrakingSpeed(double room, double period, double max_rate);
 
 // The explored actions of a plant, in its action order, as the scheme above says.
 std::vector<ExploredAction> ExplorationPlan(const Plant& plant);
@@ -72,5 +110,9 @@ using PlantStepCallback = std::function<void(const PlantRun& run)>;
 ExplorationLog ExplorePlant(PlantRun& run, const PlantExplorationOptions& options,
                             const ProgressCallback& progress = {},
                             const PlantStepCallback& on_step = {});
+
+// The log as CSV: a header line of column names, then one line per row; numbers in the
+// shortest form that reads back to the same double (negative zero as 0), episode as an integer.
+std::string FormatCsv(const ExplorationLog& log);
 
 }  // namespace cml::sim
