@@ -181,6 +181,7 @@ EpisodeResult RunEpisode(PlantRun& run, const EpisodeOptions& options, Controlle
   if (on_step) on_step(run);
   long k = 0;
   for (; k < steps && run.status() == PlantStatus::kOk; ++k) {
+    if (options.before_step) options.before_step(run, k);
     // The controller maps the measured state to the model's actions.
     if (controller) {
       state_map->Gather(run.state(), s_model);

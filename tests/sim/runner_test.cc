@@ -78,6 +78,27 @@ TEST(Runner, RecordsEveryStateActionAndChannelOnceAStep) {
   EXPECT_TRUE(m.controller_status_steps.empty());
 }
 
+TEST(Runner, BeforeStepRunsAtTheStartOfEveryPeriodBeforeTheControllerAndThePlant) {
+  PlantFolder folder;
+  const Plant plant = CartPole(folder);
+  PlantRun run(plant);
+  run.Reset(PlantPose().Set("hinge", 0.05));
+  EpisodeOptions options;
+  options.seconds = 1.0;
+  std::vector<long> periods;
+  std::vector<double> times;
+  options.before_step = [&](PlantRun& r, long k) {
+    periods.push_back(k);
+    times.push_back(r.time_s());
+  };
+  const EpisodeResult result = RunEpisode(run, options);
+  ASSERT_EQ(periods.size(), 20u);  // one a period, none for the end row
+  for (std::size_t k = 0; k < periods.size(); ++k) {
+    EXPECT_EQ(periods[k], static_cast<long>(k));
+    EXPECT_NEAR(times[k], result.record.at(k, 0), 1e-12);  // at the row's time, before its step
+  }
+}
+
 TEST(Runner, SettleTimeIsTheFirstTimeFromWhichTheObjectiveStaysBelowTheThreshold) {
   EpisodeOptions options;
   options.settle_fraction = 0.1;

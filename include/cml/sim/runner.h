@@ -49,6 +49,9 @@ struct EpisodeOptions {
   double settle_tolerance = 0.0;  // >= 0, in phi's units
   double settle_fraction = 0.01;  // >= 0; 0.01 is a tenth of a quadratic's start error
   std::vector<EpisodeChannel> channels;
+  // Called at the start of every action period k, before the controller steps: a task's
+  // script (a push on the trunk, a moving target) or an oracle taking the plant's state.
+  std::function<void(PlantRun& run, long k)> before_step;
 
   // Throws cml::Error naming the first bad field.
   void Validate() const;
