@@ -70,7 +70,9 @@ std::string Source(const StateSpec& s) {
     case StateType::kPointVelocity:
       text = s.object_type + " " + s.object;
       if (!s.offset.isZero()) text += " + " + Vec(s.offset);
+      if (!s.target.empty()) text += " from target " + s.target;
       text += " along " + Vec(s.axis) + " of " + (s.frame.empty() ? "the world" : s.frame);
+      if (s.frame_axes == FrameAxes::kHeading) text += "'s heading";
       break;
     case StateType::kSensor:
       text = "sensor " + s.sensor + "[" + std::to_string(s.sensor_component) + "]";
@@ -79,7 +81,7 @@ std::string Source(const StateSpec& s) {
       text = "body " + s.body + " " + s.angle;
       break;
     case StateType::kHeading:
-      text = "body " + s.body;
+      text = "body " + s.body + (s.unwrap ? ", unwrapped" : "");
       break;
     case StateType::kActivation:
       text = "actuator " + s.actuator;
@@ -278,6 +280,12 @@ std::string DescribePlant(const Plant& plant) {
         << Num(run.knob(k.name));
   }
   out << (spec.knobs.empty() ? " none\n" : "\n");
+  out << "targets (" << spec.targets.size() << "):";
+  for (const TargetSpec& t : spec.targets) {
+    out << "\n  " << t.name << "  at " << Vec(t.position)
+        << " (world; PlantRun::SetTarget moves it)";
+  }
+  out << (spec.targets.empty() ? " none\n" : "\n");
   out << "exploration"
       << (spec.exploration.enabled ? " (the plant file's):" : " (every action over its range):");
   const std::vector<ExploredAction> plan = ExplorationPlan(plant);

@@ -20,6 +20,7 @@
 
 #include "cml/sim/plant.h"
 #include "cml/sim/plant_exploration.h"
+#include "cml/sim/plant_tools.h"
 #include "learn_test_util.h"
 
 namespace cml::sim {
@@ -51,6 +52,23 @@ TEST(WholeBodyPlant, LoadsWithAStableWheelLqr) {
   const LqrDesign& lqr = plant.inner_loop()[0].lqr;
   EXPECT_LT(lqr.spectral_radius, 1.0);
   for (const std::complex<double>& pole : lqr.closed_loop_poles) EXPECT_LT(std::abs(pole), 1.0);
+}
+
+TEST(WholeBodyPlant, ItsDescriptionNamesHeadingFramesTargetsAndTheUnwrappedHeading) {
+  const std::string text = DescribePlant(Plant(kPlantFile));
+  EXPECT_NE(text.find("hand_left_hz              point_position  0.03          site hand_left "
+                      "along [0, 0, 1] of chassis's heading"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("site hand_right from target reach along [0, 1, 0] of chassis's heading"),
+            std::string::npos);
+  EXPECT_NE(text.find("hand_left_z               point_position  0.03          site hand_left "
+                      "along [0, 0, 1] of chassis\n"),
+            std::string::npos);
+  EXPECT_NE(text.find("heading_unwrapped         heading         0             body chassis, "
+                      "unwrapped\n"),
+            std::string::npos);
+  EXPECT_NE(text.find("targets (1):\n  reach  at [0, 0, 0] (world"), std::string::npos);
 }
 
 TEST(WholeBodyPlant, StandsWithItsActionsHeld) {
