@@ -48,9 +48,10 @@ def test_a_missing_model_file_raises_an_error_naming_it(tmp_path):
     plant_file = tmp_path / "ubot5.json"
     text = (SOURCE / "plants" / "ubot5.json").read_text()
     plant_file.write_text(text.replace('"../models/ubot5.xml"', '"missing.xml"'))
-    # The plant file's own error (ValueError), naming the field and the MJCF file.
-    with pytest.raises(ValueError, match=r"ubot5.json: model: cannot open the MJCF file '.*missing.xml': "
-                                         "No such file"):
+    # FileNotFoundError, naming the plant file, the field and the MJCF file.
+    with pytest.raises(FileNotFoundError,
+                       match=r"ubot5.json: model: cannot open the MJCF file '.*missing.xml': "
+                       "No such file"):
         cml.sim.Plant(plant_file)
 
 

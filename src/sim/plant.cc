@@ -1098,8 +1098,11 @@ std::shared_ptr<const PlantModel> LoadPlant(PlantSpec spec) {
   const std::string& path = pm->spec.model_path;
   const std::string& xml = pm->spec.model_xml;
   if (xml.empty() && ::access(path.c_str(), F_OK) != 0) {
-    throw Error(where + ": model: cannot open the MJCF file " + QuotedPath(path) + ": " +
-                std::strerror(errno));
+    const int err = errno;
+    const std::string message = where + ": model: cannot open the MJCF file " + QuotedPath(path) +
+                                ": " + std::strerror(err);
+    if (err == ENOENT) throw MissingFileError(message);
+    throw Error(message);
   }
   char error[1024] = "";
   if (xml.empty()) {

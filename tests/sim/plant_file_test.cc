@@ -510,6 +510,7 @@ TEST(PlantFile, FileErrors) {
   EXPECT_NE(message.find("plant.json: model: cannot open the MJCF file '"), std::string::npos)
       << message;
   EXPECT_NE(message.find("nope.xml': No such file"), std::string::npos) << message;
+  EXPECT_THROW(Plant{missing}, MissingFileError);
   folder.Write("zoo.xml", "<mujoco><worldbody><body></mujoco>");
   const std::string broken = folder.Write("plant.json", fixtures::kZooJson);
   EXPECT_NE(
