@@ -12,10 +12,11 @@ file raises FileNotFoundError.
 
 from . import _cml
 from ._cml import (ACTION_KINDS, ACTION_SCHEMES, CONTROL_STATUSES, CRITERIA, JACOBIAN_ROWS,
-                   OBJECTIVE_POINTS, TARGET_MODES, ControllerOptions, ControlOutput, FeatureModel, FitOptions, FitSummary,
-                   LarsPath, Model, Objective, ObjectiveSpec, ObjectiveTerm, OutputFit,
-                   OutputModel, OutputPath, PolynomialBasis,
-                   parse_objective_spec)
+                   LEVEL_STATUSES, LIMIT_SCHEMES, OBJECTIVE_POINTS, TARGET_MODES,
+                   ControllerOptions, ControlOutput, DampedLeastSquares, FeatureModel, FitOptions,
+                   FitSummary, LarsPath, LevelOutput, LevelResult, Model, NullSpaceProjector,
+                   Objective, ObjectiveSpec, ObjectiveTerm, OutputFit, OutputModel, OutputPath,
+                   PolynomialBasis, TaskStack, parse_objective_spec)
 from ._control import Controller
 from ._estimator import ForwardModel, NotFittedError, from_json, load
 from ._paths import lars_path, lars_path_gram
@@ -38,9 +39,10 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ACTION_KINDS", "ACTION_SCHEMES", "CONTROL_STATUSES", "CRITERIA", "JACOBIAN_ROWS",
-    "OBJECTIVE_POINTS", "TARGET_MODES", "HAVE_SIM", "Controller", "ControllerOptions", "ControlOutput", "FeatureModel",
-    "FitOptions", "FitSummary", "ForwardModel", "LarsPath", "OutputFit",
-    "Model", "NotFittedError", "Objective", "ObjectiveSpec", "ObjectiveTerm", "OutputModel",
-    "OutputPath", "PolynomialBasis", "from_json", "lars_path", "lars_path_gram", "load",
-    "parse_objective_spec", "LassoLarsIC",
+    "LEVEL_STATUSES", "LIMIT_SCHEMES", "OBJECTIVE_POINTS", "TARGET_MODES", "HAVE_SIM",
+    "Controller", "ControllerOptions", "ControlOutput", "DampedLeastSquares", "FeatureModel",
+    "FitOptions", "FitSummary", "ForwardModel", "LarsPath", "LevelOutput", "LevelResult",
+    "OutputFit", "Model", "NotFittedError", "NullSpaceProjector", "Objective", "ObjectiveSpec",
+    "ObjectiveTerm", "OutputModel", "OutputPath", "PolynomialBasis", "TaskStack", "from_json",
+    "lars_path", "lars_path_gram", "load", "parse_objective_spec", "LassoLarsIC",
 ]

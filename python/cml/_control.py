@@ -5,8 +5,8 @@ import numpy as np
 from . import _cml
 from ._estimator import ForwardModel
 
-_OPTIONS = ("scheme", "action_kinds", "evaluate_at", "jacobian_rows", "gain", "damping",
-            "singular_ratio", "horizon", "check_domain", "domain_margin", "progress_window",
+_OPTIONS = ("scheme", "action_kinds", "evaluate_at", "jacobian_rows", "limits", "gain", "damping",
+            "singular_ratio", "conflict_ratio", "horizon", "check_domain", "domain_margin", "progress_window",
             "estimate_disturbance", "effectors", "action_min", "action_max", "limit_to_training_range", "max_rate",
             "safe_action")
 
@@ -35,13 +35,14 @@ def _controller_options(options):
 
 
 class Controller:
-    """Damped-pseudoinverse descent of objective (text "name=target[:weight],...", an
-    ObjectiveSpec, a list of ObjectiveTerm, or an Objective over the model's outputs)
-    through model (a fitted cml.ForwardModel). Options (defaults in ControllerOptions, the
-    library's, docs/control.md): scheme ("auto", "proportional", "incremental"),
-    action_kinds ("velocity" or "torque" per action; default the model's), evaluate_at
-    ("predicted", "current"), jacobian_rows ("objective", "all"), gain in (0, 1], damping,
-    singular_ratio, horizon (0: automatic), check_domain, domain_margin, progress_window,
+    """Damped-pseudoinverse descent of objective (text "name=target[:weight],...", levels
+    separated by ";" for a task stack; an ObjectiveSpec, a list of ObjectiveTerm, or an
+    Objective over the model's outputs) through model (a fitted cml.ForwardModel). Options
+    (defaults in ControllerOptions, the library's, docs/control.md): scheme ("auto",
+    "proportional", "incremental"), action_kinds ("velocity" or "torque" per action; default
+    the model's), evaluate_at ("predicted", "current"), jacobian_rows ("objective", "all"),
+    limits ("auto", "clip", "null_space"), gain in (0, 1], damping, singular_ratio,
+    conflict_ratio, horizon (0: automatic), check_domain, domain_margin, progress_window,
     estimate_disturbance, effectors (action names), action_min, action_max, limit_to_training_range, max_rate,
     safe_action (per action)."""
 
