@@ -15,6 +15,7 @@ configure_file(builtin_model.cc.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_model.cc 
 
 add_library(cml_sim
   lqr.cc
+  oracle.cc
   mujoco_errors.cc
   ramp.cc
   plant.cc

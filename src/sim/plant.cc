@@ -6,10 +6,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <limits>
@@ -28,6 +30,10 @@ namespace cml::sim {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Revisions of runs' models: 0 as loaded, a new number at every knob set in any run, so that
+// two runs with the same revision have the same model.
+std::atomic<std::uint64_t> g_model_revisions{0};
 // Relative mismatch allowed when checking that one period is a whole number of another.
 constexpr double kRateDivisionTolerance = 1e-9;
 // Most physics steps in one period, or in a settle (a bound against absurd rates).
@@ -1248,6 +1254,7 @@ struct PlantRun::Impl {
   std::vector<Eigen::VectorXd> x, base_reference, reference, integral;  // per variant
   int variant = 0;
   std::vector<double> knobs;
+  std::uint64_t model_revision = 0;  // of m: 0 as loaded, renewed by every knob set
   double gravity_magnitude = 0.0, slope_rad = 0.0;
   Eigen::Vector3d gravity_direction = -Eigen::Vector3d::UnitZ();
   std::mt19937_64 rng;
@@ -1766,6 +1773,46 @@ PlantStatus PlantRun::Step(const Eigen::Ref<const Eigen::VectorXd>& action) {
   return s.status;
 }
 
+void PlantRun::CopyStateFrom(const PlantRun& other) {
+  Impl& s = *impl_;
+  const Impl& o = *other.impl_;
+  if (&s == &o) return;
+  if (s.pm != o.pm) {
+    throw Error("PlantRun::CopyStateFrom: expected a run of the same plant (" +
+                Quoted(s.pm->spec.source) + "), got one of " + Quoted(o.pm->spec.source));
+  }
+  // The model, where the other run's knobs made it differ
+  if (s.model_revision != o.model_revision) {
+    CallMujoco(s.pm->where, "mj_copyModel", [&] { mj_copyModel(s.m, o.m); });
+    s.model_revision = o.model_revision;
+  }
+  CallMujoco(s.pm->where, "mj_copyData", [&] { mj_copyData(s.d, s.m, o.d); });
+  // The plant layer: sensing, actions and servo targets, the inner loop, environment
+  s.state = o.state;
+  s.action = o.action;
+  s.previous_counts = o.previous_counts;
+  for (std::size_t i = 0; i < s.targets_world.size(); ++i) s.targets_world[i] = o.targets_world[i];
+  for (std::size_t i = 0; i < s.read_axes.size(); ++i) s.read_axes[i] = o.read_axes[i];
+  s.heading_wrapped = o.heading_wrapped;
+  s.heading_unwrapped = o.heading_unwrapped;
+  s.targets = o.targets;
+  s.controls = o.controls;
+  for (std::size_t v = 0; v < s.x.size(); ++v) {
+    s.x[v] = o.x[v];
+    s.base_reference[v] = o.base_reference[v];
+    s.reference[v] = o.reference[v];
+    s.integral[v] = o.integral[v];
+  }
+  s.variant = o.variant;
+  for (std::size_t i = 0; i < s.knobs.size(); ++i) s.knobs[i] = o.knobs[i];
+  s.gravity_magnitude = o.gravity_magnitude;
+  s.slope_rad = o.slope_rad;
+  s.rng = o.rng;
+  s.normal = o.normal;
+  s.status = o.status;
+  s.status_message.assign(o.status_message);
+}
+
 const Eigen::VectorXd& PlantRun::state() const { return impl_->state; }
 double PlantRun::state(std::string_view name) const {
   return impl_->state[impl_->plant.state_index(name)];
@@ -1839,6 +1886,7 @@ void PlantRun::SetKnob(std::string_view name, double value) {
       break;
   }
   s.knobs[index] = value;
+  s.model_revision = ++g_model_revisions;
 }
 
 double PlantRun::knob(std::string_view name) const {

@@ -140,6 +140,16 @@ class PlantRun {
   // and rate limits; a non-finite entry holds every action). Returns status().
   PlantStatus Step(const Eigen::Ref<const Eigen::VectorXd>& action);
 
+  // Becomes a copy of other's whole state: MuJoCo's data (mj_copyData: time, qpos, qvel, act,
+  // warm start, controls, warnings), the model's fields the knobs set, and the plant layer's
+  // own (the sensed state, the applied actions, the servo targets the velocity references
+  // integrate, the inner loop's variant, references and integrals, knobs, targets, unwrapped
+  // headings, the sensor model's memory and noise generator, the status). Stepped with the
+  // same actions, the copy follows other bit for bit. Allocates nothing (the model is copied
+  // only when other's knobs were set since this run last took them). Throws cml::Error for a
+  // run of another plant (not a copy of the same Plant).
+  void CopyStateFrom(const PlantRun& other);
+
   // The sensed state after the last Reset()/Step(), in the plant's state order.
   const Eigen::VectorXd& state() const;
   double state(std::string_view name) const;  // throws cml::Error for an unknown name

@@ -1,0 +1,229 @@
+// cml::sim::OracleModel: predictions and action Jacobians from snapshots of the live run,
+// stepped in private copies of the plant (oracle.h).
+#include "cml/sim/oracle.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "cml/controller.h"
+#include "cml/error.h"
+
+namespace cml::sim {
+namespace {
+
+// Throws unless every name is one of the plant's, naming the first unknown one and the
+// plant's names.
+void RequirePlantNames(const std::vector<std::string>& names, const std::vector<std::string>& known,
+                       const char* what, const Plant& plant) {
+  for (const std::string& name : names) {
+    if (std::find(known.begin(), known.end(), name) == known.end()) {
+      throw Error(std::string("OracleModel: ") + what + " " + Quoted(name) +
+                  " is not one of the plant's (" + Quoted(plant.source()) + ") " + what +
+                  "s: " + JoinNames(known));
+    }
+  }
+}
+
+// The description's names, checked against the plant, with the plant's action kinds; no
+// training box (trusted everywhere), no noise.
+ModelDescription OracleDescription(const Plant& plant, const ModelDescription& given) {
+  RequirePlantNames(given.state, plant.state_names(), "state", plant);
+  RequirePlantNames(given.outputs, plant.state_names(), "state", plant);
+  RequirePlantNames(given.action, plant.action_names(), "action", plant);
+  ModelDescription d;
+  d.state = given.state;
+  d.action = given.action;
+  d.outputs = given.outputs;
+  for (std::size_t j = 0; j < given.action.size(); ++j) {
+    const ActionKind kind = plant.action_kinds()[plant.action_index(given.action[j])];
+    if (!given.action_kinds.empty() && given.action_kinds.size() == given.action.size() &&
+        given.action_kinds[j] != kind) {
+      throw Error("OracleModel: action " + Quoted(given.action[j]) + " is of kind " +
+                  ToString(given.action_kinds[j]) + " in the description, " + ToString(kind) +
+                  " in the plant (" + Quoted(plant.source()) + ")");
+    }
+    d.action_kinds.push_back(kind);
+  }
+  return d;
+}
+
+// The workspace: the copy every prediction steps, and the chain's tip.
+class OracleWorkspace final : public ModelWorkspace {
+ public:
+  OracleWorkspace(const ForwardModel& owner, const Plant& plant)
+      : ModelWorkspace(owner),
+        work(plant),
+        tip(plant),
+        tip_s(Eigen::VectorXd::Zero(owner.num_state())),
+        action(Eigen::VectorXd::Zero(owner.num_action())),
+        plant_action(Eigen::VectorXd::Zero(std::ssize(plant.action_names()))),
+        y_plus(Eigen::VectorXd::Zero(owner.num_outputs())),
+        y_minus(Eigen::VectorXd::Zero(owner.num_outputs())) {}
+
+  PlantRun work, tip;
+  Eigen::VectorXd tip_s;      // (n_s) the tip's state inputs
+  long tip_generation = -1;   // the Sync the chain started from (-1: none)
+  Eigen::VectorXd action;     // (n_a) a perturbed action
+  Eigen::VectorXd plant_action;  // the plant's action vector
+  Eigen::VectorXd y_plus, y_minus;  // (n_y)
+};
+
+}  // namespace
+
+struct OracleModel::Snapshots {
+  Snapshots(const Plant& p, const ForwardModel& model)
+      : plant(p),
+        states(p.state_names(), model.state_names(), "oracle state"),
+        actions(p.action_names(), model.action_names(), "oracle action"),
+        outputs(p.state_names(), model.output_names(), "oracle output"),
+        current(p),
+        previous(p),
+        current_s(Eigen::VectorXd::Zero(model.num_state())),
+        previous_s(Eigen::VectorXd::Zero(model.num_state())) {}
+
+  // Where a prediction from s starts (oracle.h): the chain's tip, the synced snapshot or the
+  // one before, the first whose state inputs equal s. Throws for any other s.
+  enum class Start { kTip, kSynced, kPrevious };
+  Start Find(const Eigen::Ref<const Eigen::VectorXd>& s, const OracleWorkspace& w,
+             const char* caller) const {
+    if (w.tip_generation == generation && s == w.tip_s) return Start::kTip;
+    if (synced >= 1 && s == current_s) return Start::kSynced;
+    if (synced >= 2 && s == previous_s) return Start::kPrevious;
+    throw Error(std::string("OracleModel::") + caller +
+                (synced == 0 ? ": no snapshot of the live run; call Sync first (WithOracle)"
+                             : ": the state is not the synced one, nor the one before it, nor "
+                               "the last prediction's; the plant cannot be set to an "
+                               "arbitrary state, so the oracle predicts from those only"));
+  }
+  const PlantRun& RunAt(Start start, const OracleWorkspace& w) const {
+    return start == Start::kTip ? w.tip : start == Start::kSynced ? current : previous;
+  }
+
+  // One action period of start's copy with the model's action a over start's actions.
+  void StepFrom(const PlantRun& start, const Eigen::Ref<const Eigen::VectorXd>& a,
+                OracleWorkspace& w) const {
+    w.work.CopyStateFrom(start);
+    w.plant_action = start.action();
+    actions.Scatter(a, w.plant_action);
+    w.work.Step(w.plant_action);
+  }
+
+  Plant plant;
+  VariableMap states, actions, outputs;  // the model's variables in the plant's vectors
+  Eigen::VectorXd step;                  // (n_a) h_j
+  PlantRun current, previous;
+  Eigen::VectorXd current_s, previous_s;  // (n_s) their state inputs
+  int synced = 0;                         // snapshots held: 0, 1 or 2
+  long generation = 0;                    // Syncs so far
+};
+
+OracleModel::OracleModel(const Plant& plant, const ModelDescription& description,
+                         double relative_step)
+    : ForwardModel(OracleDescription(plant, description)) {
+  if (!(relative_step > 0.0 && relative_step <= 0.5)) {
+    throw Error("OracleModel: expected a relative step in (0, 0.5], got " +
+                std::to_string(relative_step));
+  }
+  snapshots_ = std::make_unique<Snapshots>(plant, *this);
+  // Steps relative to each action's range
+  Snapshots& z = *snapshots_;
+  z.step.resize(num_action());
+  for (int j = 0; j < num_action(); ++j) {
+    const int p = z.actions.index(j);
+    z.step[j] = relative_step * (plant.action_max()[p] - plant.action_min()[p]);
+  }
+}
+
+OracleModel::~OracleModel() = default;
+
+std::unique_ptr<ModelWorkspace> OracleModel::MakeWorkspace() const {
+  return std::make_unique<OracleWorkspace>(*this, snapshots_->plant);
+}
+
+void OracleModel::Sync(const PlantRun& live) {
+  Snapshots& z = *snapshots_;
+  // The synced snapshot becomes the one before; the live run's state the synced one
+  std::swap(z.current, z.previous);
+  std::swap(z.current_s, z.previous_s);
+  z.current.CopyStateFrom(live);
+  z.states.Gather(z.current.state(), z.current_s);
+  z.synced = std::min(z.synced + 1, 2);
+  ++z.generation;
+}
+
+void OracleModel::DoPredict(const Eigen::Ref<const Eigen::VectorXd>& s,
+                            const Eigen::Ref<const Eigen::VectorXd>& a,
+                            Eigen::Ref<Eigen::VectorXd> y, ModelWorkspace& ws) const {
+  const Snapshots& z = *snapshots_;
+  auto& w = static_cast<OracleWorkspace&>(ws);
+  const Snapshots::Start start = z.Find(s, w, "Predict");
+  z.StepFrom(z.RunAt(start, w), a, w);
+  z.outputs.Gather(w.work.state(), y);
+  // A prediction from the synced state or the tip extends the chain
+  if (start == Snapshots::Start::kPrevious) return;
+  std::swap(w.work, w.tip);
+  z.states.Gather(w.tip.state(), w.tip_s);
+  w.tip_generation = z.generation;
+}
+
+void OracleModel::DoJacobianAction(const Eigen::Ref<const Eigen::VectorXd>& s,
+                                   const Eigen::Ref<const Eigen::VectorXd>& a,
+                                   Eigen::Ref<Eigen::MatrixXd> J, ModelWorkspace& ws) const {
+  const Snapshots& z = *snapshots_;
+  auto& w = static_cast<OracleWorkspace&>(ws);
+  const PlantRun& start = z.RunAt(z.Find(s, w, "JacobianAction"), w);
+  const Plant& plant = z.plant;
+  const double period = plant.action_period_s();
+  for (int j = 0; j < num_action(); ++j) {
+    // The values the plant can apply in this step: its range, within the rate limit of the
+    // action applied before
+    const int p = z.actions.index(j);
+    double low = plant.action_min()[p], high = plant.action_max()[p];
+    const double max_rate = plant.spec().actions[p].max_rate;
+    if (std::isfinite(max_rate)) {
+      low = std::max(low, start.action()[p] - max_rate * period);
+      high = std::min(high, start.action()[p] + max_rate * period);
+    }
+    // Central differences inside them (one-sided at a bound; none where the plant holds it)
+    const double center = std::clamp(a[j], low, high);
+    const double plus = std::min(center + z.step[j], high);
+    const double minus = std::max(center - z.step[j], low);
+    if (!(plus > minus)) {
+      J.col(j).setZero();
+      continue;
+    }
+    w.action = a;
+    w.action[j] = plus;
+    z.StepFrom(start, w.action, w);
+    z.outputs.Gather(w.work.state(), w.y_plus);
+    w.action[j] = minus;
+    z.StepFrom(start, w.action, w);
+    z.outputs.Gather(w.work.state(), w.y_minus);
+    J.col(j) = (w.y_plus - w.y_minus) / (plus - minus);
+  }
+}
+
+void OracleModel::DoJacobianState(const Eigen::Ref<const Eigen::VectorXd>& /*s*/,
+                                  const Eigen::Ref<const Eigen::VectorXd>& /*a*/,
+                                  Eigen::Ref<Eigen::MatrixXd> /*J*/, ModelWorkspace& /*ws*/) const {
+  throw Error(
+      "OracleModel::JacobianState: the true dynamics have no derivative over the model's "
+      "states alone (the servo targets, the inner loop's integrals and the solver's warm "
+      "start are state too, and the plant cannot be set to an arbitrary state); use the "
+      "controller at horizon 1 (ControllerOptions::horizon = 1)");
+}
+
+EpisodeOptions WithOracle(EpisodeOptions options, OracleModel& oracle) {
+  options.before_step = [script = std::move(options.before_step), &oracle](PlantRun& run,
+                                                                          long k) {
+    if (script) script(run, k);
+    oracle.Sync(run);
+  };
+  return options;
+}
+
+}  // namespace cml::sim
