@@ -23,3 +23,14 @@ add_executable(lwpr_cross lwpr_cross.cc)
 target_link_libraries(lwpr_cross PRIVATE cml::cml)
 cml_set_options(lwpr_cross)
 cml_add_benchmark(bench_lwpr SOURCES lwpr_bench.cc LIBS cml::cml)
+
+# The oracle on the whole-body plant (docs/control.md, "Oracle"): its cost per control step,
+# and its finite-difference error against the step size (a plain program).
+if(TARGET cml_sim)
+  cml_add_benchmark(bench_oracle SOURCES oracle_bench.cc LIBS cml::sim)
+  target_compile_definitions(bench_oracle PRIVATE CML_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_executable(oracle_fd oracle_fd.cc)
+  target_link_libraries(oracle_fd PRIVATE cml::sim)
+  target_compile_definitions(oracle_fd PRIVATE CML_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  cml_set_options(oracle_fd)
+endif()

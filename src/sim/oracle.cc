@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <string>
 #include <utility>
@@ -28,8 +29,9 @@ void RequirePlantNames(const std::vector<std::string>& names, const std::vector<
   }
 }
 
-// The description's names, checked against the plant, with the plant's action kinds; no
-// training box (trusted everywhere), no noise.
+// The description's names, checked against the plant, with the plant's action kinds; a box
+// unbounded over the states and over the actions the given one's (or the plant's ranges), so
+// that a controller limits the actions as it limits the learned model's; no noise.
 ModelDescription OracleDescription(const Plant& plant, const ModelDescription& given) {
   RequirePlantNames(given.state, plant.state_names(), "state", plant);
   RequirePlantNames(given.outputs, plant.state_names(), "state", plant);
@@ -47,6 +49,15 @@ ModelDescription OracleDescription(const Plant& plant, const ModelDescription& g
                   " in the plant (" + Quoted(plant.source()) + ")");
     }
     d.action_kinds.push_back(kind);
+  }
+  const Eigen::Index n_s = std::ssize(d.state), n_a = std::ssize(d.action);
+  const bool given_box = given.input_min.size() == n_s + n_a && given.input_max.size() == n_s + n_a;
+  d.input_min = Eigen::VectorXd::Constant(n_s + n_a, -std::numeric_limits<double>::infinity());
+  d.input_max = -d.input_min;
+  for (Eigen::Index j = 0; j < n_a; ++j) {
+    const int p = plant.action_index(d.action[j]);
+    d.input_min[n_s + j] = given_box ? given.input_min[n_s + j] : plant.action_min()[p];
+    d.input_max[n_s + j] = given_box ? given.input_max[n_s + j] : plant.action_max()[p];
   }
   return d;
 }
@@ -188,11 +199,11 @@ void OracleModel::DoJacobianAction(const Eigen::Ref<const Eigen::VectorXd>& s,
       low = std::max(low, start.action()[p] - max_rate * period);
       high = std::min(high, start.action()[p] + max_rate * period);
     }
-    // Central differences inside them (one-sided at a bound; none where the plant holds it)
-    const double center = std::clamp(a[j], low, high);
-    const double plus = std::min(center + z.step[j], high);
-    const double minus = std::max(center - z.step[j], low);
-    if (!(plus > minus)) {
+    // Central differences inside them, one-sided at a bound; outside them the plant clamps
+    // the action, and its step does not depend on it
+    const double plus = std::min(a[j] + z.step[j], high);
+    const double minus = std::max(a[j] - z.step[j], low);
+    if (a[j] < low || a[j] > high || !(plus > minus)) {
       J.col(j).setZero();
       continue;
     }

@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -117,7 +118,7 @@ void ExpectCopyFollows(PlantRun& original, int steps) {
 TEST(PlantRunCopy, FollowsThePaperPlantBitForBitWithKnobsSet) {
   const Plant plant(PaperPlantSpec());
   PlantRun original(plant);
-  original.SetKnob("slope_deg", 4.0);
+  original.SetKnob("slope_deg", 2.0);
   original.SetKnob("mass_scale", 1.1);
   original.SetKnob("floor_friction", 0.8);
   original.SetVariant(plant.inner_loop().back().name);
@@ -308,6 +309,30 @@ TEST(Oracle, RejectsNamesAndKindsThatAreNotThePlants) {
             std::string::npos);
 }
 
+TEST(Oracle, TrustsEveryStateAndTakesTheActionBoxOfTheDescription) {
+  const Plant plant(kWholeBody);
+  ModelDescription d;
+  d.state = {"pitch", "hand_left_hz"};
+  d.action = {"elbow_left_vel_ref", "forward_speed_ref"};
+  d.outputs = {"hand_left_hz"};
+  d.noise_covariance = Eigen::MatrixXd::Constant(1, 1, 0.01);
+  // Without a box: the plant's ranges over the actions
+  const OracleModel plain(plant, d);
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(plain.input_min(), Eigen::Vector4d(-kInf, -kInf, -3.0, -0.8));
+  EXPECT_EQ(plain.input_max(), Eigen::Vector4d(kInf, kInf, 3.0, 0.8));
+  EXPECT_EQ(plain.noise_covariance(), Eigen::MatrixXd::Zero(1, 1));
+  // With a learned model's box: its action part
+  d.input_min = Eigen::Vector4d(-0.2, 0.0, -1.5, -0.6);
+  d.input_max = Eigen::Vector4d(0.1, 0.8, 1.5, 0.4);
+  const OracleModel boxed(plant, d);
+  EXPECT_EQ(boxed.input_min(), Eigen::Vector4d(-kInf, -kInf, -1.5, -0.6));
+  EXPECT_EQ(boxed.input_max(), Eigen::Vector4d(kInf, kInf, 1.5, 0.4));
+  auto ws = boxed.MakeWorkspace();
+  EXPECT_TRUE(boxed.Trusts(Eigen::Vector2d(5.0, -3.0), Eigen::Vector2d(1.5, 0.4), 0.0, *ws));
+  EXPECT_FALSE(boxed.Trusts(Eigen::Vector2d(5.0, -3.0), Eigen::Vector2d(1.6, 0.4), 0.0, *ws));
+}
+
 // The left hand in the heading frame, moved by the left arm's three velocity references.
 ModelDescription LeftHand() {
   ModelDescription d;
@@ -346,32 +371,28 @@ TEST(Oracle, TheControllerReachesAPointWithTheLeftHandThroughIt) {
   const Plant plant(kWholeBody);
   PlantRun run(plant);
   OracleModel oracle(plant, LeftHand());
+  // The limits from the oracle's action box (the plant's ranges, +-3 rad/s), saturated in the
+  // null space: clipped after the solve instead, the large steps from the hanging arm's
+  // near-singular Jacobian swing it back against its joint limits
   ControllerOptions options;
   options.horizon = 1;
+  options.limits = LimitScheme::kNullSpace;
   const ObjectiveSpec objective =
       ParseObjectiveSpec("hand_left_hx=0.3,hand_left_hy=0.3,hand_left_hz=0.5");
   Controller controller(oracle, objective, options);
+  EXPECT_EQ(controller.action_max(), Eigen::Vector3d::Constant(3.0));
   EpisodeOptions episode;
-  episode.seconds = 3.0;
+  episode.seconds = 2.0;
   const EpisodeResult result = RunEpisode(run, WithOracle(episode, oracle), &controller);
   const EpisodeMetrics& m = result.metrics;
   ASSERT_FALSE(m.fell) << m.status_message;
   const auto hand = [&](const char* name) { return m.final_state[plant.state_index(name)]; };
   const Eigen::Vector3d miss(hand("hand_left_hx") - 0.3, hand("hand_left_hy") - 0.3,
                              hand("hand_left_hz") - 0.5);
-  std::printf("start %g end %g settle %g miss %g\n", m.objective_start, m.objective_end,
-              m.settle_time_s, miss.norm());
-  for (std::size_t r = 0; r < result.record.rows(); r += 3) {
-    std::printf("%zu %s", r, ToString(result.record.status[r]));
-    for (std::size_t c = 0; c < result.record.columns.size(); ++c) {
-      const std::string& n = result.record.columns[c];
-      if (n.rfind("hand_left_h", 0) == 0 || n.find("left_vel_ref") != std::string::npos || n.find("left_pos") != std::string::npos)
-        std::printf(" %s=%.4f", n.c_str(), result.record.at(r, c));
-    }
-    std::printf("\n");
-  }
-  EXPECT_LT(miss.norm(), 1e-3);
-  EXPECT_LT(m.settle_time_s, 2.0);
+  // From the hanging arm, 0.57 m away: within 0.1 mm in 2 s, settled (phi at 1 % of its start)
+  // within 1 s
+  EXPECT_LT(miss.norm(), 1e-4);
+  EXPECT_LT(m.settle_time_s, 1.0);
 }
 
 }  // namespace

@@ -21,8 +21,10 @@
 // (ControllerOptions::horizon = 1; the automatic horizon needs JacobianState).
 //
 // Unlike a learned model the oracle changes at every Sync: one oracle follows one live run, in
-// one thread, and Sync is called between the controller's steps, not during them. Its training
-// box is unbounded (it trusts every input) and its noise covariance is zero.
+// one thread, and Sync is called between the controller's steps, not during them. It trusts
+// every state (its box is unbounded over them); over the actions its box is the description's
+// (or the plant's ranges), so that a controller's limits from the training range are the
+// learned model's: the same controller. Its noise covariance is zero.
 //
 // With RunEpisode (runner.h), in three lines:
 //   OracleModel oracle(plant, learned.description());
@@ -47,9 +49,9 @@ class OracleModel final : public ForwardModel {
 
   // From a description naming plant states (state inputs, outputs) and plant actions, a learned
   // model's typically: its names and action kinds are taken (empty kinds: the plant's; given
-  // ones must be the plant's), its training box and noise covariance are not. relative_step
-  // in (0, 0.5]. Throws cml::Error naming an unknown name with the plant's names, a kind
-  // that is not the plant's, or a bad step.
+  // ones must be the plant's) and its box over the actions, not its box over the states nor
+  // its noise covariance. relative_step in (0, 0.5]. Throws cml::Error naming an unknown name
+  // with the plant's names, a kind that is not the plant's, or a bad step.
   OracleModel(const Plant& plant, const ModelDescription& description,
               double relative_step = kDefaultRelativeStep);
   ~OracleModel() override;
