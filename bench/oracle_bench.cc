@@ -1,6 +1,6 @@
 // The oracle's cost on the whole-body plant (plants/ubot5_wholebody.json, 9 actions): one
 // control step (Sync, the controller's step through the oracle, the live plant's step) against
-// the live plant's step alone.
+// the live plant's step and the copy of its state alone.
 #include <benchmark/benchmark.h>
 
 #include <string>
@@ -30,6 +30,15 @@ void BM_WholeBodyPlantStep(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(run.Step(hold));
 }
 BENCHMARK(BM_WholeBodyPlantStep)->Unit(benchmark::kMicrosecond);
+
+// One PlantRun::CopyStateFrom of the live run (mj_copyData and the plant layer's state): the
+// oracle makes one per Sync and one per plant step it simulates.
+void BM_WholeBodyCopyState(benchmark::State& state) {
+  const cml::sim::Plant plant(kWholeBody);
+  cml::sim::PlantRun run(plant), copy(plant);
+  for (auto _ : state) copy.CopyStateFrom(run);
+}
+BENCHMARK(BM_WholeBodyCopyState)->Unit(benchmark::kMicrosecond);
 
 // One control step through the oracle at horizon state.range(0): the left hand to a point
 // (the controller's defaults, limits saturated in the null space), every action an effector.
