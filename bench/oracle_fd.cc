@@ -84,8 +84,8 @@ int main(int argc, char** argv) {
     }
     std::printf("| relative step | at rest | arms swinging | driving, turning, arms |\n");
     std::printf("|---|---|---|---|\n");
-    for (const double step : {1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 1e-6, 1e-7,
-                              1e-8}) {
+    for (const double step :
+         {1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 1e-6, 1e-7, 1e-8}) {
       std::printf("| %g |", step);
       for (std::size_t r = 0; r < runs.size(); ++r) {
         std::printf(" %.2g |", WorstColumnError(Jacobian(plant, runs[r], step), reference[r]));

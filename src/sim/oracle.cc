@@ -76,10 +76,10 @@ class OracleWorkspace final : public ModelWorkspace {
         y_minus(Eigen::VectorXd::Zero(owner.num_outputs())) {}
 
   PlantRun work, tip;
-  Eigen::VectorXd tip_s;      // (n_s) the tip's state inputs
-  long tip_generation = -1;   // the Sync the chain started from (-1: none)
-  Eigen::VectorXd action;     // (n_a) a perturbed action
-  Eigen::VectorXd plant_action;  // the plant's action vector
+  Eigen::VectorXd tip_s;            // (n_s) the tip's state inputs
+  long tip_generation = -1;         // the Sync the chain started from (-1: none)
+  Eigen::VectorXd action;           // (n_a) a perturbed action
+  Eigen::VectorXd plant_action;     // the plant's action vector
   Eigen::VectorXd y_plus, y_minus;  // (n_y)
 };
 
@@ -229,8 +229,7 @@ void OracleModel::DoJacobianState(const Eigen::Ref<const Eigen::VectorXd>& /*s*/
 }
 
 EpisodeOptions WithOracle(EpisodeOptions options, OracleModel& oracle) {
-  options.before_step = [script = std::move(options.before_step), &oracle](PlantRun& run,
-                                                                          long k) {
+  options.before_step = [script = std::move(options.before_step), &oracle](PlantRun& run, long k) {
     if (script) script(run, k);
     oracle.Sync(run);
   };

@@ -112,7 +112,8 @@ void ExpectCopyFollows(PlantRun& original, int steps) {
   ASSERT_EQ(original.status(), PlantStatus::kOk) << original.status_message();
   ExpectSameRun(original, copy);
   // Its knobs are the original's
-  for (const std::string& knob : plant.knob_names()) EXPECT_EQ(copy.knob(knob), original.knob(knob));
+  for (const std::string& knob : plant.knob_names())
+    EXPECT_EQ(copy.knob(knob), original.knob(knob));
 }
 
 TEST(PlantRunCopy, FollowsThePaperPlantBitForBitWithKnobsSet) {
@@ -248,16 +249,18 @@ TEST(Oracle, RefusesStatesItHasNoSnapshotOf) {
   oracle.Sync(live);
   Eigen::VectorXd moved = live.state();
   moved[0] += 1e-9;
-  EXPECT_NE(ErrorOf([&] { oracle.Predict(moved, a, y, *ws); })
-                .find("OracleModel::Predict: the state is not the synced one"),
+  EXPECT_NE(ErrorOf([&] {
+              oracle.Predict(moved, a, y, *ws);
+            }).find("OracleModel::Predict: the state is not the synced one"),
             std::string::npos);
   Eigen::MatrixXd J(n_s, a.size()), Js(n_s, n_s);
-  EXPECT_NE(ErrorOf([&] { oracle.JacobianAction(moved, a, J, *ws); })
-                .find("OracleModel::JacobianAction"),
-            std::string::npos);
+  EXPECT_NE(
+      ErrorOf([&] { oracle.JacobianAction(moved, a, J, *ws); }).find("OracleModel::JacobianAction"),
+      std::string::npos);
   // No derivative over the states, and hence no automatic horizon
-  EXPECT_NE(ErrorOf([&] { oracle.JacobianState(live.state(), a, Js, *ws); })
-                .find("use the controller at horizon 1"),
+  EXPECT_NE(ErrorOf([&] {
+              oracle.JacobianState(live.state(), a, Js, *ws);
+            }).find("use the controller at horizon 1"),
             std::string::npos);
   EXPECT_NE(ErrorOf([&] {
               Controller(oracle, ParseObjectiveSpec("hand_left_hz=0.5"), ControllerOptions{});
@@ -283,8 +286,7 @@ TEST(Oracle, RejectsNamesAndKindsThatAreNotThePlants) {
   EXPECT_NE(state.find("states: pitch, pitch_rate"), std::string::npos) << state;
   d = Everything(plant);
   d.outputs.push_back("hand_left_w");
-  EXPECT_NE(ErrorOf([&] { OracleModel(plant, d); }).find("state 'hand_left_w'"),
-            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { OracleModel(plant, d); }).find("state 'hand_left_w'"), std::string::npos);
   d = Everything(plant);
   d.action = {"elbow_left_vel_ref", "elbow_lft_vel_ref"};
   const std::string action = ErrorOf([&] { OracleModel(plant, d); });
