@@ -16,15 +16,16 @@
 namespace cml::sim {
 namespace {
 
-// Throws unless every name is one of the plant's, naming the first unknown one and the
-// plant's names.
-void RequirePlantNames(const std::vector<std::string>& names, const std::vector<std::string>& known,
-                       const char* what, const Plant& plant) {
+// Throws unless every name is one of the plant's, naming the first unknown one, its role in
+// the description and the plant's names.
+void RequirePlantNames(const std::vector<std::string>& names, const char* role,
+                       const std::vector<std::string>& known, const char* kinds,
+                       const Plant& plant) {
   for (const std::string& name : names) {
     if (std::find(known.begin(), known.end(), name) == known.end()) {
-      throw Error(std::string("OracleModel: ") + what + " " + Quoted(name) +
-                  " is not one of the plant's (" + Quoted(plant.source()) + ") " + what +
-                  "s: " + JoinNames(known));
+      throw Error(std::string("OracleModel: ") + role + " " + Quoted(name) +
+                  " is not one of the plant's (" + Quoted(plant.source()) + ") " + kinds + ": " +
+                  JoinNames(known));
     }
   }
 }
@@ -33,17 +34,21 @@ void RequirePlantNames(const std::vector<std::string>& names, const std::vector<
 // unbounded over the states and over the actions the given one's (or the plant's ranges), so
 // that a controller limits the actions as it limits the learned model's; no noise.
 ModelDescription OracleDescription(const Plant& plant, const ModelDescription& given) {
-  RequirePlantNames(given.state, plant.state_names(), "state", plant);
-  RequirePlantNames(given.outputs, plant.state_names(), "state", plant);
-  RequirePlantNames(given.action, plant.action_names(), "action", plant);
+  RequirePlantNames(given.state, "state input", plant.state_names(), "states", plant);
+  RequirePlantNames(given.outputs, "output", plant.state_names(), "states", plant);
+  RequirePlantNames(given.action, "action", plant.action_names(), "actions", plant);
   ModelDescription d;
   d.state = given.state;
   d.action = given.action;
   d.outputs = given.outputs;
+  if (!given.action_kinds.empty() && given.action_kinds.size() != given.action.size()) {
+    throw Error("OracleModel: expected " + std::to_string(given.action.size()) +
+                " action kinds (one per action) or none, got " +
+                std::to_string(given.action_kinds.size()));
+  }
   for (std::size_t j = 0; j < given.action.size(); ++j) {
     const ActionKind kind = plant.action_kinds()[plant.action_index(given.action[j])];
-    if (!given.action_kinds.empty() && given.action_kinds.size() == given.action.size() &&
-        given.action_kinds[j] != kind) {
+    if (!given.action_kinds.empty() && given.action_kinds[j] != kind) {
       throw Error("OracleModel: action " + Quoted(given.action[j]) + " is of kind " +
                   ToString(given.action_kinds[j]) + " in the description, " + ToString(kind) +
                   " in the plant (" + Quoted(plant.source()) + ")");

@@ -281,12 +281,16 @@ TEST(Oracle, RejectsNamesAndKindsThatAreNotThePlants) {
   ModelDescription d = Everything(plant);
   d.state[0] = "pich";
   const std::string state = ErrorOf([&] { OracleModel(plant, d); });
-  EXPECT_NE(state.find("OracleModel: state 'pich' is not one of the plant's"), std::string::npos)
+  EXPECT_NE(state.find("OracleModel: state input 'pich' is not one of the plant's"),
+            std::string::npos)
       << state;
   EXPECT_NE(state.find("states: pitch, pitch_rate"), std::string::npos) << state;
   d = Everything(plant);
   d.outputs.push_back("hand_left_w");
-  EXPECT_NE(ErrorOf([&] { OracleModel(plant, d); }).find("state 'hand_left_w'"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] {
+              OracleModel(plant, d);
+            }).find("output 'hand_left_w' is not one of the plant's"),
+            std::string::npos);
   d = Everything(plant);
   d.action = {"elbow_left_vel_ref", "elbow_lft_vel_ref"};
   const std::string action = ErrorOf([&] { OracleModel(plant, d); });
@@ -299,6 +303,11 @@ TEST(Oracle, RejectsNamesAndKindsThatAreNotThePlants) {
   EXPECT_NE(ErrorOf([&] { OracleModel(plant, d); })
                 .find("action 'forward_speed_ref' is of kind velocity in the description, torque "
                       "in the plant"),
+            std::string::npos);
+  d.action_kinds = {ActionKind::kTorque, ActionKind::kTorque};
+  EXPECT_NE(ErrorOf([&] {
+              OracleModel(plant, d);
+            }).find("expected 1 action kinds (one per action) or none, got 2"),
             std::string::npos);
   d.action_kinds.clear();
   EXPECT_EQ(OracleModel(plant, d).action_kinds(), std::vector<ActionKind>{ActionKind::kTorque});
