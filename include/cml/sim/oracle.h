@@ -15,7 +15,8 @@
 //   3. the snapshot of the Sync before it (the controller's disturbance estimate predicts the
 //      last step from there: the oracle's error comes out exactly 0 unless something the
 //      plant does not model, a task's script, moved the live run in between).
-// Any other s is a cml::Error. JacobianState is a cml::Error too: the true dynamics have no
+// Any other s is a cml::Error. Predict and JacobianAction allocate nothing; a Jacobian costs
+// 2 n_a plant steps, each from a copy of the start (PlantRun::CopyStateFrom). JacobianState is a cml::Error too: the true dynamics have no
 // derivative over the model's states alone (the servo targets, the inner loop's integrals and
 // the solver's warm start are state as well), so the controller runs at horizon 1
 // (ControllerOptions::horizon = 1; the automatic horizon needs JacobianState).
@@ -26,7 +27,7 @@
 // (or the plant's ranges), so that a controller's limits from the training range are the
 // learned model's: the same controller. Its noise covariance is zero.
 //
-// With RunEpisode (runner.h), in three lines:
+// With RunEpisode (runner.h), the controller's options otherwise the learned model's:
 //   OracleModel oracle(plant, learned.description());
 //   ControllerOptions options = ...;  options.horizon = 1;
 //   Controller controller(oracle, objective, options);
