@@ -62,9 +62,13 @@ constexpr const char* kSliderJson = R"({
   ]
 })";
 
-// Exactly equal, element by element (a copy must not differ in the last bit).
+// The same bits in n numbers (a copy must not differ in the last bit).
+bool SameBits(const double* a, const double* b, std::size_t n) {
+  return n == 0 || std::memcmp(a, b, sizeof(double) * n) == 0;
+}
+
 ::testing::AssertionResult BitEqual(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
-  if (a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0) {
+  if (a.size() == b.size() && SameBits(a.data(), b.data(), static_cast<std::size_t>(a.size()))) {
     return ::testing::AssertionSuccess();
   }
   return ::testing::AssertionFailure() << "\n" << a.transpose() << "\nvs\n" << b.transpose();
@@ -77,9 +81,9 @@ void ExpectSameRun(const PlantRun& a, const PlantRun& b) {
   EXPECT_TRUE(BitEqual(a.inner_loop_controls(), b.inner_loop_controls()));
   const mjModel* m = a.model();
   const mjData *da = a.data(), *db = b.data();
-  EXPECT_EQ(std::memcmp(da->qpos, db->qpos, sizeof(mjtNum) * m->nq), 0);
-  EXPECT_EQ(std::memcmp(da->qvel, db->qvel, sizeof(mjtNum) * m->nv), 0);
-  EXPECT_EQ(std::memcmp(da->act, db->act, sizeof(mjtNum) * m->na), 0);
+  EXPECT_TRUE(SameBits(da->qpos, db->qpos, static_cast<std::size_t>(m->nq)));
+  EXPECT_TRUE(SameBits(da->qvel, db->qvel, static_cast<std::size_t>(m->nv)));
+  EXPECT_TRUE(SameBits(da->act, db->act, static_cast<std::size_t>(m->na)));
   EXPECT_EQ(a.time_s(), b.time_s());
   EXPECT_EQ(a.status(), b.status());
 }
