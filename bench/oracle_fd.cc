@@ -65,7 +65,8 @@ int main(int argc, char** argv) {
       const int steps = static_cast<int>(r * 1.0 / plant.action_period_s());
       for (int k = 0; k < steps; ++k) {
         Eigen::VectorXd a = Eigen::VectorXd::Zero(n_a);
-        for (Eigen::Index j = 0; j < 6; ++j) a[j] = 0.8 * std::sin(0.3 * k + 1.1 * j);
+        for (Eigen::Index j = 0; j < 6; ++j)
+          a[j] = 0.8 * std::sin(0.3 * k + 1.1 * static_cast<double>(j));
         if (r == 2) {
           a[7] = 0.3;
           a[8] = 0.5;
@@ -79,6 +80,7 @@ int main(int argc, char** argv) {
       }
     }
     std::vector<Eigen::MatrixXd> reference;
+    reference.reserve(runs.size());
     for (const PlantRun& run : runs) {
       reference.push_back((4.0 * Jacobian(plant, run, 5e-4) - Jacobian(plant, run, 1e-3)) / 3.0);
     }
