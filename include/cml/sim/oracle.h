@@ -16,10 +16,11 @@
 //      last step from there: the oracle's error comes out exactly 0 unless something the
 //      plant does not model, a task's script, moved the live run in between).
 // Any other s is a cml::Error. Predict and JacobianAction allocate nothing; a Jacobian costs
-// 2 n_a plant steps, each from a copy of the start (PlantRun::CopyStateFrom). JacobianState is a cml::Error too: the true dynamics have no
-// derivative over the model's states alone (the servo targets, the inner loop's integrals and
-// the solver's warm start are state as well), so the controller runs at horizon 1
-// (ControllerOptions::horizon = 1; the automatic horizon needs JacobianState).
+// 2 n_a plant steps, each from a copy of the start (PlantRun::CopyStateFrom). JacobianState is a
+// cml::Error too: the true dynamics have no derivative over the model's states alone (the servo
+// targets, the inner loop's integrals and the solver's warm start are state as well), so the
+// controller runs at horizon 1 (ControllerOptions::horizon = 1; the automatic horizon needs
+// JacobianState).
 //
 // Unlike a learned model the oracle changes at every Sync: one oracle follows one live run, in
 // one thread, and Sync is called between the controller's steps, not during them. It trusts
