@@ -119,18 +119,26 @@ struct OracleModel::Snapshots {
     return start == Start::kTip ? w.tip : start == Start::kSynced ? current : previous;
   }
 
-  // One action period of start's copy with the model's action a over start's actions.
-  void StepFrom(const PlantRun& start, const Eigen::Ref<const Eigen::VectorXd>& a,
-                OracleWorkspace& w) const {
+  // The prediction's periods from start's copy: the model's action first over start's actions
+  // in the first period, later in the others.
+  void RollFrom(const PlantRun& start, const Eigen::Ref<const Eigen::VectorXd>& first,
+                const Eigen::Ref<const Eigen::VectorXd>& later, OracleWorkspace& w) const {
     w.work.CopyStateFrom(start);
     w.plant_action = start.action();
-    actions.Scatter(a, w.plant_action);
+    actions.Scatter(first, w.plant_action);
     w.work.Step(w.plant_action);
+    if (horizon == 1) return;
+    actions.Scatter(later, w.plant_action);
+    for (int k = 1; k < horizon && w.work.status() == PlantStatus::kOk; ++k) {
+      w.work.Step(w.plant_action);
+    }
   }
 
   Plant plant;
   VariableMap states, actions, outputs;  // the model's variables in the plant's vectors
   Eigen::VectorXd step;                  // (n_a) h_j
+  int horizon = 1;                       // action periods a prediction spans
+  std::vector<bool> held;                // (n_a) a change held over them (torque kind)
   PlantRun current, previous;
   Eigen::VectorXd current_s, previous_s;  // (n_s) their state inputs
   int synced = 0;                         // snapshots held: 0, 1 or 2
@@ -138,19 +146,28 @@ struct OracleModel::Snapshots {
 };
 
 OracleModel::OracleModel(const Plant& plant, const ModelDescription& description,
-                         double relative_step)
+                         double relative_step, int horizon)
     : ForwardModel(OracleDescription(plant, description)) {
   if (!(relative_step > 0.0 && relative_step <= 0.5)) {
     throw Error("OracleModel: expected a relative step in (0, 0.5], got " +
                 std::to_string(relative_step));
   }
+  if (horizon < 1 || horizon > Controller::kMaxAutoHorizon) {
+    throw Error("OracleModel: expected a horizon in [1, " +
+                std::to_string(Controller::kMaxAutoHorizon) + "] action periods, got " +
+                std::to_string(horizon));
+  }
   snapshots_ = std::make_unique<Snapshots>(plant, *this);
-  // Steps relative to each action's range
+  // Steps relative to each action's range; over the horizon, as the controller's kAuto
+  // scheme rolls a learned model out, a torque-kind change is held and a velocity reference
+  // acts in the first period only
   Snapshots& z = *snapshots_;
+  z.horizon = horizon;
   z.step.resize(num_action());
   for (int j = 0; j < num_action(); ++j) {
     const int p = z.actions.index(j);
     z.step[j] = relative_step * (plant.action_max()[p] - plant.action_min()[p]);
+    z.held.push_back(action_kinds()[j] == ActionKind::kTorque);
   }
 }
 
@@ -177,7 +194,7 @@ void OracleModel::DoPredict(const Eigen::Ref<const Eigen::VectorXd>& s,
   const Snapshots& z = *snapshots_;
   auto& w = static_cast<OracleWorkspace&>(ws);
   const Snapshots::Start start = z.Find(s, w, "Predict");
-  z.StepFrom(z.RunAt(start, w), a, w);
+  z.RollFrom(z.RunAt(start, w), a, a, w);
   z.outputs.Gather(w.work.state(), y);
   // A prediction from the synced state or the tip extends the chain
   if (start == Snapshots::Start::kPrevious) return;
@@ -212,12 +229,15 @@ void OracleModel::DoJacobianAction(const Eigen::Ref<const Eigen::VectorXd>& s,
       J.col(j).setZero();
       continue;
     }
+    // Over a horizon the change is held or acts in the first period only (the constructor)
     w.action = a;
     w.action[j] = plus;
-    z.StepFrom(start, w.action, w);
+    const Eigen::Ref<const Eigen::VectorXd> later =
+        z.held[j] ? Eigen::Ref<const Eigen::VectorXd>(w.action) : a;
+    z.RollFrom(start, w.action, later, w);
     z.outputs.Gather(w.work.state(), w.y_plus);
     w.action[j] = minus;
-    z.StepFrom(start, w.action, w);
+    z.RollFrom(start, w.action, later, w);
     z.outputs.Gather(w.work.state(), w.y_minus);
     J.col(j) = (w.y_plus - w.y_minus) / (plus - minus);
   }
@@ -230,7 +250,8 @@ void OracleModel::DoJacobianState(const Eigen::Ref<const Eigen::VectorXd>& /*s*/
       "OracleModel::JacobianState: the true dynamics have no derivative over the model's "
       "states alone (the servo targets, the inner loop's integrals and the solver's warm "
       "start are state too, and the plant cannot be set to an arbitrary state); use the "
-      "controller at horizon 1 (ControllerOptions::horizon = 1)");
+      "controller at horizon 1 (ControllerOptions::horizon = 1) and give the oracle the "
+      "horizon instead");
 }
 
 EpisodeOptions WithOracle(EpisodeOptions options, OracleModel& oracle) {

@@ -208,6 +208,49 @@ TEST(Oracle, JacobianOfALinearStepIsExact) {
   EXPECT_NEAR(y[1], v + expected(1, 0) * 4.0, 1e-15);
 }
 
+TEST(Oracle, AHorizonRollsAChangeOutHeldOrForOnePeriodByTheActionsKind) {
+  PlantFolder folder;
+  folder.Write("slider.xml", kSliderXml);
+  const double dt = 0.01, n = 10.0, mass = 2.0;
+  constexpr int kHorizon = 3;
+  const double steps = n * kHorizon;  // Euler steps in the horizon
+  for (const char* kind : {"torque", "velocity"}) {
+    std::string json = kSliderJson;
+    json.replace(json.find("\"torque\""), 8, std::string("\"") + kind + "\"");
+    const Plant plant(folder.Write(std::string(kind) + ".json", json));
+    PlantRun live(plant);
+    live.Step(Eigen::VectorXd::Constant(1, 3.0));
+    OracleModel oracle(plant, Everything(plant), OracleModel::kDefaultRelativeStep, kHorizon);
+    oracle.Sync(live);
+    auto ws = oracle.MakeWorkspace();
+    // The prediction is the live run after the horizon's periods with the action held
+    const Eigen::VectorXd u = Eigen::VectorXd::Constant(1, 4.0);
+    Eigen::VectorXd y(2);
+    oracle.Predict(live.state(), u, y, *ws);
+    Eigen::MatrixXd J(2, 1);
+    oracle.JacobianAction(live.state(), u, J, *ws);
+    Eigen::MatrixXd expected(2, 1);
+    if (std::string(kind) == "torque") {
+      // The change held for all 30 steps
+      expected << dt * dt * steps * (steps + 1.0) / (2.0 * mass), steps * dt / mass;
+    } else {
+      // The change for the first period's 10 steps, then 20 steps at the velocity it left
+      expected << dt * dt * n * (n + 1.0) / (2.0 * mass) + (steps - n) * dt * n * dt / mass,
+          n * dt / mass;
+    }
+    EXPECT_TRUE(testing::MatrixNear(J, expected, 1e-10)) << kind << "\n" << J;
+    for (int k = 0; k < kHorizon; ++k) live.Step(u);
+    EXPECT_TRUE(BitEqual(y, live.state())) << kind;
+  }
+  const Plant plant(folder.Write("torque.json", kSliderJson));
+  for (const int horizon : {0, Controller::kMaxAutoHorizon + 1}) {
+    EXPECT_NE(ErrorOf([&] {
+                OracleModel(plant, Everything(plant), 1e-4, horizon);
+              }).find("OracleModel: expected a horizon in [1, 1000] action periods, got"),
+              std::string::npos);
+  }
+}
+
 TEST(Oracle, PredictsTheLiveRunsNextStepsBitForBit) {
   const Plant plant(kWholeBody);
   PlantRun live(plant);

@@ -5,6 +5,7 @@
 //   y = f(s, a): one action period of the plant (PlantRun::Step, the inner loop and servos
 //               included) from a snapshot of the live run, with a scattered into its actions
 //   J = d y / d a by central differences of that step, step h_j = relative_step x range_j
+//   (of h periods with a horizon h, below)
 //
 // A prediction starts from a snapshot, never from s itself: the plant cannot be set to an
 // arbitrary state (s is a part of what the simulation holds). Predict(s, a) therefore starts
@@ -20,7 +21,13 @@
 // cml::Error too: the true dynamics have no derivative over the model's states alone (the servo
 // targets, the inner loop's integrals and the solver's warm start are state as well), so the
 // controller runs at horizon 1 (ControllerOptions::horizon = 1; the automatic horizon needs
-// JacobianState).
+// JacobianState). A longer look-ahead is the oracle's own: with horizon h, y is the state after
+// h action periods and J its derivative, each change rolled out as the controller's kAuto
+// scheme rolls a learned model out over its horizon (a torque-kind action's change held for
+// the h periods, a velocity reference's in the first only, the action a in the others): the
+// controller at horizon 1 on it is the learned one at horizon h, with the true rollout. Its
+// disturbance estimate then compares an h-period prediction with one period, so turn it off
+// (ControllerOptions::estimate_disturbance = false; the true dynamics have none).
 //
 // Unlike a learned model the oracle changes at every Sync: one oracle follows one live run, in
 // one thread, and Sync is called between the controller's steps, not during them. It trusts
@@ -54,8 +61,9 @@ class OracleModel final : public ForwardModel {
   // ones must be the plant's) and its box over the actions, not its box over the states nor
   // its noise covariance. relative_step in (0, 0.5]. Throws cml::Error naming an unknown name
   // with the plant's names, a kind that is not the plant's, or a bad step.
+  // horizon: the action periods a prediction spans, in [1, Controller::kMaxAutoHorizon].
   OracleModel(const Plant& plant, const ModelDescription& description,
-              double relative_step = kDefaultRelativeStep);
+              double relative_step = kDefaultRelativeStep, int horizon = 1);
   ~OracleModel() override;
   OracleModel(const OracleModel&) = delete;
   OracleModel& operator=(const OracleModel&) = delete;
