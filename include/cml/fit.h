@@ -1,23 +1,38 @@
 // Fitting a FeatureModel from data streamed through a ModelBuilder: features psi(z),
-// one shared Gram, the LARS-lasso path per output, one knot chosen per output by an
-// information criterion, the noise covariance from the chosen models' residuals. What the
-// fit chose and measured on the way is its FitSummary, kept apart from the model.
+// one shared Gram, then per output either the LARS-lasso path with one knot chosen by an
+// information criterion (the paper's) or ridge regression with its penalty chosen by
+// generalized cross-validation (ridge.h); the noise covariance from the chosen models'
+// residuals. What the fit chose and measured on the way is its FitSummary, kept apart
+// from the model.
 #pragma once
 
 #include <Eigen/Dense>
+#include <limits>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "cml/criterion.h"
 #include "cml/feature_model.h"
 #include "cml/lars.h"
+#include "cml/ridge.h"
 #include "cml/statistics.h"
 
 namespace cml {
 
+// How the coefficients of each output are chosen from the shared statistics.
+enum class FitMethod {
+  kLasso,  // the paper's: the LARS-lasso path, a knot chosen by FitOptions::criterion
+  kRidge,  // every usable feature, shrunk by a penalty chosen by GCV (ridge.h)
+};
+const char* ToString(FitMethod m);              // "lasso", "ridge"
+FitMethod ParseFitMethod(std::string_view s);  // throws cml::Error naming the methods
+std::vector<std::string> FitMethodNames();      // every method's name, in the order above
+
 struct FitOptions {
   int degree = 2;
-  Criterion criterion = Criterion::kBic;
+  FitMethod method = FitMethod::kLasso;
+  Criterion criterion = Criterion::kBic;  // the lasso's; ridge chooses by GCV
   bool standardize = true;  // standardize feature columns (as R lars, glmnet)
   TargetMode target_mode = TargetMode::kNext;
   // An input is constant when (max - min) <= constant_tolerance * max(|min|, |max|).
@@ -33,6 +48,7 @@ struct FitOptions {
   // empty: every action kVelocity. An action set aside as constant takes its kind along.
   std::vector<ActionKind> action_kinds;
   LarsOptions lars;
+  RidgeOptions ridge;
 
   void Validate() const;  // throws cml::Error
 };
@@ -51,16 +67,23 @@ struct FitTiming {
 // How one output's model was chosen.
 struct OutputFit {
   std::string target;
-  double criterion_value = 0.0;  // at the chosen knot (NaN for "ols": nothing was chosen)
-  double alpha = 0.0;            // penalty at the chosen knot (scikit-learn's scale)
+  // At the chosen knot (NaN for "ols": nothing was chosen); ridge: GCV at the penalty.
+  double criterion_value = 0.0;
+  // Lasso: the penalty at the chosen knot (scikit-learn's scale, max |c_j| / N). Ridge: the
+  // penalty lambda on the scaled problem (scikit-learn's Ridge alpha).
+  double alpha = 0.0;
+  // Ridge: the effective degrees of freedom of the features, sum d_j / (d_j + alpha) (the
+  // intercept not counted, as a lasso's df). NaN for the lasso (its df is the number selected).
+  double df = std::numeric_limits<double>::quiet_NaN();
   double rss = 0.0;              // residual sum of squares at the chosen knot
   double r2 = 0.0;               // 1 - RSS / Syy
-  int knots = 0;                 // number of knots on the path
+  int knots = 0;                 // number of knots on the path (lasso)
 };
 
 // What a fit chose and measured: the provenance a model file keeps beside the model.
 struct FitSummary {
-  Criterion criterion = Criterion::kBic;
+  FitMethod method = FitMethod::kLasso;
+  Criterion criterion = Criterion::kBic;  // the lasso's (ridge: GCV)
   bool standardize = true;
   std::vector<DroppedInput> dropped;  // inputs set aside before fitting
   long samples = 0;                   // transitions used
@@ -102,14 +125,17 @@ class ModelBuilder {
 
   // Drop constant inputs (and the targets that are their next values) unless
   // keep_constant_inputs, then fit every output. Throws cml::Error when there are fewer rows
-  // than needed (the message says how many) or every input is constant. With `summary`, what
-  // the fit chose and measured; with `paths`, every fitted output's whole path (as Paths()
-  // gives them) from the same LARS runs; without, no path is kept.
+  // than needed (the message says how many: the lasso needs k + 1, ridge 2) or every input
+  // is constant. With `summary`, what the fit chose and measured; with `paths` (lasso only),
+  // every fitted output's whole path (as Paths() gives them) from the same LARS runs;
+  // without, no path is kept.
   FeatureModel Fit(FitSummary* summary = nullptr, std::vector<OutputPath>* paths = nullptr) const;
 
-  // The whole path of one target (index into the constructor's targets), original units.
+  // The whole lasso path of one target (index into the constructor's targets), original
+  // units, whatever the method.
   OutputPath Path(int target) const;
-  // The paths of every target Fit() fits (constant state targets left out), in its order.
+  // The lasso paths of every target Fit() fits (constant state targets left out), in its
+  // order. Throws cml::Error for a ridge builder: its fit has no path.
   std::vector<OutputPath> Paths() const;
 
  private:

@@ -6,6 +6,7 @@ add_library(cml
   lars.cc
   criterion.cc
   fit.cc
+  ridge.cc
   feature_model.cc
   lwpr.cc
   forward_model.cc

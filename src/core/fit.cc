@@ -8,9 +8,15 @@
 #include <set>
 
 #include "cml/error.h"
+#include "cml/names.h"
 
 namespace cml {
 namespace {
+
+constexpr Named<FitMethod> kFitMethodNames[] = {
+    {FitMethod::kLasso, "lasso"},
+    {FitMethod::kRidge, "ridge"},
+};
 
 using Clock = std::chrono::steady_clock;
 
@@ -43,6 +49,10 @@ double ResidualSumOfSquares(double yty, const Eigen::VectorXd& beta, const Eigen
 
 }  // namespace
 
+const char* ToString(FitMethod m) { return NameIn(kFitMethodNames, m); }
+FitMethod ParseFitMethod(std::string_view s) { return ParseIn(kFitMethodNames, s, "fit method"); }
+std::vector<std::string> FitMethodNames() { return NamesIn(kFitMethodNames); }
+
 void FitOptions::Validate() const {
   if (degree < 1) throw Error("fit: expected degree >= 1, got " + std::to_string(degree));
   if (!(constant_tolerance >= 0.0 && constant_tolerance < 1.0)) {
@@ -50,6 +60,7 @@ void FitOptions::Validate() const {
                 std::to_string(constant_tolerance));
   }
   lars.Validate();
+  ridge.Validate();
 }
 
 ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::string> action,
@@ -163,10 +174,14 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   p.n = count();
   if (p.n == 0) throw Error("fit: no data rows");
   // One row makes every input look constant; say what is really missing.
+  const bool lasso = options_.method == FitMethod::kLasso;
   if (p.n == 1) {
     const int k = basis_.num_features();
-    throw Error("fit: 1 sample is too few for " + std::to_string(k) + " features: at least " +
-                std::to_string(k + 1) + " are needed (a longer log, or a lower degree)");
+    throw Error(lasso ? "fit: 1 sample is too few for " + std::to_string(k) +
+                            " features: at least " + std::to_string(k + 1) +
+                            " are needed (a longer log, or a lower degree)"
+                      : std::string("fit: 1 sample is too few for a ridge fit: at least 2 are "
+                                    "needed (one goes to the intercept)"));
   }
 
   // Set aside constant inputs, as the paper ignores state variables that remain constant,
@@ -212,7 +227,8 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
       exponents[p.kept_inputs[j]] = p.basis->powers()(m, j);
     full_index[m] = basis_.FindFeature(exponents);
   }
-  // Features of a kept constant input stay out of the path; the others need k + 1 samples.
+  // Features of a kept constant input stay out of the path; the others need k + 1 samples
+  // for the lasso's criteria (ridge is defined on any number of samples).
   std::vector<char> of_constant_input(k, false);
   for (int m = 0; m < k; ++m) {
     for (int j = 0; j < p.basis->num_inputs(); ++j) {
@@ -221,7 +237,7 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   }
   const int free =
       k - static_cast<int>(std::count(of_constant_input.begin(), of_constant_input.end(), true));
-  if (p.n < free + 1) {
+  if (lasso && p.n < free + 1) {
     throw Error("fit: " + std::to_string(p.n) + " samples are too few for " + std::to_string(free) +
                 " features: at least " + std::to_string(free + 1) +
                 " are needed (a longer log, or a lower degree)");
@@ -268,11 +284,22 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
 
 FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* paths) const {
   const auto start = Clock::now();
+  const bool ridge = options_.method == FitMethod::kRidge;
+  if (ridge && paths != nullptr) {
+    throw Error("fit: a ridge fit has no lasso path (paths are the lasso's: method lasso)");
+  }
   const Problem p = Prepare();
   const int k = p.basis->num_features();
   const int n_y = static_cast<int>(p.kept_targets.size());
   const double n = static_cast<double>(p.n);
-  const Eigen::MatrixXd beta_ols = LeastSquares(p.gram, p.xty);
+  // Ridge: one eigendecomposition of the Gram for every output; the lasso: least squares.
+  std::optional<RidgeGcv> gcv;
+  Eigen::MatrixXd beta_ols;
+  if (ridge) {
+    gcv.emplace(p.gram, p.n, options_.ridge);
+  } else {
+    beta_ols = LeastSquares(p.gram, p.xty);
+  }
 
   FeatureModelData data;
   data.state = p.state;
@@ -281,6 +308,7 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
   data.target_mode = options_.target_mode;
   data.degree = options_.degree;
   FitSummary fit;
+  fit.method = options_.method;
   fit.criterion = options_.criterion;
   fit.standardize = options_.standardize;
   fit.dropped = p.dropped;
@@ -288,10 +316,18 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
   Eigen::MatrixXd beta_chosen(k, n_y);
   for (int i = 0; i < n_y; ++i) {
     const double yty = p.syy(i, i);
-    const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
     OutputFit out;
     out.target = targets_[p.kept_targets[i]];
-    if (options_.criterion == Criterion::kOls) {
+    if (ridge) {
+      // The penalty of least GCV, and its coefficients.
+      const RidgeSolution chosen = gcv->Choose(p.xty.col(i), yty);
+      beta_chosen.col(i) = chosen.coefficients;
+      out.criterion_value = chosen.gcv;
+      out.alpha = chosen.alpha;
+      out.df = chosen.df;
+      out.rss = chosen.rss;
+    } else if (options_.criterion == Criterion::kOls) {
+      const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
       // No selection: every usable feature, and no criterion value.
       beta_chosen.col(i) = beta_ols.col(i);
       out.rss = ols_rss;
@@ -300,6 +336,7 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
       if (paths != nullptr) paths->push_back(Describe(p, LassoPathOf(p, i), ols_rss, i));
     } else {
       // The criterion's knot, knot by knot as LARS reaches them unless the path is kept.
+      const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
       const KnotCriterion score(options_.criterion, p.n, yty, ols_rss, p.usable_features);
       KnotChooser chooser(score);
       LarsKnot chosen;

@@ -55,31 +55,42 @@ Json Parse(std::string_view text, const std::string& source) {
   }
 }
 
+// The criterion a ridge fit's file names: its penalty is chosen by GCV.
+constexpr const char* kRidgeCriterion = "gcv";
+
+// A lasso fit's summary is written as before `method` existed (no `method`, no `df`), so
+// that its files stay the same; a ridge fit's names its method, and per output its
+// penalty's GCV value, the penalty and its effective degrees of freedom instead of knots.
 Json FitToJson(const FitSummary& fit) {
+  const bool ridge = fit.method == FitMethod::kRidge;
   Json dropped = Json::array();
   for (const auto& in : fit.dropped) dropped.push_back({{"name", in.name}, {"reason", in.reason}});
   // A criterion value that does not apply is written as null.
   Json outputs = Json::array();
   for (const OutputFit& o : fit.outputs) {
-    outputs.push_back(
-        {{"criterion_value", std::isfinite(o.criterion_value) ? Json(o.criterion_value) : Json()},
-         {"alpha", o.alpha},
-         {"rss", o.rss},
-         {"r2", o.r2},
-         {"knots", o.knots}});
+    Json out = {
+        {"criterion_value", std::isfinite(o.criterion_value) ? Json(o.criterion_value) : Json()},
+        {"alpha", o.alpha}};
+    if (ridge) out["df"] = o.df;
+    out["rss"] = o.rss;
+    out["r2"] = o.r2;
+    if (!ridge) out["knots"] = o.knots;
+    outputs.push_back(std::move(out));
   }
   const FitTiming& t = fit.timing;
-  return {{"criterion", ToString(fit.criterion)},
-          {"standardize", fit.standardize},
-          {"dropped", dropped},
-          {"samples", fit.samples},
-          {"outputs", outputs},
-          {"timing_s",
-           {{"read", t.read},
-            {"features", t.features},
-            {"gram", t.gram},
-            {"paths", t.paths},
-            {"total", t.total}}}};
+  Json j = Json::object();
+  if (ridge) j["method"] = ToString(fit.method);
+  j["criterion"] = ridge ? kRidgeCriterion : ToString(fit.criterion);
+  j["standardize"] = fit.standardize;
+  j["dropped"] = dropped;
+  j["samples"] = fit.samples;
+  j["outputs"] = outputs;
+  j["timing_s"] = {{"read", t.read},
+                   {"features", t.features},
+                   {"gram", t.gram},
+                   {"paths", t.paths},
+                   {"total", t.total}};
+  return j;
 }
 
 // A fit summary from `top` (criterion, standardize, dropped, timing_s), per-output records
@@ -90,11 +101,29 @@ FitSummary ReadFit(const JsonReader& r, const Json& top, const std::string& at, 
                    const std::string& samples_at) {
   const auto child = [&](const char* key) { return JsonReader::Child(at, key); };
   FitSummary f;
+  // Optional: every file before ridge holds a lasso fit.
+  if (top.contains("method")) {
+    const std::string method = r.String(top["method"], child("method"));
+    try {
+      f.method = ParseFitMethod(method);
+    } catch (const Error& e) {
+      r.Fail(child("method"), e.what());
+    }
+  }
+  const bool ridge = f.method == FitMethod::kRidge;
   const std::string criterion = r.String(r.Field(top, at, "criterion"), child("criterion"));
-  try {
-    f.criterion = ParseCriterion(criterion);
-  } catch (const Error& e) {
-    r.Fail(child("criterion"), e.what());
+  if (ridge) {
+    if (criterion != kRidgeCriterion) {
+      r.Fail(child("criterion"),
+             "expected \"" + std::string(kRidgeCriterion) + "\" for a ridge fit, got " +
+                 JsonQuoted(criterion));
+    }
+  } else {
+    try {
+      f.criterion = ParseCriterion(criterion);
+    } catch (const Error& e) {
+      r.Fail(child("criterion"), e.what());
+    }
   }
   f.standardize = r.Boolean(r.Field(top, at, "standardize"), child("standardize"));
   const Json& dropped = r.Array(r.Field(top, at, "dropped"), child("dropped"));
@@ -113,9 +142,10 @@ FitSummary ReadFit(const JsonReader& r, const Json& top, const std::string& at, 
     out.criterion_value = cv.is_null() ? std::numeric_limits<double>::quiet_NaN()
                                        : r.Number(cv, p + ".criterion_value");
     out.alpha = r.Number(r.Field(o, p, "alpha"), p + ".alpha");
+    if (ridge) out.df = r.Number(r.Field(o, p, "df"), p + ".df");
     out.rss = r.Number(r.Field(o, p, "rss"), p + ".rss");
     out.r2 = r.Number(r.Field(o, p, "r2"), p + ".r2");
-    out.knots = static_cast<int>(r.Integer(r.Field(o, p, "knots"), p + ".knots", 0));
+    if (!ridge) out.knots = static_cast<int>(r.Integer(r.Field(o, p, "knots"), p + ".knots", 0));
     f.outputs.push_back(std::move(out));
   }
   const std::string tp = child("timing_s");

@@ -25,4 +25,13 @@ inline Eigen::VectorXd ToVector(const nlohmann::json& values) {
   return v;
 }
 
+// A JSON array of rows (arrays of numbers of one length) as a matrix.
+inline Eigen::MatrixXd ToMatrix(const nlohmann::json& rows) {
+  const auto n = static_cast<Eigen::Index>(rows.size());
+  const auto k = n > 0 ? static_cast<Eigen::Index>(rows[0].size()) : 0;
+  Eigen::MatrixXd m(n, k);
+  for (Eigen::Index i = 0; i < n; ++i) m.row(i) = ToVector(rows[i]).transpose();
+  return m;
+}
+
 }  // namespace cml::testing
