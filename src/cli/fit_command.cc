@@ -1,11 +1,15 @@
-// cml fit: learn a sparse forward model from a log and write it as JSON.
+// cml fit: learn a forward model from a log and write it as JSON: the sparse polynomial
+// model of the lasso (the paper's, the default), ridge on the same features, or LWPR.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "cli_util.h"
@@ -14,6 +18,7 @@
 #include "cml/io/atomic_file.h"
 #include "cml/io/model_json.h"
 #include "cml/io/transitions.h"
+#include "cml/lwpr.h"
 #include "commands.h"
 
 namespace cml::cli {
@@ -23,14 +28,138 @@ struct FitCommandOptions {
   std::string data;
   std::string out;
   io::TransitionSpec spec;
+  std::string method = "lasso";
   int degree = 2;
   std::string criterion = "bic";
+  std::vector<std::string> lwpr;  // name=value items
+  std::uint64_t seed = 1;
   bool no_standardize = false;
   bool keep_constant_inputs = false;
   std::string target_mode = "next";
   std::vector<std::string> action_kinds = {"velocity"};
   bool quiet = false;
+  // The options given on the command line, for the checks that depend on --method.
+  std::vector<std::pair<std::string, const CLI::Option*>> given;
 };
+
+// The method names `cml fit` accepts: the builder's, then LWPR.
+constexpr const char* kLwprMethod = "lwpr";
+std::vector<std::string> MethodNames() {
+  std::vector<std::string> names = FitMethodNames();
+  names.emplace_back(kLwprMethod);
+  return names;
+}
+
+// Which flags apply to which methods: a flag given with another method is an error that
+// names both.
+void CheckFlagsOfMethod(const FitCommandOptions& o) {
+  const bool lwpr = o.method == kLwprMethod;
+  for (const auto& [flag, option] : o.given) {
+    if (option->count() == 0) continue;
+    const char* applies_to = nullptr;
+    if (flag == "--criterion" && o.method != "lasso") applies_to = "--method lasso";
+    if ((flag == "--lwpr" || flag == "--seed") && !lwpr) applies_to = "--method lwpr";
+    if ((flag == "--degree" || flag == "--no-standardize" || flag == "--keep-constant-inputs" ||
+         flag == "--target-mode") &&
+        lwpr) {
+      applies_to = "--method lasso and ridge";
+    }
+    if (applies_to != nullptr) {
+      throw Error(flag + " applies to " + applies_to + " only, not to --method " + o.method);
+    }
+  }
+}
+
+// LWPR's parameters as --lwpr gives them, and the fit's own: epochs, and norm_in either
+// each input's range in the log (the reference's advice: the expected range) or one number.
+struct LwprSettings {
+  LwprOptions options;
+  int epochs = 1;
+  bool norm_in_range = true;
+  double norm_in = 1.0;
+};
+
+// One --lwpr name and how its value is set (booleans take 0 or 1).
+struct LwprParameter {
+  const char* name;
+  std::function<void(LwprSettings&, double)> set;
+  bool boolean = false;
+};
+const std::vector<LwprParameter>& LwprParameters() {
+  static const std::vector<LwprParameter> parameters = {
+      {"init_D", [](LwprSettings& s, double v) { s.options.init_D.setConstant(1, 1, v); }},
+      {"init_alpha",
+       [](LwprSettings& s, double v) { s.options.init_alpha.setConstant(1, 1, v); }},
+      {"penalty", [](LwprSettings& s, double v) { s.options.penalty = v; }},
+      {"w_gen", [](LwprSettings& s, double v) { s.options.w_gen = v; }},
+      {"w_prune", [](LwprSettings& s, double v) { s.options.w_prune = v; }},
+      {"prune_wider", [](LwprSettings& s, double v) { s.options.prune_wider = v != 0.0; }, true},
+      {"init_lambda", [](LwprSettings& s, double v) { s.options.init_lambda = v; }},
+      {"final_lambda", [](LwprSettings& s, double v) { s.options.final_lambda = v; }},
+      {"tau_lambda", [](LwprSettings& s, double v) { s.options.tau_lambda = v; }},
+      {"init_S2", [](LwprSettings& s, double v) { s.options.init_S2 = v; }},
+      {"add_threshold", [](LwprSettings& s, double v) { s.options.add_threshold = v; }},
+      {"update_D", [](LwprSettings& s, double v) { s.options.update_D = v != 0.0; }, true},
+      {"diag_only", [](LwprSettings& s, double v) { s.options.diag_only = v != 0.0; }, true},
+      {"meta", [](LwprSettings& s, double v) { s.options.meta = v != 0.0; }, true},
+      {"meta_rate", [](LwprSettings& s, double v) { s.options.meta_rate = v; }},
+      {"cutoff", [](LwprSettings& s, double v) { s.options.cutoff = v; }},
+      {"norm_in",
+       [](LwprSettings& s, double v) {
+         s.norm_in_range = false;
+         s.norm_in = v;
+       }},
+      {"epochs", [](LwprSettings& s, double v) { s.epochs = static_cast<int>(v); }},
+  };
+  return parameters;
+}
+
+std::vector<std::string> LwprParameterNames() {
+  std::vector<std::string> names;
+  for (const LwprParameter& p : LwprParameters()) names.emplace_back(p.name);
+  return names;
+}
+
+// The settings of name=value items. Throws cml::Error for an item that is not name=value,
+// an unknown name (listing the known ones), a value that is not a number, a boolean other
+// than 0 or 1, epochs that are not a whole number >= 1; the learner checks the ranges.
+LwprSettings ParseLwprSettings(const std::vector<std::string>& items) {
+  LwprSettings settings;
+  for (const std::string& item : items) {
+    const std::size_t eq = item.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      throw Error("--lwpr: expected name=value, got " + Quoted(item));
+    }
+    const std::string name = item.substr(0, eq), text = item.substr(eq + 1);
+    const auto& parameters = LwprParameters();
+    const auto it = std::find_if(parameters.begin(), parameters.end(),
+                                 [&](const LwprParameter& p) { return name == p.name; });
+    if (it == parameters.end()) {
+      throw Error("--lwpr: unknown parameter " + Quoted(name) + "; known: " +
+                  JoinNames(LwprParameterNames()));
+    }
+    if (name == "norm_in" && text == "range") {
+      settings.norm_in_range = true;
+      continue;
+    }
+    char* end = nullptr;
+    const double value = std::strtod(text.c_str(), &end);
+    if (text.empty() || *end != '\0' || !std::isfinite(value)) {
+      throw Error("--lwpr: " + name + ": expected a number, got " + Quoted(text));
+    }
+    if (it->boolean && value != 0.0 && value != 1.0) {
+      throw Error("--lwpr: " + name + ": expected 0 or 1, got " + Quoted(text));
+    }
+    if (name == "epochs" && !(value >= 1.0 && value == std::floor(value) && value <= 1e6)) {
+      throw Error("--lwpr: epochs: expected a whole number >= 1, got " + Quoted(text));
+    }
+    if (name == "norm_in" && !(value > 0.0)) {
+      throw Error("--lwpr: norm_in: expected range or a number > 0, got " + Quoted(text));
+    }
+    it->set(settings, value);
+  }
+  return settings;
+}
 
 // One kind per action column, or one for all of them.
 std::vector<ActionKind> ActionKinds(const FitCommandOptions& o) {
@@ -69,17 +198,29 @@ void PrintSummary(const FitCommandOptions& o, const io::TransitionStats& stats,
         time.measured ? "; " : "", time.gaps, time.longest_gap, time.first_gap_line);
   }
   if (time.measured || time.gaps > 0) std::printf("\n");
-  std::printf("inputs: %d state, %d action; degree %d: %d features; criterion %s%s; target %s\n",
+  const bool ridge = fit.method == FitMethod::kRidge;
+  const std::string chosen_by =
+      ridge ? std::string("ridge, penalty by GCV") : std::string("criterion ") + ToString(fit.criterion);
+  std::printf("inputs: %d state, %d action; degree %d: %d features; %s%s; target %s\n",
               model.num_state(), model.num_action(), d.degree, model.num_features(),
-              ToString(fit.criterion), fit.standardize ? "" : " (not standardized)",
+              chosen_by.c_str(), fit.standardize ? "" : " (not standardized)",
               ToString(d.target_mode));
   std::vector<std::string> dropped;
   for (const auto& in : fit.dropped) dropped.push_back(in.name + " (" + in.reason + ")");
   std::printf("dropped inputs: %s\n", JoinNames(dropped).c_str());
 
-  // One line per output: selected features, criterion at the chosen knot, R^2.
-  std::printf("%-24s %12s %18s %12s\n", "output", "selected", "criterion", "R^2");
-  for (int i = 0; i < model.num_outputs(); ++i) {
+  // One line per output: selected features, criterion at the chosen knot, R^2; for ridge
+  // the penalty, its degrees of freedom and GCV value.
+  if (ridge) {
+    std::printf("%-24s %12s %12s %18s %12s\n", "output", "alpha", "df", "GCV", "R^2");
+    for (const OutputFit& out : fit.outputs) {
+      std::printf("%-24s %12.4g %12.4g %18.6g %12.6f\n", out.target.c_str(), out.alpha, out.df,
+                  out.criterion_value, out.r2);
+    }
+  } else {
+    std::printf("%-24s %12s %18s %12s\n", "output", "selected", "criterion", "R^2");
+  }
+  for (int i = 0; i < (ridge ? 0 : model.num_outputs()); ++i) {
     const OutputFit& out = fit.outputs[i];
     const std::string selected =
         std::to_string(d.outputs[i].selected.size()) + " / " + std::to_string(model.num_features());
@@ -101,11 +242,72 @@ FeatureModel FitNamingTheLog(const ModelBuilder& builder, const std::string& log
   }
 }
 
+// LWPR on the log's transitions, kept in memory (LWPR learns from samples, not moments).
+void RunLwprFit(const FitCommandOptions& o, std::chrono::steady_clock::time_point start) {
+  const LwprSettings settings = ParseLwprSettings(o.lwpr);
+  const std::vector<ActionKind> kinds = ActionKinds(o);
+  const std::vector<std::string> targets = o.spec.TargetNames();
+  const int n_z = static_cast<int>(o.spec.state.size() + o.spec.action.size());
+  const int n_y = static_cast<int>(targets.size());
+  LwprOptions options = settings.options;
+  // The parameters' ranges before reading anything.
+  try {
+    options.Validate(n_z, n_y);
+  } catch (const Error& e) {
+    throw Error(std::string("--lwpr: ") + e.what());
+  }
+
+  // Every transition, in blocks appended to Z and Y.
+  Eigen::MatrixXd Z(0, n_z), Y(0, n_y);
+  ReadProgress progress(o.data, !o.quiet);
+  const io::TransitionStats stats = io::ReadTransitions(
+      o.data, o.spec,
+      [&](const Eigen::Ref<const Eigen::MatrixXd>& z, const Eigen::Ref<const Eigen::MatrixXd>& y) {
+        const Eigen::Index rows = Z.rows();
+        Z.conservativeResize(rows + z.rows(), Eigen::NoChange);
+        Y.conservativeResize(rows + y.rows(), Eigen::NoChange);
+        Z.bottomRows(z.rows()) = z;
+        Y.bottomRows(y.rows()) = y;
+      },
+      [&](std::uint64_t bytes, std::uint64_t total) { progress.Update(bytes, total); });
+  progress.Finish();
+
+  // Inputs normalized by their range in the log (1 where an input is constant), or one scale.
+  const Eigen::VectorXd range = Z.colwise().maxCoeff() - Z.colwise().minCoeff();
+  options.norm_in = settings.norm_in_range
+                        ? Eigen::VectorXd((range.array() > 0.0).select(range, 1.0))
+                        : Eigen::VectorXd::Constant(n_z, settings.norm_in);
+  const auto fit_start = std::chrono::steady_clock::now();
+  Lwpr lwpr(n_z, n_y, options);
+  const LwprFitSummary fit = lwpr.Fit(Z, Y, settings.epochs, o.seed);
+  const double fit_seconds = SecondsSince(fit_start);
+  const LwprModel model = MakeLwprModel({o.spec.state, o.spec.action, kinds, targets, {}, {}, {}},
+                                        std::move(lwpr), Z, Y);
+  io::SaveModel(model, o.out);
+  if (o.quiet) return;
+  std::printf("cml fit: %s: %s, %s\n", o.data.c_str(), Plural(stats.rows, "row").c_str(),
+              Plural(stats.transitions, "transition").c_str());
+  std::printf("lwpr: %d inputs, %d outputs; %s (seed %llu), %ld updates; training nMSE %.4g\n",
+              n_z, n_y, Plural(settings.epochs, "epoch").c_str(),
+              static_cast<unsigned long long>(o.seed), fit.updates,
+              fit.train_nmse.empty() ? 0.0 : fit.train_nmse.back());
+  std::printf("%-24s %18s\n", "output", "receptive fields");
+  for (int i = 0; i < n_y; ++i) std::printf("%-24s %18d\n", targets[i].c_str(), fit.fields[i]);
+  std::printf("timing (s): fit %.4f, total %.4f\n", fit_seconds, SecondsSince(start));
+  std::printf("wrote %s\n", o.out.c_str());
+}
+
 void RunFit(const FitCommandOptions& o) {
   const auto start = std::chrono::steady_clock::now();
+  CheckFlagsOfMethod(o);
   // Fail on an unwritable output, or one that is the log, before reading anything.
   io::CheckOutputPath(o.out, {o.data});
+  if (o.method == kLwprMethod) {
+    RunLwprFit(o, start);
+    return;
+  }
   FitOptions options;
+  options.method = ParseFitMethod(o.method);
   options.degree = o.degree;
   options.criterion = ParseCriterion(o.criterion);
   options.standardize = !o.no_standardize;
@@ -137,7 +339,9 @@ void RunFit(const FitCommandOptions& o) {
 void AddFitCommand(CLI::App& app) {
   auto o = std::make_shared<FitCommandOptions>();
   CLI::App* cmd = app.add_subcommand(
-      "fit", "Learn a sparse forward model s_{t+1} = W psi(s_t, a_t) + b from a CSV log");
+      "fit",
+      "Learn a forward model from a CSV log: s_{t+1} = W psi(s_t, a_t) + b by the lasso (the "
+      "paper's) or ridge, or LWPR");
   cmd->add_option("--data", o->data, "Log CSV file (header of column names)")->required();
   cmd->add_option("--state", o->spec.state, "State columns, comma separated")
       ->required()
@@ -158,14 +362,34 @@ void AddFitCommand(CLI::App& app) {
                   "from <name>_next columns or the next row of the episode)")
       ->delimiter(',')
       ->transform(TrimmedItems());
-  cmd->add_option("--degree", o->degree, "Polynomial degree of the features")
+  cmd->add_option("--method", o->method,
+                  "lasso: the LARS-lasso path, a knot chosen by --criterion (the paper's); "
+                  "ridge: every feature, shrunk by a penalty chosen by GCV; lwpr: locally "
+                  "weighted projection regression (--lwpr)")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--criterion", o->criterion, "Model selection criterion")
-      ->capture_default_str()
-      ->check(CLI::IsMember(CriterionNames()));
-  cmd->add_flag("--no-standardize", o->no_standardize,
-                "Do not standardize the feature columns before LARS");
+      ->check(CLI::IsMember(MethodNames()));
+  const CLI::Option* degree =
+      cmd->add_option("--degree", o->degree, "Polynomial degree of the features (lasso, ridge)")
+          ->capture_default_str()
+          ->check(CLI::PositiveNumber);
+  const CLI::Option* criterion =
+      cmd->add_option("--criterion", o->criterion, "Model selection criterion (lasso)")
+          ->capture_default_str()
+          ->check(CLI::IsMember(CriterionNames()));
+  const CLI::Option* lwpr =
+      cmd->add_option("--lwpr", o->lwpr,
+                      "LWPR's parameters, name=value comma separated: " +
+                          JoinNames(LwprParameterNames()) +
+                          " (booleans 0 or 1; norm_in: range, each input's range in the log "
+                          "(default), or one number; epochs: passes over the log, default 1)")
+          ->delimiter(',')
+          ->transform(TrimmedItems());
+  const CLI::Option* seed =
+      cmd->add_option("--seed", o->seed, "Seed of LWPR's sample order in each epoch")
+          ->capture_default_str();
+  const CLI::Option* no_standardize =
+      cmd->add_flag("--no-standardize", o->no_standardize,
+                    "Do not standardize the feature columns before the fit (lasso, ridge)");
   cmd->add_option("--gap-ratio", o->spec.gap_ratio,
                   "A step of the log's t column longer than this times its nominal step "
                   "(the median of the first 32) splits the episode; 0: no split")
@@ -179,13 +403,22 @@ void AddFitCommand(CLI::App& app) {
                                                    : "expected 0 or a number > 1, got " + text;
           },
           "0 or > 1"));
-  cmd->add_flag("--keep-constant-inputs", o->keep_constant_inputs,
-                "Keep constant inputs (and their next values) in the model, with zero "
-                "coefficients, instead of setting them aside");
-  cmd->add_option("--target-mode", o->target_mode,
-                  "next: predict s_{t+1}; delta: predict s_{t+1} - s_t")
-      ->capture_default_str()
-      ->check(CLI::IsMember(TargetModeNames()));
+  const CLI::Option* keep =
+      cmd->add_flag("--keep-constant-inputs", o->keep_constant_inputs,
+                    "Keep constant inputs (and their next values) in the model, with zero "
+                    "coefficients, instead of setting them aside (lasso, ridge)");
+  const CLI::Option* target_mode =
+      cmd->add_option("--target-mode", o->target_mode,
+                      "next: predict s_{t+1}; delta: predict s_{t+1} - s_t (lasso, ridge)")
+          ->capture_default_str()
+          ->check(CLI::IsMember(TargetModeNames()));
+  o->given = {{"--degree", degree},
+              {"--criterion", criterion},
+              {"--lwpr", lwpr},
+              {"--seed", seed},
+              {"--no-standardize", no_standardize},
+              {"--keep-constant-inputs", keep},
+              {"--target-mode", target_mode}};
   cmd->add_option("--out", o->out, "Model JSON file to write")->required();
   cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");
   cmd->callback([o] { RunFit(*o); });

@@ -10,6 +10,7 @@
 #include "cml/error.h"
 #include "cml/feature_model.h"
 #include "cml/io/model_json.h"
+#include "cml/lwpr.h"
 #include "commands.h"
 
 namespace cml::cli {
@@ -53,7 +54,10 @@ void RunInspect(const std::string& file, bool quiet) {
     std::vector<std::string> dropped;
     for (const auto& in : fit.dropped) dropped.push_back(in.name + " (" + in.reason + ")");
     std::printf("dropped inputs: %s\n", JoinNames(dropped).c_str());
-    std::printf("fit: criterion %s, %s, %ld samples\n", ToString(fit.criterion),
+    const std::string chosen_by = fit.method == FitMethod::kRidge
+                                      ? std::string("method ridge, penalty by GCV")
+                                      : std::string("criterion ") + ToString(fit.criterion);
+    std::printf("fit: %s, %s, %ld samples\n", chosen_by.c_str(),
                 fit.standardize ? "standardized" : "not standardized", fit.samples);
   }
   const auto* features = dynamic_cast<const FeatureModel*>(&model);
@@ -61,6 +65,15 @@ void RunInspect(const std::string& file, bool quiet) {
     std::printf("basis: polynomial of degree %d, %d features; target mode %s\n",
                 features->data().degree, features->num_features(),
                 ToString(features->data().target_mode));
+  }
+  const auto* lwpr = dynamic_cast<const LwprModel*>(&model);
+  if (lwpr != nullptr) {
+    const LwprOptions& p = lwpr->lwpr().options();
+    std::printf(
+        "lwpr: %d receptive fields; init_D %s (first %.6g), w_gen %.6g, w_prune %.6g, "
+        "update_D %d, diag_only %d, meta %d\n",
+        lwpr->lwpr().num_fields(), p.init_D.isDiagonal() ? "diagonal" : "full", p.init_D(0, 0),
+        p.w_gen, p.w_prune, p.update_D ? 1 : 0, p.diag_only ? 1 : 0, p.meta ? 1 : 0);
   }
 
   // Training box of every input.
@@ -85,7 +98,17 @@ void RunInspect(const std::string& file, bool quiet) {
       const OutputModel& out = features->data().outputs[i];
       std::printf("%zu of %d features, ", out.selected.size(), features->num_features());
     }
-    if (fitted) {
+    if (lwpr != nullptr) {
+      const std::vector<LwprReceptiveField>& fields = lwpr->lwpr().fields(i);
+      const auto trusted = std::count_if(fields.begin(), fields.end(),
+                                         [](const LwprReceptiveField& f) { return f.trustworthy; });
+      std::printf("%zu receptive fields (%ld trustworthy), ", fields.size(),
+                  static_cast<long>(trusted));
+    }
+    if (fitted && fit.method == FitMethod::kRidge) {
+      std::printf("alpha %.6g, df %.6g, GCV %.6g, R^2 %.6f, ", fit.outputs[i].alpha,
+                  fit.outputs[i].df, fit.outputs[i].criterion_value, fit.outputs[i].r2);
+    } else if (fitted) {
       std::printf("criterion %.6g, R^2 %.6f, ", fit.outputs[i].criterion_value, fit.outputs[i].r2);
     }
     std::printf("noise sd %.6g\n", noise_sd);
