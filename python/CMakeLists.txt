@@ -12,6 +12,7 @@ set(CML_PYTHON_PACKAGE_DIR ${PROJECT_BINARY_DIR}/python/cml)
 set(CML_PYTHON_SOURCES
   cml/__init__.py
   cml/_estimator.py
+  cml/_fit.py
   cml/_paths.py
   cml/_control.py
   cml/_lasso_lars_ic.py
@@ -21,6 +22,7 @@ set(CML_PYTHON_SOURCES
 pybind11_add_module(cml_python MODULE NO_EXTRAS
   src/module.cc
   src/bind_model.cc
+  src/bind_lwpr.cc
   src/bind_lasso_lars_ic.cc
   src/bind_control.cc
 )

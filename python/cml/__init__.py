@@ -3,6 +3,7 @@
     import cml
     model = cml.ForwardModel(degree=2, criterion="bic").fit(S, A, S_next)
     model.predict(S, A); model.jacobian_action(s, a); model.save("model.json")
+    cml.fit(S, A, S_next, method="ridge"); cml.fit(S, A, S_next, method="lwpr", init_D=25)
     cml.load("model.json"); cml.lars_path(X, y)
     cml.Controller(model, "wheel_left_vel=0,wheel_right_vel=0").step(s, a)
 
@@ -11,13 +12,15 @@ file raises FileNotFoundError.
 """
 
 from . import _cml
-from ._cml import (ACTION_KINDS, ACTION_SCHEMES, CONTROL_STATUSES, CRITERIA, JACOBIAN_ROWS,
-                   OBJECTIVE_POINTS, TARGET_MODES, ControllerOptions, ControlOutput, FeatureModel, FitOptions, FitSummary,
-                   LarsPath, Model, Objective, ObjectiveSpec, ObjectiveTerm, OutputFit,
+from ._cml import (ACTION_KINDS, ACTION_SCHEMES, CONTROL_STATUSES, CRITERIA, FIT_METHODS,
+                   JACOBIAN_ROWS, OBJECTIVE_POINTS, TARGET_MODES, ControllerOptions, ControlOutput,
+                   FeatureModel, FitOptions, FitSummary, LarsPath, Lwpr, LwprModel, LwprOptions,
+                   Model, Objective, ObjectiveSpec, ObjectiveTerm, OutputFit,
                    OutputModel, OutputPath, PolynomialBasis,
                    parse_objective_spec)
 from ._control import Controller
 from ._estimator import ForwardModel, NotFittedError, from_json, load
+from ._fit import LWPR_PARAMETERS, fit
 from ._paths import lars_path, lars_path_gram
 
 # cml.LassoLarsIC (scikit-learn's regressor) imports scikit-learn, seconds: only when used.
@@ -37,7 +40,8 @@ if HAVE_SIM:
 __version__ = "0.1.0"
 
 __all__ = [
-    "ACTION_KINDS", "ACTION_SCHEMES", "CONTROL_STATUSES", "CRITERIA", "JACOBIAN_ROWS",
+    "ACTION_KINDS", "ACTION_SCHEMES", "CONTROL_STATUSES", "CRITERIA", "FIT_METHODS",
+    "JACOBIAN_ROWS", "LWPR_PARAMETERS", "Lwpr", "LwprModel", "LwprOptions", "fit",
     "OBJECTIVE_POINTS", "TARGET_MODES", "HAVE_SIM", "Controller", "ControllerOptions", "ControlOutput", "FeatureModel",
     "FitOptions", "FitSummary", "ForwardModel", "LarsPath", "OutputFit",
     "Model", "NotFittedError", "Objective", "ObjectiveSpec", "ObjectiveTerm", "OutputModel",

@@ -13,8 +13,8 @@ import numpy as np
 
 from . import _cml
 
-_PARAMS = ("degree", "criterion", "standardize", "target_mode", "max_steps", "compute_paths",
-           "keep_constant_inputs")
+_PARAMS = ("method", "degree", "criterion", "standardize", "target_mode", "max_steps",
+           "compute_paths", "keep_constant_inputs")
 
 
 class NotFittedError(ValueError, AttributeError):
@@ -85,29 +85,35 @@ def _table_to_csv(table, path):
 
 
 class ForwardModel:
-    """A sparse forward model s_{t+1} = W psi(s_t, a_t) + b + eps (the paper's), fitted by
-    the LARS-lasso path of every output on shared sufficient statistics and one knot per
-    output chosen by an information criterion.
+    """A forward model s_{t+1} = W psi(s_t, a_t) + b + eps linear in polynomial features,
+    fitted on shared sufficient statistics: by default (method "lasso", the paper's) sparse,
+    by the LARS-lasso path of every output and one knot per output chosen by an information
+    criterion; with method "ridge" every feature, shrunk by a penalty per output chosen by
+    generalized cross-validation (alpha_ the penalties, df_ their degrees of freedom).
 
     Parameters
     ----------
+    method : "lasso" (the paper's) or "ridge".
     degree : int, polynomial degree of the features psi (all monomials of degree 1..d).
-    criterion : "bic" (the paper's), "bic-fixed-variance" (scikit-learn's LassoLarsIC),
-        "aic", "aic-fixed-variance", or "ols" (no selection).
+    criterion : the lasso's: "bic" (the paper's), "bic-fixed-variance" (scikit-learn's
+        LassoLarsIC), "aic", "aic-fixed-variance", or "ols" (no selection). Only the
+        default "bic" with ridge.
     standardize : standardize feature columns before LARS (coefficients are reported in
         original units either way).
     target_mode : "next" predicts s_{t+1}; "delta" fits s_{t+1} - s_t (predictions are
         still next values).
     max_steps : upper bound on LARS steps per output; 0 means 8 k.
-    compute_paths : keep every output's whole path in paths_ (from the fit's own LARS runs).
+    compute_paths : keep every output's whole path in paths_ (from the fit's own LARS runs;
+        the lasso's: ignored by ridge, whose paths_ is None).
     keep_constant_inputs : keep inputs that are constant in the data as inputs with zero
         coefficients (and the targets of constant states, predicted as the constant), so
         that the model's inputs are the names given to fit whatever the data; default: set
         them aside (dropped_), as the paper ignores state variables that remain constant.
     """
 
-    def __init__(self, degree=2, criterion="bic", standardize=True, target_mode="next",
-                 max_steps=0, compute_paths=True, keep_constant_inputs=False):
+    def __init__(self, method="lasso", degree=2, criterion="bic", standardize=True,
+                 target_mode="next", max_steps=0, compute_paths=True, keep_constant_inputs=False):
+        self.method = method
         self.degree = degree
         self.criterion = criterion
         self.standardize = standardize
@@ -135,7 +141,14 @@ class ForwardModel:
 
     def _options(self, action_kinds, count):
         """The C++ FitOptions of these parameters, and the action kinds of count actions."""
+        if str(self.method) == "lwpr":
+            raise ValueError("method: lwpr is no feature model: fit it with "
+                             "cml.fit(S, A, S_next, method=\"lwpr\", ...)")
+        if str(self.method) != "lasso" and str(self.criterion) != "bic":
+            raise ValueError(f"criterion applies to method lasso only, not to method "
+                             f"{self.method} (got criterion {self.criterion!r})")
         options = _cml.FitOptions()
+        options.method = str(self.method)
         options.degree = int(self.degree)
         options.criterion = str(self.criterion)
         options.standardize = bool(self.standardize)
@@ -163,7 +176,7 @@ class ForwardModel:
         targets = state if target_names is None else [str(n) for n in target_names]
         model, summary, paths = _cml.fit(S, A, Y, state, action, targets,
                                          self._options(action_kinds, len(action)),
-                                         with_paths=bool(self.compute_paths))
+                                         with_paths=self._with_paths())
         self._set_fitted(model, summary, paths, state, action)
         return self
 
@@ -181,7 +194,7 @@ class ForwardModel:
         action = [str(n) for n in action]
         targets = [] if targets is None else [str(n) for n in targets]
         options = dict(options=self._options(action_kinds, len(action)), gap_ratio=gap_ratio,
-                       with_paths=bool(self.compute_paths))
+                       with_paths=self._with_paths())
         if isinstance(log, (str, os.PathLike)):
             model, summary, paths, info = _cml.fit_log(os.fspath(log), state, action, targets,
                                                        **options)
@@ -198,6 +211,10 @@ class ForwardModel:
         self._set_fitted(model, summary, paths, state, action)
         self.log_info_ = info
         return self
+
+    def _with_paths(self):
+        """Whether the fit keeps its paths: the lasso's, when asked."""
+        return bool(self.compute_paths) and str(self.method) == "lasso"
 
     def _set_fitted(self, model, summary, paths, state_in, action_in):
         """The fitted attributes, from the C++ model (coef_ and intercept_ are views of it)
@@ -224,6 +241,7 @@ class ForwardModel:
         fits = summary.outputs if summary else []
         unknown = np.full(len(self.output_names_), np.nan)
         self.alpha_ = np.array([o.alpha for o in fits]) if fits else unknown
+        self.df_ = np.array([o.df for o in fits]) if fits else unknown
         self.criterion_value_ = np.array([o.criterion_value for o in fits]) if fits else unknown
         self.rss_ = np.array([o.rss for o in fits]) if fits else unknown
         self.r2_ = np.array([o.r2 for o in fits]) if fits else unknown
@@ -332,20 +350,27 @@ class ForwardModel:
 
 
 def _from_model(model, summary):
+    """A feature model as a fitted ForwardModel; a model of another kind (an LwprModel) as
+    it is."""
+    if not isinstance(model, _cml.FeatureModel):
+        return model
     params = dict(degree=model.degree, target_mode=model.target_mode)
     if summary is not None:
-        params.update(criterion=summary.criterion, standardize=summary.standardize)
+        params.update(method=summary.method, standardize=summary.standardize)
+        if summary.method == "lasso":
+            params.update(criterion=summary.criterion)
     estimator = ForwardModel(**params)
     estimator._set_fitted(model, summary, None, model.state, model.action)
     return estimator
 
 
 def load(path):
-    """Reads a model file (from `cml fit` or ForwardModel.save) as a fitted ForwardModel.
-    The file holds no paths: paths_ is None."""
+    """Reads a model file (from `cml fit`, ForwardModel.save or Model.save): a feature
+    model (lasso or ridge) as a fitted ForwardModel, whose paths_ is None (the file holds
+    none); an LWPR model as a cml.LwprModel."""
     return _from_model(*_cml.load_model(os.fspath(path)))
 
 
 def from_json(text):
-    """A fitted ForwardModel from model JSON text."""
+    """A fitted ForwardModel (or cml.LwprModel) from model JSON text, as load."""
     return _from_model(*_cml.model_from_json(text, "<string>"))

@@ -348,13 +348,20 @@ void BindForwardModel(py::module_& m) {
       .def_readonly("target", &OutputFit::target)
       .def_readonly("criterion_value", &OutputFit::criterion_value)
       .def_readonly("alpha", &OutputFit::alpha)
+      .def_readonly("df", &OutputFit::df, "ridge: effective degrees of freedom (NaN: lasso)")
       .def_readonly("rss", &OutputFit::rss)
       .def_readonly("r2", &OutputFit::r2)
       .def_readonly("knots", &OutputFit::knots);
 
   py::class_<FitSummary>(m, "FitSummary", "What a fit chose and measured (its provenance)")
+      .def_property_readonly("method",
+                             [](const FitSummary& f) { return std::string(ToString(f.method)); })
       .def_property_readonly("criterion",
-                             [](const FitSummary& f) { return std::string(ToString(f.criterion)); })
+                             [](const FitSummary& f) {
+                               return f.method == FitMethod::kRidge
+                                          ? std::string("gcv")
+                                          : std::string(ToString(f.criterion));
+                             })
       .def_readonly("standardize", &FitSummary::standardize)
       .def_property_readonly("dropped", [](const FitSummary& f) { return DroppedList(f.dropped); })
       .def_readonly("samples", &FitSummary::samples)
@@ -388,6 +395,13 @@ void BindForwardModel(py::module_& m) {
           "S"_a, "A"_a, "d y / d s (n x n_y x n_s) for rows of S, A")
       .def("in_training_domain", &InDomainRows, "S"_a, "A"_a, "margin"_a = 0.0,
            "Whether the model trusts each row (the training box widened by margin)")
+      .def(
+          "save",
+          [](const ForwardModel& mo, const std::string& path) { io::SaveModel(mo, path); },
+          "path"_a, "Writes the model file (atomically), of any kind; cml.load reads it")
+      .def(
+          "to_json", [](const ForwardModel& mo) { return io::ModelToJson(mo); },
+          "The model file's text")
       .def("__repr__", [](const ForwardModel& mo) {
         return "<cml.Model " + std::string(mo.kind()) + ": " + std::to_string(mo.num_state()) +
                " state, " + std::to_string(mo.num_action()) + " action, " +
@@ -452,6 +466,10 @@ void BindForwardModel(py::module_& m) {
       .def(py::init<>())
       .def_readwrite("degree", &FitOptions::degree)
       .def_property(
+          "method", [](const FitOptions& o) { return std::string(ToString(o.method)); },
+          [](FitOptions& o, const std::string& s) { o.method = ParseFitMethod(s); },
+          "lasso (the paper's) or ridge (penalty by GCV)")
+      .def_property(
           "criterion", [](const FitOptions& o) { return std::string(ToString(o.criterion)); },
           [](FitOptions& o, const std::string& s) { o.criterion = ParseCriterion(s); })
       .def_readwrite("standardize", &FitOptions::standardize)
@@ -478,7 +496,8 @@ void BindForwardModel(py::module_& m) {
 
   m.def("fit", &FitArrays, "S"_a, "A"_a, "Y"_a, "state"_a, "action"_a, "targets"_a,
         "options"_a = FitOptions{}, "with_paths"_a = true,
-        "Fits a model from arrays; returns (FeatureModel, FitSummary, [OutputPath])");
+        "Fits a model from arrays; returns (FeatureModel, FitSummary, [OutputPath]); paths "
+        "are the lasso's (with_paths must be False for ridge)");
   m.def("fit_log", &FitLog, "path"_a, "state"_a, "action"_a,
         "targets"_a = std::vector<std::string>{}, "options"_a = FitOptions{}, "with_paths"_a = true,
         "gap_ratio"_a = 1.5,
@@ -529,6 +548,7 @@ void BindBasis(py::module_& m) {
 void BindModel(py::module_& m) {
   // The accepted names of the fit's options (the C++ name tables).
   m.attr("CRITERIA") = CriterionNames();
+  m.attr("FIT_METHODS") = FitMethodNames();
   m.attr("TARGET_MODES") = TargetModeNames();
   m.attr("ACTION_KINDS") = ActionKindNames();
   BindBasis(m);

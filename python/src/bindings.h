@@ -7,6 +7,8 @@ namespace cml::python {
 
 // PolynomialBasis, the fitted model (_cml.Model), fits from arrays and logs, lasso paths.
 void BindModel(pybind11::module_& m);
+// LWPR: its options, the learner and its model (_cml.LwprModel, a _cml.Model).
+void BindLwpr(pybind11::module_& m);
 // The lasso paths and criterion choices behind cml.LassoLarsIC.
 void BindLassoLarsIc(pybind11::module_& m);
 // Objectives and the controller.

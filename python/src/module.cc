@@ -23,6 +23,7 @@ PYBIND11_MODULE(_cml, m) {
   });
 
   cml::python::BindModel(m);
+  cml::python::BindLwpr(m);
   cml::python::BindLassoLarsIc(m);
   cml::python::BindControl(m);
 #ifdef CML_PYTHON_WITH_SIM
