@@ -27,7 +27,7 @@ struct Fitted {
 
 // A model fitted on a planted sparse system (seeded), with one constant input dropped;
 // "u" is a torque.
-Fitted PlantedFit(TargetMode mode = TargetMode::kNext) {
+Fitted PlantedFit(TargetMode mode = TargetMode::kNext, FitMethod method = FitMethod::kLasso) {
   std::mt19937_64 rng(7);
   std::normal_distribution<double> normal;
   constexpr int kRows = 400;
@@ -40,6 +40,7 @@ Fitted PlantedFit(TargetMode mode = TargetMode::kNext) {
     Y(r, 2) = 0.7 * Z(r, 2) + 0.2 * Z(r, 1) * Z(r, 1) + 0.01 * normal(rng);
   }
   FitOptions options;
+  options.method = method;
   options.target_mode = mode;
   options.action_kinds = {ActionKind::kTorque, ActionKind::kVelocity};
   ModelBuilder builder({"x", "y", "w"}, {"u", "brake"}, {"x", "y", "w"}, options);
@@ -134,6 +135,55 @@ TEST(ModelJsonTest, RoundTripIsBitExact) {
     loaded.JacobianState(s, u, jb, *ws_b);
     ASSERT_TRUE((ja.array() == jb.array()).all());
   }
+}
+
+// A ridge fit's file names its method and each output's penalty and degrees of freedom,
+// and reads back bit for bit: the model, the summary, and the same text again.
+TEST(ModelJsonTest, RidgeFitRoundTripsBitForBit) {
+  const Fitted fitted = PlantedFit(TargetMode::kNext, FitMethod::kRidge);
+  const std::string text = ModelToJson(fitted.model, &fitted.fit);
+  const nlohmann::json j = nlohmann::json::parse(text);
+  EXPECT_EQ(j["fit"]["method"], "ridge");
+  EXPECT_EQ(j["fit"]["criterion"], "gcv");
+  for (const auto& out : j["fit"]["outputs"]) {
+    EXPECT_TRUE(out.contains("df") && out.contains("alpha") && !out.contains("knots")) << out;
+  }
+  FitSummary fit;
+  const std::unique_ptr<ForwardModel> loaded = ModelFromJson(text, "ridge.json", &fit);
+  EXPECT_EQ(ModelToJson(*loaded, &fit), text);
+  EXPECT_EQ(fit.method, FitMethod::kRidge);
+  ASSERT_EQ(fit.outputs.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(fit.outputs[i].alpha, fitted.fit.outputs[i].alpha);
+    EXPECT_EQ(fit.outputs[i].df, fitted.fit.outputs[i].df);
+    EXPECT_EQ(fit.outputs[i].criterion_value, fitted.fit.outputs[i].criterion_value);
+  }
+  const auto& model = dynamic_cast<const FeatureModel&>(*loaded);
+  EXPECT_EQ(model.W(), fitted.model.W());
+  EXPECT_EQ(model.b(), fitted.model.b());
+
+  // A lasso fit's file has neither (as before ridge existed).
+  const nlohmann::json lasso = SavedJson();
+  EXPECT_FALSE(lasso["fit"].contains("method"));
+  EXPECT_FALSE(lasso["fit"]["outputs"][0].contains("df"));
+}
+
+TEST(ModelJsonTest, RidgeFitFieldsAreChecked) {
+  const Fitted fitted = PlantedFit(TargetMode::kNext, FitMethod::kRidge);
+  nlohmann::json j = nlohmann::json::parse(ModelToJson(fitted.model, &fitted.fit));
+  nlohmann::json bad = j;
+  bad["fit"]["criterion"] = "bic";
+  EXPECT_TRUE(Contains(LoadError(bad.dump()),
+                       "fit.criterion: expected \"gcv\" for a ridge fit, got \"bic\""))
+      << LoadError(bad.dump());
+  bad = j;
+  bad["fit"]["method"] = "elastic-net";
+  EXPECT_TRUE(Contains(LoadError(bad.dump()),
+                       "fit.method: fit method: expected one of lasso, ridge, got 'elastic-net'"))
+      << LoadError(bad.dump());
+  bad = j;
+  bad["fit"]["outputs"][1].erase("df");
+  EXPECT_TRUE(Contains(LoadError(bad.dump()), "fit.outputs[1].df")) << LoadError(bad.dump());
 }
 
 TEST(ModelJsonTest, FileHoldsEveryDocumentedField) {
