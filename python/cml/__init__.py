@@ -15,6 +15,7 @@ from . import _cml
 from ._cml import (ACTION_KINDS, ACTION_SCHEMES, CONTROL_STATUSES, CRITERIA, FIT_METHODS,
                    JACOBIAN_ROWS, OBJECTIVE_POINTS, TARGET_MODES, ControllerOptions, ControlOutput,
                    FeatureModel, FitOptions, FitSummary, LarsPath, Lwpr, LwprModel, LwprOptions,
+                   make_lwpr_model,
                    Model, Objective, ObjectiveSpec, ObjectiveTerm, OutputFit,
                    OutputModel, OutputPath, PolynomialBasis,
                    parse_objective_spec)
@@ -42,6 +43,7 @@ __version__ = "0.1.0"
 __all__ = [
     "ACTION_KINDS", "ACTION_SCHEMES", "CONTROL_STATUSES", "CRITERIA", "FIT_METHODS",
     "JACOBIAN_ROWS", "LWPR_PARAMETERS", "Lwpr", "LwprModel", "LwprOptions", "fit",
+    "make_lwpr_model",
     "OBJECTIVE_POINTS", "TARGET_MODES", "HAVE_SIM", "Controller", "ControllerOptions", "ControlOutput", "FeatureModel",
     "FitOptions", "FitSummary", "ForwardModel", "LarsPath", "OutputFit",
     "Model", "NotFittedError", "Objective", "ObjectiveSpec", "ObjectiveTerm", "OutputModel",

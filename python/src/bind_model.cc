@@ -4,8 +4,10 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <utility>
@@ -397,7 +399,9 @@ void BindForwardModel(py::module_& m) {
            "Whether the model trusts each row (the training box widened by margin)")
       .def(
           "save",
-          [](const ForwardModel& mo, const std::string& path) { io::SaveModel(mo, path); },
+          [](const ForwardModel& mo, const std::filesystem::path& path) {
+            io::SaveModel(mo, path.string());
+          },
           "path"_a, "Writes the model file (atomically), of any kind; cml.load reads it")
       .def(
           "to_json", [](const ForwardModel& mo) { return io::ModelToJson(mo); },
