@@ -247,6 +247,41 @@ TEST(RunCommand, ExploreFitRunToAnObjective) {
   EXPECT_TRUE(Has(needs.err, "--objective: the controller needs an objective")) << needs.err;
 }
 
+// Ridge and LWPR models drive the same controller: explore, cml fit --method, cml run.
+// LWPR with fixed metrics of init_D 4 (12 fields); init_D 1 ends at 0.28, 25 at 0.14
+// (the sweep in docs/cli.md, "cml fit").
+TEST(RunCommand, RidgeAndLwprModelsRunToTheObjective) {
+  ScratchDir dir;
+  const std::string plant = CartPole(dir);
+  ASSERT_EQ(RunCml(dir, {"explore", "--plant", plant, "--seconds", "60", "-q", "--out",
+                         dir.File("log.csv")})
+                .exit_code,
+            0);
+  for (const std::vector<std::string>& method :
+       {std::vector<std::string>{"--method", "ridge"},
+        std::vector<std::string>{"--method", "lwpr", "--lwpr", "init_D=4,update_D=0"}}) {
+    SCOPED_TRACE(method[1]);
+    std::vector<std::string> fit = {"fit",           "--data",
+                                    dir.File("log.csv"), "--state",
+                                    "cart_x,angle,cart_v,angle_rate", "--action",
+                                    "cart_target",   "--action-kinds",
+                                    "torque",        "-q",
+                                    "--out",         dir.File(method[1] + ".json")};
+    fit.insert(fit.end(), method.begin(), method.end());
+    const RunResult fitted = RunCml(dir, fit);
+    ASSERT_EQ(fitted.exit_code, 0) << fitted.err;
+    const RunResult r =
+        RunCml(dir, {"run", "--plant", plant, "--model", dir.File(method[1] + ".json"),
+                     "--objective", "cart_x=0.4", "--seconds", "8", "--out",
+                     dir.File("run_" + method[1])});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const nlohmann::json j =
+        nlohmann::json::parse(ReadFile(dir.File("run_" + method[1] + "/run.json")));
+    EXPECT_EQ(j["fell"], false);
+    EXPECT_NEAR(j["final"]["cart_x"].get<double>(), 0.4, 0.02);
+  }
+}
+
 TEST(RunCommand, WithoutAModelTheActionsHold) {
   ScratchDir dir;
   const std::string plant = CartPole(dir);
