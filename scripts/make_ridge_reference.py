@@ -69,10 +69,12 @@ def reference(degree, z, y):
     n = xs.shape[0]
     u_mat, s, _ = np.linalg.svd(xs, full_matrices=False)
     s_max = s.max()
-    # Directions the rows do not span (s^2 <= 1e-12 s_max^2, cml's tolerance) are left out.
-    spanned = s ** 2 > 1e-12 * s_max ** 2
+    # Directions the rows do not span (s^2 <= k eps s_max^2, cml's tolerance) are left out.
+    spanned = s ** 2 > xs.shape[1] * np.finfo(float).eps * s_max ** 2
     u_mat, s = u_mat[:, spanned], s[spanned]
-    grid = np.arange(-12.0, 4.0 + 1e-9, 0.02) + 2.0 * np.log10(s_max)
+    # cml's grid: log10(lambda) from log10(d_max) + 4 down to log10(d_min) - 6, 50 a decade.
+    top, bottom = np.log10(s.max() ** 2) + 4.0, np.log10(s.min() ** 2) - 6.0
+    grid = top - np.arange(int(np.floor((top - bottom) * 50)) + 1) / 50.0
     outputs = []
     loo = RidgeCV(alphas=10.0 ** grid, alpha_per_target=True).fit(xs, y)
     loo_alphas = np.atleast_1d(loo.alpha_)
@@ -83,7 +85,7 @@ def reference(degree, z, y):
         rss_perp = 0.0 if len(s) >= n - 1 else max(yc @ yc - ut_y @ ut_y, 0.0)
         values = [gcv_curve(v, s, ut_y, rss_perp, n)[0] for v in grid]
         best = int(np.argmin(values))
-        lo, hi = grid[max(best - 1, 0)], grid[min(best + 1, len(grid) - 1)]
+        lo, hi = sorted((grid[max(best - 1, 0)], grid[min(best + 1, len(grid) - 1)]))
         res = minimize_scalar(lambda v: gcv_curve(v, s, ut_y, rss_perp, n)[0],
                               bounds=(lo, hi), method="bounded",
                               options={"xatol": 1e-12})

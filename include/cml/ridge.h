@@ -19,14 +19,19 @@
 namespace cml {
 
 struct RidgeOptions {
-  // The penalties searched, lambda = d_max 10^u for u in [min_exponent, max_exponent] on a
-  // grid of grid_per_decade points a decade, then refined by golden section between the
-  // neighbours of the best grid point. d_max is the Gram's largest eigenvalue.
-  double min_exponent = -12.0;
+  // The penalties searched: lambda from d_min 10^min_exponent to d_max 10^max_exponent
+  // (the smallest and largest eigenvalues kept) on a grid of grid_per_decade points a
+  // decade, then refined by golden section between the neighbours of the best grid point.
+  // Below d_min 10^-6 every direction is kept whole to 1e-6 (least squares); above
+  // d_max 10^4 every feature is shrunk to 1e-4 of its least-squares part (the intercept).
+  double min_exponent = -6.0;
   double max_exponent = 4.0;
   int grid_per_decade = 50;
   // Eigenvalues at most this times d_max count as zero: directions the data does not span.
-  double rank_tolerance = 1e-12;
+  // 0: k eps for k usable features, the rounding level of the eigenvalues of a k x k Gram
+  // (below it an eigenvalue is indistinguishable from zero; above it the penalty, not a
+  // cut, decides how much of its direction enters).
+  double rank_tolerance = 0.0;
 
   void Validate() const;  // throws cml::Error
 };

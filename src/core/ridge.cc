@@ -10,9 +10,9 @@
 namespace cml {
 
 void RidgeOptions::Validate() const {
-  if (!(std::isfinite(min_exponent) && std::isfinite(max_exponent) &&
-        min_exponent < max_exponent)) {
-    throw Error("ridge: expected finite exponents with min_exponent < max_exponent, got " +
+  if (!(std::isfinite(min_exponent) && std::isfinite(max_exponent) && min_exponent <= 0.0 &&
+        max_exponent >= 0.0)) {
+    throw Error("ridge: expected finite exponents with min_exponent <= 0 <= max_exponent, got " +
                 std::to_string(min_exponent) + " and " + std::to_string(max_exponent));
   }
   if (grid_per_decade < 1) {
@@ -62,8 +62,11 @@ RidgeGcv::RidgeGcv(const Eigen::MatrixXd& gram, long num_samples, const RidgeOpt
   // Keep the directions the data spans, largest eigenvalue first.
   const double d_max = eig.eigenvalues().maxCoeff();
   if (!(d_max > 0.0)) return;
+  const double tolerance = options_.rank_tolerance > 0.0
+                               ? options_.rank_tolerance
+                               : u * std::numeric_limits<double>::epsilon();
   for (int j = u - 1; j >= 0; --j) {
-    if (eig.eigenvalues()[j] > options_.rank_tolerance * d_max) ++rank_;
+    if (eig.eigenvalues()[j] > tolerance * d_max) ++rank_;
   }
   d_.resize(rank_);
   V_.resize(u, rank_);
@@ -144,29 +147,29 @@ RidgeSolution RidgeGcv::Solve(const Eigen::Ref<const Eigen::VectorXd>& xty, doub
 RidgeSolution RidgeGcv::Choose(const Eigen::Ref<const Eigen::VectorXd>& xty, double yty) const {
   if (rank_ == 0) return Solve(xty, yty, 0.0);
   const Curve curve = CurveOf(xty, yty);
-  const double d_max = d_[0];
-  const auto gcv_at = [&](double u) { return GcvOf(curve, d_max * std::pow(10.0, u)); };
+  const auto gcv_at = [&](double u) { return GcvOf(curve, std::pow(10.0, u)); };
 
-  // The grid, from the largest penalty down: a later point must be strictly better, so
-  // ties go to the larger penalty (the smaller model).
+  // The grid in u = log10(lambda), from the largest penalty down: a later point must be
+  // strictly better, so ties go to the larger penalty (the smaller model).
+  const double top = std::log10(d_[0]) + options_.max_exponent;
+  const double bottom = std::log10(d_[rank_ - 1]) + options_.min_exponent;
   const double step = 1.0 / options_.grid_per_decade;
-  const int points = static_cast<int>(
-      std::floor((options_.max_exponent - options_.min_exponent) * options_.grid_per_decade)) + 1;
+  const int points = static_cast<int>(std::floor((top - bottom) * options_.grid_per_decade)) + 1;
   int best = 0;
-  double best_gcv = gcv_at(options_.max_exponent);
+  double best_gcv = gcv_at(top);
   for (int i = 1; i < points; ++i) {
-    const double value = gcv_at(options_.max_exponent - i * step);
+    const double value = gcv_at(top - i * step);
     if (value < best_gcv) {
       best = i;
       best_gcv = value;
     }
   }
-  double best_u = options_.max_exponent - best * step;
+  double best_u = top - best * step;
 
   // Golden section between the best point's neighbours, kept only if it improves on it.
   const double golden = (std::sqrt(5.0) - 1.0) / 2.0;
-  double lo = std::max(best_u - step, options_.min_exponent);
-  double hi = std::min(best_u + step, options_.max_exponent);
+  double lo = std::max(best_u - step, top - (points - 1) * step);
+  double hi = std::min(best_u + step, top);
   double x1 = hi - golden * (hi - lo), x2 = lo + golden * (hi - lo);
   double f1 = gcv_at(x1), f2 = gcv_at(x2);
   while (hi - lo > 1e-10) {
@@ -186,7 +189,7 @@ RidgeSolution RidgeGcv::Choose(const Eigen::Ref<const Eigen::VectorXd>& xty, dou
   }
   const double refined_u = f1 <= f2 ? x1 : x2;
   if (std::min(f1, f2) < best_gcv) best_u = refined_u;
-  return Solve(xty, yty, d_max * std::pow(10.0, best_u));
+  return Solve(xty, yty, std::pow(10.0, best_u));
 }
 
 }  // namespace cml
