@@ -71,7 +71,8 @@ Data RobotData(int rows) {
 }
 #endif
 
-void Fit(benchmark::State& state, cml::Criterion criterion, [[maybe_unused]] bool robot) {
+void Fit(benchmark::State& state, cml::Criterion criterion, [[maybe_unused]] bool robot,
+         cml::FitMethod method = cml::FitMethod::kLasso) {
 #ifdef CML_WITH_SIM
   const Data d = robot ? RobotData(static_cast<int>(state.range(0)))
                        : MakeData(static_cast<int>(state.range(0)));
@@ -81,6 +82,7 @@ void Fit(benchmark::State& state, cml::Criterion criterion, [[maybe_unused]] boo
   std::vector<std::string> states, actions = {"u0", "u1"}, targets;
   for (int i = 0; i < 10; ++i) states.push_back("s" + std::to_string(i));
   cml::FitOptions options;
+  options.method = method;
   options.criterion = criterion;
   for (auto _ : state) {
     cml::ModelBuilder builder(states, actions, states, options);
@@ -92,9 +94,16 @@ void Fit(benchmark::State& state, cml::Criterion criterion, [[maybe_unused]] boo
 
 void BM_FitLassoBic(benchmark::State& state) { Fit(state, cml::Criterion::kBic, false); }
 void BM_FitOls(benchmark::State& state) { Fit(state, cml::Criterion::kOls, false); }
+// Ridge: one eigendecomposition of the Gram and a GCV search per output.
+void BM_FitRidgeGcv(benchmark::State& state) {
+  Fit(state, cml::Criterion::kBic, false, cml::FitMethod::kRidge);
+}
 #ifdef CML_WITH_SIM
 void BM_FitLassoBicRobot(benchmark::State& state) { Fit(state, cml::Criterion::kBic, true); }
 void BM_FitOlsRobot(benchmark::State& state) { Fit(state, cml::Criterion::kOls, true); }
+void BM_FitRidgeGcvRobot(benchmark::State& state) {
+  Fit(state, cml::Criterion::kBic, true, cml::FitMethod::kRidge);
+}
 #endif
 
 // The 10 lasso paths alone, from prepared sufficient statistics.
@@ -150,9 +159,11 @@ void BM_LassoPaths(benchmark::State& state) {
 
 BENCHMARK(BM_FitLassoBic)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FitOls)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FitRidgeGcv)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LassoPaths)->Arg(6000)->Unit(benchmark::kMillisecond);
 #ifdef CML_WITH_SIM
 BENCHMARK(BM_FitLassoBicRobot)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FitOlsRobot)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FitRidgeGcvRobot)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
 #endif
 BENCHMARK_MAIN();

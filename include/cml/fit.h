@@ -25,15 +25,15 @@ enum class FitMethod {
   kLasso,  // the paper's: the LARS-lasso path, a knot chosen by FitOptions::criterion
   kRidge,  // every usable feature, shrunk by a penalty chosen by GCV (ridge.h)
 };
-const char* ToString(FitMethod m);              // "lasso", "ridge"
+const char* ToString(FitMethod m);             // "lasso", "ridge"
 FitMethod ParseFitMethod(std::string_view s);  // throws cml::Error naming the methods
-std::vector<std::string> FitMethodNames();      // every method's name, in the order above
+std::vector<std::string> FitMethodNames();     // every method's name, in the order above
 
 struct FitOptions {
   int degree = 2;
   FitMethod method = FitMethod::kLasso;
   Criterion criterion = Criterion::kBic;  // the lasso's; ridge chooses by GCV
-  bool standardize = true;  // standardize feature columns (as R lars, glmnet)
+  bool standardize = true;                // standardize feature columns (as R lars, glmnet)
   TargetMode target_mode = TargetMode::kNext;
   // An input is constant when (max - min) <= constant_tolerance * max(|min|, |max|).
   double constant_tolerance = 1e-9;
@@ -75,9 +75,9 @@ struct OutputFit {
   // Ridge: the effective degrees of freedom of the features, sum d_j / (d_j + alpha) (the
   // intercept not counted, as a lasso's df). NaN for the lasso (its df is the number selected).
   double df = std::numeric_limits<double>::quiet_NaN();
-  double rss = 0.0;              // residual sum of squares at the chosen knot
-  double r2 = 0.0;               // 1 - RSS / Syy
-  int knots = 0;                 // number of knots on the path (lasso)
+  double rss = 0.0;  // residual sum of squares at the chosen knot
+  double r2 = 0.0;   // 1 - RSS / Syy
+  int knots = 0;     // number of knots on the path (lasso)
 };
 
 // What a fit chose and measured: the provenance a model file keeps beside the model.

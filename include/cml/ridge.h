@@ -54,14 +54,13 @@ class RidgeGcv {
   RidgeGcv(const Eigen::MatrixXd& gram, long num_samples, const RidgeOptions& options = {});
 
   int num_features() const { return num_features_; }
-  int rank() const { return rank_; }  // eigenvalues above the tolerance
+  int rank() const { return rank_; }                         // eigenvalues above the tolerance
   const Eigen::VectorXd& eigenvalues() const { return d_; }  // of the usable features' Gram
 
   // The fit at penalty alpha (> 0, or 0 when the rank leaves a residual degree of freedom:
   // N - 1 - rank > 0) of the output with cross products xty (k) and centred yty.
   // Throws cml::Error for a penalty out of range or inputs of the wrong size.
-  RidgeSolution Solve(const Eigen::Ref<const Eigen::VectorXd>& xty, double yty,
-                      double alpha) const;
+  RidgeSolution Solve(const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, double alpha) const;
   // GCV(alpha) alone, O(rank).
   double Gcv(const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, double alpha) const;
   // The penalty of least GCV on the search range (ties: the larger penalty) and its fit.

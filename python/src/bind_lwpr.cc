@@ -118,15 +118,14 @@ void BindLwpr(py::module_& m) {
           "options", [](const Lwpr& l) { return LwprOptions(l.options()); },
           "a copy of the options, with their sizes filled in")
       .def_property_readonly("num_fields", &Lwpr::num_fields, "receptive fields over all outputs")
-      .def_property_readonly(
-          "fields_per_output",
-          [](const Lwpr& l) {
-            std::vector<int> counts;
-            for (int i = 0; i < l.num_outputs(); ++i) {
-              counts.push_back(static_cast<int>(l.fields(i).size()));
-            }
-            return counts;
-          })
+      .def_property_readonly("fields_per_output",
+                             [](const Lwpr& l) {
+                               std::vector<int> counts;
+                               for (int i = 0; i < l.num_outputs(); ++i) {
+                                 counts.push_back(static_cast<int>(l.fields(i).size()));
+                               }
+                               return counts;
+                             })
       .def(
           "update",
           [](Lwpr& l, const DoubleArray& x, const DoubleArray& y) {
@@ -157,7 +156,8 @@ void BindLwpr(py::module_& m) {
       .def_property_readonly(
           "lwpr", [](const LwprModel& mo) { return Lwpr(mo.lwpr()); },
           "a copy of the learner's state, to learn on from (the model stays as it is)")
-      .def_property_readonly("num_fields", [](const LwprModel& mo) { return mo.lwpr().num_fields(); })
+      .def_property_readonly("num_fields",
+                             [](const LwprModel& mo) { return mo.lwpr().num_fields(); })
       .def(
           "confidence",
           [](const LwprModel& mo, const DoubleArray& S, const DoubleArray& A) {
@@ -188,8 +188,13 @@ void BindLwpr(py::module_& m) {
         const Eigen::MatrixXd z = Rows(Z, lwpr.num_inputs(), "make_lwpr_model: Z", "one per input");
         const Eigen::MatrixXd y =
             Rows(Y, lwpr.num_outputs(), "make_lwpr_model: Y", "one per output");
-        return MakeLwprModel({std::move(state), std::move(action), ParseActionKinds(action_kinds),
-                              std::move(targets), {}, {}, {}},
+        return MakeLwprModel({std::move(state),
+                              std::move(action),
+                              ParseActionKinds(action_kinds),
+                              std::move(targets),
+                              {},
+                              {},
+                              {}},
                              lwpr, z, y);
       },
       "lwpr"_a, "Z"_a, "Y"_a, "state"_a, "action"_a, "targets"_a, "action_kinds"_a,

@@ -88,8 +88,7 @@ struct LwprParameter {
 const std::vector<LwprParameter>& LwprParameters() {
   static const std::vector<LwprParameter> parameters = {
       {"init_D", [](LwprSettings& s, double v) { s.options.init_D.setConstant(1, 1, v); }},
-      {"init_alpha",
-       [](LwprSettings& s, double v) { s.options.init_alpha.setConstant(1, 1, v); }},
+      {"init_alpha", [](LwprSettings& s, double v) { s.options.init_alpha.setConstant(1, 1, v); }},
       {"penalty", [](LwprSettings& s, double v) { s.options.penalty = v; }},
       {"w_gen", [](LwprSettings& s, double v) { s.options.w_gen = v; }},
       {"w_prune", [](LwprSettings& s, double v) { s.options.w_prune = v; }},
@@ -135,8 +134,8 @@ LwprSettings ParseLwprSettings(const std::vector<std::string>& items) {
     const auto it = std::find_if(parameters.begin(), parameters.end(),
                                  [&](const LwprParameter& p) { return name == p.name; });
     if (it == parameters.end()) {
-      throw Error("--lwpr: unknown parameter " + Quoted(name) + "; known: " +
-                  JoinNames(LwprParameterNames()));
+      throw Error("--lwpr: unknown parameter " + Quoted(name) +
+                  "; known: " + JoinNames(LwprParameterNames()));
     }
     if (name == "norm_in" && text == "range") {
       settings.norm_in_range = true;
@@ -199,8 +198,8 @@ void PrintSummary(const FitCommandOptions& o, const io::TransitionStats& stats,
   }
   if (time.measured || time.gaps > 0) std::printf("\n");
   const bool ridge = fit.method == FitMethod::kRidge;
-  const std::string chosen_by =
-      ridge ? std::string("ridge, penalty by GCV") : std::string("criterion ") + ToString(fit.criterion);
+  const std::string chosen_by = ridge ? std::string("ridge, penalty by GCV")
+                                      : std::string("criterion ") + ToString(fit.criterion);
   std::printf("inputs: %d state, %d action; degree %d: %d features; %s%s; target %s\n",
               model.num_state(), model.num_action(), d.degree, model.num_features(),
               chosen_by.c_str(), fit.standardize ? "" : " (not standardized)",
@@ -287,8 +286,8 @@ void RunLwprFit(const FitCommandOptions& o, std::chrono::steady_clock::time_poin
   if (o.quiet) return;
   std::printf("cml fit: %s: %s, %s\n", o.data.c_str(), Plural(stats.rows, "row").c_str(),
               Plural(stats.transitions, "transition").c_str());
-  std::printf("lwpr: %d inputs, %d outputs; %s (seed %llu), %ld updates; training nMSE %.4g\n",
-              n_z, n_y, Plural(settings.epochs, "epoch").c_str(),
+  std::printf("lwpr: %d inputs, %d outputs; %s (seed %llu), %ld updates; training nMSE %.4g\n", n_z,
+              n_y, Plural(settings.epochs, "epoch").c_str(),
               static_cast<unsigned long long>(o.seed), fit.updates,
               fit.train_nmse.empty() ? 0.0 : fit.train_nmse.back());
   std::printf("%-24s %18s\n", "output", "receptive fields");
@@ -377,11 +376,11 @@ void AddFitCommand(CLI::App& app) {
           ->capture_default_str()
           ->check(CLI::IsMember(CriterionNames()));
   const CLI::Option* lwpr =
-      cmd->add_option("--lwpr", o->lwpr,
-                      "LWPR's parameters, name=value comma separated: " +
-                          JoinNames(LwprParameterNames()) +
-                          " (booleans 0 or 1; norm_in: range, each input's range in the log "
-                          "(default), or one number; epochs: passes over the log, default 1)")
+      cmd->add_option(
+             "--lwpr", o->lwpr,
+             "LWPR's parameters, name=value comma separated: " + JoinNames(LwprParameterNames()) +
+                 " (booleans 0 or 1; norm_in: range, each input's range in the log "
+                 "(default), or one number; epochs: passes over the log, default 1)")
           ->delimiter(',')
           ->transform(TrimmedItems());
   const CLI::Option* seed =

@@ -177,11 +177,11 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   const bool lasso = options_.method == FitMethod::kLasso;
   if (p.n == 1) {
     const int k = basis_.num_features();
-    throw Error(lasso ? "fit: 1 sample is too few for " + std::to_string(k) +
-                            " features: at least " + std::to_string(k + 1) +
-                            " are needed (a longer log, or a lower degree)"
-                      : std::string("fit: 1 sample is too few for a ridge fit: at least 2 are "
-                                    "needed (one goes to the intercept)"));
+    throw Error(lasso
+                    ? "fit: 1 sample is too few for " + std::to_string(k) + " features: at least " +
+                          std::to_string(k + 1) + " are needed (a longer log, or a lower degree)"
+                    : std::string("fit: 1 sample is too few for a ridge fit: at least 2 are "
+                                  "needed (one goes to the intercept)"));
   }
 
   // Set aside constant inputs, as the paper ignores state variables that remain constant,

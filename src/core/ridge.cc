@@ -90,9 +90,8 @@ RidgeGcv::Curve RidgeGcv::CurveOf(const Eigen::Ref<const Eigen::VectorXd>& xty, 
     curve.q += V_.row(a).transpose() * xty[usable_[a]];
   }
   // With rank N - 1 least squares interpolates the centred data: RSS_0 is 0, not rounding.
-  curve.rss0 = rank_ >= n_ - 1
-                   ? 0.0
-                   : std::max(yty - curve.q.cwiseAbs2().cwiseQuotient(d_).sum(), 0.0);
+  curve.rss0 =
+      rank_ >= n_ - 1 ? 0.0 : std::max(yty - curve.q.cwiseAbs2().cwiseQuotient(d_).sum(), 0.0);
   return curve;
 }
 
@@ -109,14 +108,13 @@ double RidgeGcv::RssOf(const Curve& curve, double alpha) const {
 double RidgeGcv::GcvOf(const Curve& curve, double alpha) const {
   // N - 1 - df summed from its parts, (N - 1 - rank) + sum alpha / (d + alpha): the
   // difference would cancel as alpha -> 0 where the rank is N - 1.
-  const double residual_df = static_cast<double>(n_ - 1 - rank_) +
-                             (alpha / (d_.array() + alpha)).sum();
+  const double residual_df =
+      static_cast<double>(n_ - 1 - rank_) + (alpha / (d_.array() + alpha)).sum();
   if (!(residual_df > 0.0)) return std::numeric_limits<double>::infinity();
   return static_cast<double>(n_) * RssOf(curve, alpha) / (residual_df * residual_df);
 }
 
-double RidgeGcv::Gcv(const Eigen::Ref<const Eigen::VectorXd>& xty, double yty,
-                     double alpha) const {
+double RidgeGcv::Gcv(const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, double alpha) const {
   if (!(std::isfinite(alpha) && alpha >= 0.0)) {
     throw Error("ridge: expected a finite penalty >= 0, got " + std::to_string(alpha));
   }
@@ -135,8 +133,7 @@ RidgeSolution RidgeGcv::Solve(const Eigen::Ref<const Eigen::VectorXd>& xty, doub
   s.rss = RssOf(curve, alpha);
   s.gcv = GcvOf(curve, alpha);
   // beta = V diag(1 / (d + alpha)) q on the usable features, 0 elsewhere.
-  const Eigen::VectorXd usable_beta =
-      V_ * curve.q.cwiseQuotient((d_.array() + alpha).matrix());
+  const Eigen::VectorXd usable_beta = V_ * curve.q.cwiseQuotient((d_.array() + alpha).matrix());
   s.coefficients = Eigen::VectorXd::Zero(num_features_);
   for (int a = 0; a < static_cast<int>(usable_.size()); ++a) {
     s.coefficients[usable_[a]] = usable_beta[a];

@@ -114,9 +114,8 @@ FitSummary ReadFit(const JsonReader& r, const Json& top, const std::string& at, 
   const std::string criterion = r.String(r.Field(top, at, "criterion"), child("criterion"));
   if (ridge) {
     if (criterion != kRidgeCriterion) {
-      r.Fail(child("criterion"),
-             "expected \"" + std::string(kRidgeCriterion) + "\" for a ridge fit, got " +
-                 JsonQuoted(criterion));
+      r.Fail(child("criterion"), "expected \"" + std::string(kRidgeCriterion) +
+                                     "\" for a ridge fit, got " + JsonQuoted(criterion));
     }
   } else {
     try {

@@ -40,8 +40,8 @@ std::string Log() {
     double x = uniform(rng), y = uniform(rng);
     for (int t = 0; t < 40; ++t) {
       const double u = uniform(rng);
-      csv += Number(0.04 * t) + "," + std::to_string(e) + "," + Number(x) + "," + Number(y) +
-             "," + Number(u) + "\n";
+      csv += Number(0.04 * t) + "," + std::to_string(e) + "," + Number(x) + "," + Number(y) + "," +
+             Number(u) + "\n";
       const double nx = 0.9 * x + 0.5 * u + 0.2 * x * y + 0.01 * normal(rng);
       const double ny = 0.8 * y - 0.3 * u * u + 0.01 * normal(rng);
       x = nx, y = ny;
@@ -52,8 +52,9 @@ std::string Log() {
 
 std::vector<std::string> Fit(const ScratchDir& dir, const std::string& out,
                              std::vector<std::string> extra) {
-  std::vector<std::string> args = {"fit",      "--data", dir.File("log.csv"), "--state", "x,y",
-                                   "--action", "u",      "--out",             dir.File(out)};
+  std::vector<std::string> args = {"fit",     "--data", dir.File("log.csv"),
+                                   "--state", "x,y",    "--action",
+                                   "u",       "--out",  dir.File(out)};
   args.insert(args.end(), extra.begin(), extra.end());
   return args;
 }
@@ -149,8 +150,9 @@ TEST(FitMethods, FlagsOfAnotherMethodAndBadParametersAreErrorsThatWriteNothing) 
        "cml: error: --criterion applies to --method lasso only, not to --method ridge"},
       {{"--method", "lwpr", "--criterion", "bic"},
        "cml: error: --criterion applies to --method lasso only, not to --method lwpr"},
-      {{"--lwpr", "w_gen=0.2"}, "cml: error: --lwpr applies to --method lwpr only, not to "
-                                "--method lasso"},
+      {{"--lwpr", "w_gen=0.2"},
+       "cml: error: --lwpr applies to --method lwpr only, not to "
+       "--method lasso"},
       {{"--method", "ridge", "--seed", "2"},
        "cml: error: --seed applies to --method lwpr only, not to --method ridge"},
       {{"--method", "lwpr", "--degree", "3"},
@@ -163,7 +165,8 @@ TEST(FitMethods, FlagsOfAnotherMethodAndBadParametersAreErrorsThatWriteNothing) 
        "cml: error: --lwpr: w_gen: expected a number in (0, 1), got 1.5"},
       {{"--method", "lwpr", "--lwpr", "init_D=-25"},
        "cml: error: --lwpr: init_D: expected a positive definite matrix"},
-      {{"--method", "lwpr", "--lwpr", "meta=2"}, "cml: error: --lwpr: meta: expected 0 or 1, got '2'"},
+      {{"--method", "lwpr", "--lwpr", "meta=2"},
+       "cml: error: --lwpr: meta: expected 0 or 1, got '2'"},
       {{"--method", "lwpr", "--lwpr", "epochs=0.5"},
        "cml: error: --lwpr: epochs: expected a whole number >= 1, got '0.5'"},
       {{"--method", "lwpr", "--lwpr", "w_gen"},

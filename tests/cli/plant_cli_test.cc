@@ -261,19 +261,24 @@ TEST(RunCommand, RidgeAndLwprModelsRunToTheObjective) {
        {std::vector<std::string>{"--method", "ridge"},
         std::vector<std::string>{"--method", "lwpr", "--lwpr", "init_D=4,update_D=0"}}) {
     SCOPED_TRACE(method[1]);
-    std::vector<std::string> fit = {"fit",           "--data",
-                                    dir.File("log.csv"), "--state",
-                                    "cart_x,angle,cart_v,angle_rate", "--action",
-                                    "cart_target",   "--action-kinds",
-                                    "torque",        "-q",
-                                    "--out",         dir.File(method[1] + ".json")};
+    std::vector<std::string> fit = {"fit",
+                                    "--data",
+                                    dir.File("log.csv"),
+                                    "--state",
+                                    "cart_x,angle,cart_v,angle_rate",
+                                    "--action",
+                                    "cart_target",
+                                    "--action-kinds",
+                                    "torque",
+                                    "-q",
+                                    "--out",
+                                    dir.File(method[1] + ".json")};
     fit.insert(fit.end(), method.begin(), method.end());
     const RunResult fitted = RunCml(dir, fit);
     ASSERT_EQ(fitted.exit_code, 0) << fitted.err;
-    const RunResult r =
-        RunCml(dir, {"run", "--plant", plant, "--model", dir.File(method[1] + ".json"),
-                     "--objective", "cart_x=0.4", "--seconds", "8", "--out",
-                     dir.File("run_" + method[1])});
+    const RunResult r = RunCml(
+        dir, {"run", "--plant", plant, "--model", dir.File(method[1] + ".json"), "--objective",
+              "cart_x=0.4", "--seconds", "8", "--out", dir.File("run_" + method[1])});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const nlohmann::json j =
         nlohmann::json::parse(ReadFile(dir.File("run_" + method[1] + "/run.json")));

@@ -1,6 +1,8 @@
 // Ridge regression with GCV (ridge.h) against the closed form on the rows, against the
 // reference files of scripts/make_ridge_reference.py (scikit-learn's Ridge at the GCV
 // penalty of an SVD of the rows), and the ridge fit of ModelBuilder on degenerate data.
+#include "cml/ridge.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -11,7 +13,6 @@
 
 #include "cml/error.h"
 #include "cml/fit.h"
-#include "cml/ridge.h"
 #include "reference_data.h"
 #include "test_util.h"
 
@@ -152,7 +153,8 @@ TEST(RidgeGcv, BadInputIsAClearError) {
   bad(0, 1) = std::numeric_limits<double>::quiet_NaN();
   EXPECT_EQ(testing::ErrorOf([&] { RidgeGcv(bad, 5); }), "ridge: the Gram matrix must be finite");
   bad(0, 1) = 0.5;
-  EXPECT_EQ(testing::ErrorOf([&] { RidgeGcv(bad, 5); }), "ridge: the Gram matrix must be symmetric");
+  EXPECT_EQ(testing::ErrorOf([&] { RidgeGcv(bad, 5); }),
+            "ridge: the Gram matrix must be symmetric");
   const RidgeGcv gcv(G, 5);
   EXPECT_EQ(testing::ErrorOf([&] { gcv.Solve(VectorXd::Ones(2), 1.0, -1.0); }),
             "ridge: expected a finite penalty >= 0, got -1.000000");
@@ -203,8 +205,7 @@ TEST(RidgeFit, MatchesTheReferenceOnTheRows) {
         EXPECT_NEAR(got.alpha, want["alpha"].get<double>(),
                     kAlphaTolerance * want["alpha"].get<double>());
       }
-      EXPECT_NEAR(got.criterion_value, want["gcv"].get<double>(),
-                  1e-9 * want["gcv"].get<double>());
+      EXPECT_NEAR(got.criterion_value, want["gcv"].get<double>(), 1e-9 * want["gcv"].get<double>());
       EXPECT_NEAR(got.df, want["df"].get<double>(), 1e-6);
       const OutputModel& out = model.data().outputs[i];
       EXPECT_LT((out.coefficients - coefficients).cwiseAbs().maxCoeff(),

@@ -1,5 +1,6 @@
 // Fuzzes the fit on small numeric tables decoded from the bytes: a few inputs and outputs,
-// degree 1 to 3, any criterion, standardized or not, next or delta targets, columns on
+// degree 1 to 3, the lasso with any criterion or ridge (any number of rows), standardized
+// or not, next or delta targets, columns on
 // scales from 1e-12 to 1e12, duplicated and collinear columns. ModelBuilder::Fit must
 // return a model with finite numbers (which saves and loads again) or throw cml::Error.
 #include <algorithm>
@@ -62,6 +63,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   options.degree = 1 + (shape >> 3) % 3;
   options.standardize = ((shape >> 5) & 1) == 0;
   options.target_mode = (shape >> 6) & 1 ? cml::TargetMode::kDelta : cml::TargetMode::kNext;
+  options.method = (shape >> 7) & 1 ? cml::FitMethod::kRidge : cml::FitMethod::kLasso;
   const std::uint8_t more = bytes.Next();
   options.criterion = static_cast<cml::Criterion>(more % 5);
   int n_state = 1 + (more / 5) % n_inputs;
@@ -113,6 +115,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     cml::fuzz::Check(std::isfinite(out.rss) && out.rss >= 0.0, "RSS not finite and >= 0");
     cml::fuzz::Check(std::isfinite(out.r2), "non-finite R^2");
     cml::fuzz::Check(std::isfinite(out.alpha), "non-finite alpha");
+    if (options.method == cml::FitMethod::kRidge) {
+      cml::fuzz::Check(std::isfinite(out.df) && out.df >= 0.0, "ridge df not finite and >= 0");
+      cml::fuzz::Check(std::isfinite(out.criterion_value), "non-finite GCV");
+    }
   }
 
   // A fitted model always saves and loads again.
