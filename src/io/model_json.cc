@@ -552,7 +552,7 @@ std::unique_ptr<ForwardModel> ModelFromJson(std::string_view text, const std::st
   if (version != 1 && version != kModelVersion) {
     r.Fail("version", "model file version " + std::to_string(version) +
                           " is not supported; this cml reads versions 1 to " +
-                          std::to_string(kModelVersion));
+                          std::to_string(kModelVersion) + ", of kinds " + JoinNames(KindNames()));
   }
   // Version 1 had one kind and no `kind` field.
   const std::string kind =

@@ -405,8 +405,9 @@ TEST(ModelJsonTest, OtherVersion) {
   nlohmann::json j = SavedJson();
   j["version"] = 3;
   const std::string e = LoadError(j.dump());
-  EXPECT_TRUE(
-      Contains(e, "version: model file version 3 is not supported; this cml reads versions 1 to 2"))
+  EXPECT_TRUE(Contains(e,
+                       "version: model file version 3 is not supported; this cml reads versions "
+                       "1 to 2, of kinds linear-features, lwpr"))
       << e;
   j["version"] = "1";
   EXPECT_TRUE(Contains(LoadError(j.dump()), "version: expected an integer, got a string"));
