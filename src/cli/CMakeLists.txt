@@ -38,10 +38,13 @@ if(TARGET cml_sim)
     ramp_report.cc
     ramp_command.cc
     reproduce_command.cc
+    plot_script.cc
+    study_command.cc
   )
   target_link_libraries(cml_sim_cli PRIVATE cml::cml cml::io cml::sim CLI11::CLI11
                         nlohmann_json::nlohmann_json)
   target_compile_definitions(cml_sim_cli PRIVATE CML_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts"
+                             CML_STUDIES_DIR="${PROJECT_SOURCE_DIR}/studies"
                              CML_DATA_FROM_PROGRAM="${data_from_sim_helper}")
   set_target_properties(cml_sim_cli PROPERTIES OUTPUT_NAME cml-sim
                         RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

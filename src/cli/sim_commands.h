@@ -1,4 +1,4 @@
-// The simulation commands (explore, run, plant, ramp, reproduce) are built into a helper program,
+// The simulation commands (explore, run, plant, ramp, reproduce, study) are built into a helper program,
 // cml-sim, so that the learning commands start without loading MuJoCo and OpenGL:
 // `cml explore ...` runs `cml-sim explore ...` in its place. This table gives both
 // programs the commands' names and one-line descriptions.
@@ -30,6 +30,9 @@ inline constexpr SimCommand kSimCommands[] = {
     {"reproduce",
      "The paper's study end to end: explore, fit (degree 2, lasso + BIC), ramp experiment, "
      "summary and figures in one folder"},
+    {"study",
+     "A study of several tasks from one learned model per seed (studies/wholebody.json): "
+     "explore, fit, every task, figures, videos, summary"},
 };
 
 // The description of a simulation command; "" for a name that is not one.

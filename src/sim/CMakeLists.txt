@@ -23,6 +23,7 @@ add_library(cml_sim
   plant_tools.cc
   paper_plant.cc
   runner.cc
+  study.cc
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_model.cc
 )
 add_library(cml::sim ALIAS cml_sim)
