@@ -263,7 +263,7 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
         if (o.video && seed == 1) {
           video = std::make_unique<TaskVideo>(InFolder(folder, task.name + "_" + controller + ".mp4"));
         }
-        sim::TaskResult r = sim::RunTask(plant, task, *model.model, ControllerOptions{}, {},
+        sim::TaskResult r = sim::RunTask(plant, task, *model.model, spec.controller, {},
                                          video ? video->Callback() : sim::EpisodeStepCallback{});
         if (video) {
           video->Close();
@@ -310,6 +310,7 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
         {"action", action},
         {"criterion", "bic"},
         {"features", features},
+        {"controller", {{"horizon", spec.controller.horizon}, {"gain", spec.controller.gain}}},
         {"fit_s", {{"mean", fit_sum / o.seeds}, {"max", fit_max}}},
         {"runs", fit_runs}}},
       {"tasks", tasks},

@@ -234,7 +234,8 @@ StudySpec ParseStudySpec(std::string_view text, const std::string& source) {
                 io::JsonErrorReason(e) + ")");
   }
   const JsonReader r(source, io::EmptyStrings::kRejected);
-  r.Object(j, "", {"format", "version", "name", "description", "plant", "exploration", "model", "tasks"});
+  r.Object(j, "", {"format", "version", "name", "description", "plant", "exploration", "model", "controller",
+                  "tasks"});
   const std::string format = r.String(r.Required(j, "", "format"), "format");
   if (format != kStudySpecFormat) {
     r.Fail("format", "expected \"" + std::string(kStudySpecFormat) + "\", got " + Quoted(format) +
@@ -266,6 +267,21 @@ StudySpec ParseStudySpec(std::string_view text, const std::string& source) {
   spec.state = r.Strings(r.Required(model, "model", "state"), "model.state");
   if (spec.state.empty()) r.Fail("model.state", "expected at least one state input");
   if (const Json* a = r.Optional(model, "action")) spec.action = r.Strings(*a, "model.action");
+  if (const Json* c = r.Optional(j, "controller")) {
+    r.Object(*c, "controller", {"horizon", "gain"});
+    if (const Json* h = r.Optional(*c, "horizon")) {
+      spec.controller.horizon = static_cast<int>(
+          r.Integer(*h, "controller.horizon", 0, Controller::kMaxAutoHorizon));
+    }
+    if (const Json* g = r.Optional(*c, "gain")) {
+      spec.controller.gain = r.Number(*g, "controller.gain");
+      try {
+        spec.controller.Validate();
+      } catch (const Error& e) {
+        r.Fail("controller.gain", e.what());
+      }
+    }
+  }
   const Json& tasks = r.Array(r.Required(j, "", "tasks"), "tasks");
   if (tasks.empty()) r.Fail("tasks", "expected at least one task");
   for (std::size_t i = 0; i < tasks.size(); ++i) {

@@ -79,6 +79,9 @@ struct StudySpec {
   double explore_seconds = 240.0;
   int degree = 2;
   std::vector<std::string> state, action;  // the model's inputs; action empty: the plant's
+  // The controller of every task: the defaults, with the file's "controller" fields
+  // (horizon, gain) over them.
+  ControllerOptions controller;
   std::vector<StudyTask> tasks;
 };
 
