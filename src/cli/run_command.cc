@@ -27,6 +27,7 @@ namespace {
 struct RunCommandOptions {
   std::string plant, model, objective, out;
   std::string start, set, variant;
+  std::vector<std::string> targets;
   sim::EpisodeOptions episode;
   ControllerOptions controller;
   std::string scheme = ToString(controller.scheme);
@@ -62,12 +63,21 @@ void RunRun(RunCommandOptions& o) {
   o.controller.Validate();
   const auto knobs = sim::ParseNamedValues(o.set, "--set");
   const auto pose = sim::ParseNamedValues(o.start, "--start");
+  std::vector<std::pair<std::string, Eigen::Vector3d>> targets;
+  for (const std::string& text : o.targets) {
+    for (auto& target : sim::ParseTargets(text, "--target")) targets.push_back(std::move(target));
+  }
   const sim::Plant plant(sim::ReadPlantFileOrPaper(o.plant));
   sim::PlantRun run(plant);
   try {
     for (const auto& [name, value] : knobs) run.SetKnob(name, value);
   } catch (const Error& e) {
     throw Error(std::string("--set: ") + e.what());
+  }
+  try {
+    for (const auto& [name, position] : targets) run.SetTarget(name, position);
+  } catch (const Error& e) {
+    throw Error(std::string("--target: ") + e.what());
   }
   try {
     if (!o.variant.empty()) run.SetVariant(o.variant);
@@ -91,6 +101,11 @@ void RunRun(RunCommandOptions& o) {
       sim::CheckEpisode(plant, o.episode, controller.get());
     } catch (const Error& e) {
       throw Error(Where(o.model) + ": " + e.what());
+    }
+  }
+  if (controller) {
+    for (const std::string& warning : sim::DomainWarnings(run, *controller)) {
+      std::fprintf(stderr, "cml run: warning: %s\n", warning.c_str());
     }
   }
   CheckOutputFolder(o.out, RunResultFiles(), o.force, {o.plant, o.model, plant.spec().model_path});
@@ -122,6 +137,7 @@ void RunRun(RunCommandOptions& o) {
   description.objective = ToString(o.episode.objective);
   description.controller = controller.get();
   description.knobs = knobs;
+  description.targets = targets;
   description.start = pose;
   io::WriteFileAtomically(InFolder(staged.path(), "run.csv"), sim::FormatEpisodeCsv(result));
   io::WriteFileAtomically(InFolder(staged.path(), "run.json"),
@@ -141,13 +157,22 @@ void RunRun(RunCommandOptions& o) {
                 Value(m.objective_start).c_str(), Value(m.objective_end).c_str(),
                 Value(m.settle_threshold).c_str(), settled.c_str(), Value(m.final_error).c_str());
   }
-  std::string steps;
-  for (const auto& [status, count] : m.controller_status_steps) {
-    steps +=
-        (steps.empty() ? "" : ", ") + std::string(ToString(status)) + " " + std::to_string(count);
-  }
+  const auto counts = [](const auto& status_steps) {
+    std::string text;
+    for (const auto& [status, count] : status_steps) {
+      text += (text.empty() ? "" : ", ") + std::string(ToString(status)) + " " + std::to_string(count);
+    }
+    return text;
+  };
   if (controller) {
-    std::printf("controller (horizon %d steps) steps: %s\n", controller->horizon(), steps.c_str());
+    std::printf("controller (horizon %d steps) steps: %s\n", controller->horizon(),
+                counts(m.controller_status_steps).c_str());
+  }
+  if (m.levels.size() > 1) {
+    for (std::size_t l = 0; l < m.levels.size(); ++l) {
+      std::printf("  level %zu: %s; last objective %s\n", l + 1, counts(m.levels[l].status_steps).c_str(),
+                  Value(m.levels[l].last_objective).c_str());
+    }
   }
   std::printf(
       "wrote %s in %.2f s\n",
@@ -166,8 +191,8 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--model", o->model,
                   "Model JSON fitted on a log of this plant (without one the actions hold)");
   cmd->add_option("--objective", o->objective,
-                  "Objective over plant states the model predicts, name=target[:weight],... "
-                  "(without --model: only measured)");
+                  "Objective over plant states the model predicts, name=target[:weight],...; "
+                  "priority levels separated by ';' (without --model: only measured)");
   cmd->add_option("--seconds", o->episode.seconds, "Simulated time in s")->capture_default_str();
   cmd->add_option("--out", o->out, "Output folder (created if missing; its parent must exist)")
       ->required();
@@ -175,6 +200,9 @@ void AddRunCommand(CLI::App& app) {
                   "Joint values over the plant's start pose, joint=value or "
                   "joint.component=value,...");
   cmd->add_option("--set", o->set, "Knobs before the run, knob=value,...");
+  cmd->add_option("--target", o->targets,
+                  "The plant's point targets (world, m) before the run, name=x,y,z; repeat it or "
+                  "separate targets with ';'");
   cmd->add_option("--variant", o->variant, "Inner-loop variant (default: the plant file's)");
   cmd->add_option("--scheme", o->scheme,
                   "How a step becomes the action: auto, proportional or incremental")

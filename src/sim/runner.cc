@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -61,6 +62,18 @@ void CheckControllerFits(const Plant& plant, const Controller& controller) {
                   " to the plant; fit the model with the plant's action kinds (cml fit "
                   "--action-kinds)");
     }
+  }
+}
+
+// One more step of status in counts (first-seen order).
+template <class Status>
+void Count(std::vector<std::pair<Status, int>>& counts, Status status) {
+  auto it = std::find_if(counts.begin(), counts.end(),
+                         [&](const auto& entry) { return entry.first == status; });
+  if (it == counts.end()) {
+    counts.emplace_back(status, 1);
+  } else {
+    ++it->second;
   }
 }
 
@@ -156,6 +169,7 @@ EpisodeResult RunEpisode(PlantRun& run, const EpisodeOptions& options, Controlle
     a_model.resize(controller->model().num_action());
   }
   ControlStatus status = ControlStatus::kOk;
+  if (controller) result.metrics.levels.resize(static_cast<std::size_t>(controller->num_levels()));
   Eigen::VectorXd row_state(run.state().size());
   std::vector<double> row_channels(options.channels.size());
   // The row's time, state and channels, read before the step that follows them.
@@ -189,6 +203,10 @@ EpisodeResult RunEpisode(PlantRun& run, const EpisodeOptions& options, Controlle
       const ControlOutput& out = controller->Step(s_model, a_model);
       action_map->Scatter(out.action, action);
       status = out.status;
+      for (std::size_t l = 0; l < out.levels.size(); ++l) {
+        Count(result.metrics.levels[l].status_steps, out.levels[l].status);
+        result.metrics.levels[l].last_objective = out.levels[l].objective;
+      }
     }
     read_row();
     run.Step(action);
@@ -210,13 +228,7 @@ EpisodeResult RunEpisode(PlantRun& run, const EpisodeOptions& options, Controlle
   if (controller) {
     // Statuses of the steps (the end row repeats the last one), in first-seen order.
     for (std::size_t i = 0; i + 1 < record.status.size(); ++i) {
-      auto it = std::find_if(m.controller_status_steps.begin(), m.controller_status_steps.end(),
-                             [&](const auto& entry) { return entry.first == record.status[i]; });
-      if (it == m.controller_status_steps.end()) {
-        m.controller_status_steps.emplace_back(record.status[i], 1);
-      } else {
-        ++it->second;
-      }
+      Count(m.controller_status_steps, record.status[i]);
     }
   }
   return result;
@@ -253,6 +265,23 @@ std::string FormatRunJson(const EpisodeResult& result, const RunDescription& des
     for (const auto& [name, value] : values) object[name] = Number(value);
     return object;
   };
+  Json targets = Json::object();
+  for (const auto& [name, p] : description.targets) targets[name] = {p.x(), p.y(), p.z()};
+  Json levels = Json::array();
+  if (const Controller* c = description.controller) {
+    const ObjectiveSpec& spec = c->objective().spec();
+    for (std::size_t l = 0; l < m.levels.size(); ++l) {
+      ObjectiveSpec level;
+      for (const ObjectiveTerm& term : spec.terms) {
+        if (term.level == static_cast<int>(l)) level.terms.push_back({term.variable, term.target, term.weight, 0});
+      }
+      Json level_steps = Json::object();
+      for (const auto& [status, count] : m.levels[l].status_steps) level_steps[ToString(status)] = count;
+      levels.push_back({{"spec", ToString(level)},
+                        {"status_steps", level_steps},
+                        {"last_objective", Number(m.levels[l].last_objective)}});
+    }
+  }
   Json controller = nullptr;
   if (const Controller* c = description.controller) {
     const ControllerOptions& o = c->options();
@@ -282,7 +311,9 @@ std::string FormatRunJson(const EpisodeResult& result, const RunDescription& des
       {"settle_time_s", Number(m.settle_time_s)},
       {"final_error", Number(m.final_error)},
       {"controller_status_steps", steps},
+      {"levels", levels},
       {"knobs", pairs(description.knobs)},
+      {"targets", targets},
       {"start", pairs(description.start)},
   };
   return json.dump(2) + "\n";
@@ -328,6 +359,98 @@ std::vector<std::pair<std::string, double>> ParseNamedValues(std::string_view te
     if (text[pos] != ',') fail(pos, "expected ',' or the end after a value");
     ++pos;
   }
+}
+
+std::vector<std::pair<std::string, Eigen::Vector3d>> ParseTargets(std::string_view text,
+                                                                  std::string_view what) {
+  std::vector<std::pair<std::string, Eigen::Vector3d>> targets;
+  const auto fail = [&](std::size_t at, const std::string& message) {
+    throw Error(std::string(what) + " " + Quoted(text) + " column " + std::to_string(at + 1) +
+                ": " + message + " (expected name=x,y,z targets separated by ';')");
+  };
+  const auto is_space = [](char c) { return c == ' ' || c == '\t'; };
+  std::size_t pos = 0;
+  while (pos < text.size() && is_space(text[pos])) ++pos;
+  if (pos == text.size()) return targets;
+  for (;;) {
+    // The name: up to '=', trimmed.
+    while (pos < text.size() && is_space(text[pos])) ++pos;
+    const std::size_t begin = pos;
+    while (pos < text.size() && text[pos] != '=' && text[pos] != ';' && !is_space(text[pos])) ++pos;
+    const std::string name(text.substr(begin, pos - begin));
+    if (name.empty()) fail(pos, "expected a target's name");
+    while (pos < text.size() && is_space(text[pos])) ++pos;
+    if (pos == text.size() || text[pos] != '=') fail(pos, "expected '=' after " + Quoted(name));
+    ++pos;
+    // Three finite numbers separated by ','.
+    Eigen::Vector3d position;
+    for (int c = 0; c < 3; ++c) {
+      while (pos < text.size() && is_space(text[pos])) ++pos;
+      const char* first = text.data() + pos;
+      const char* last = text.data() + text.size();
+      if (first < last && *first == '+') ++first;
+      const auto [end, ec] = std::from_chars(first, last, position[c]);
+      if (ec != std::errc() || !std::isfinite(position[c])) {
+        fail(pos, "expected a finite number for coordinate " + std::to_string(c + 1) + " of " +
+                      Quoted(name));
+      }
+      pos = static_cast<std::size_t>(end - text.data());
+      while (pos < text.size() && is_space(text[pos])) ++pos;
+      if (c < 2 && (pos == text.size() || text[pos] != ',')) {
+        fail(pos, "expected ',' and coordinate " + std::to_string(c + 2) + " of " + Quoted(name));
+      }
+      if (c < 2) ++pos;
+    }
+    targets.emplace_back(name, position);
+    if (pos == text.size()) return targets;
+    if (text[pos] != ';') fail(pos, "expected ';' or the end after a target's z");
+    ++pos;
+  }
+}
+
+std::vector<std::string> DomainWarnings(const PlantRun& run, const Controller& controller) {
+  const ModelDescription& d = controller.model().description();
+  std::vector<std::string> warnings;
+  if (d.input_min.size() == 0) return warnings;
+  const double margin = controller.options().domain_margin;
+  const auto low = [&](Eigen::Index i) { return d.input_min[i] - margin * (d.input_max[i] - d.input_min[i]); };
+  const auto high = [&](Eigen::Index i) { return d.input_max[i] + margin * (d.input_max[i] - d.input_min[i]); };
+  const auto text = [](double v) {
+    char buffer[32];
+    std::snprintf(buffer, sizeof buffer, "%.4g", v);
+    return std::string(buffer);
+  };
+  const auto range = [&](Eigen::Index i) { return "[" + text(low(i)) + ", " + text(high(i)) + "]"; };
+  // Objective targets against their variables' boxes (state inputs only have one).
+  for (const ObjectiveTerm& term : controller.objective().spec().terms) {
+    const auto it = std::find(d.state.begin(), d.state.end(), term.variable);
+    if (it == d.state.end()) continue;
+    const Eigen::Index i = it - d.state.begin();
+    if (term.target < low(i) || term.target > high(i)) {
+      warnings.push_back("objective level " + std::to_string(term.level + 1) + ": the target " +
+                         text(term.target) + " of " + Quoted(term.variable) +
+                         " is outside the model's training domain " + range(i) +
+                         ": the controller cannot be trusted to reach it");
+    }
+  }
+  // The start: the model's state inputs and actions as the run has them now.
+  std::vector<std::string> outside;
+  const Eigen::Index n_s = static_cast<Eigen::Index>(d.state.size());
+  for (Eigen::Index i = 0; i < d.input_min.size(); ++i) {
+    const std::string& name = i < n_s ? d.state[i] : d.action[i - n_s];
+    const double value = i < n_s ? run.state(name) : run.action()[run.plant().action_index(name)];
+    if (value < low(i) || value > high(i)) {
+      outside.push_back(name + " " + text(value) + " (domain " + range(i) + ")");
+    }
+  }
+  if (!outside.empty()) {
+    warnings.push_back("the start is outside the model's training domain in " + JoinNames(outside) +
+                       (controller.options().check_domain
+                            ? ": the controller holds its safe action (status outside_domain) "
+                              "until it is back inside"
+                            : ": the model extrapolates there"));
+  }
+  return warnings;
 }
 
 PlantPose ToPlantPose(const std::vector<std::pair<std::string, double>>& values) {

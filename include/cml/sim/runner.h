@@ -82,6 +82,13 @@ struct EpisodeMetrics {
   double final_error = 0.0;    // phi at the last row
   // Steps per controller status, in first-seen order (empty without a controller).
   std::vector<std::pair<ControlStatus, int>> controller_status_steps;
+  // Per objective level of the controller: its steps per level status (first-seen order) and
+  // phi_k as the controller evaluated it in the last step (NaN when not evaluated).
+  struct Level {
+    std::vector<std::pair<LevelStatus, int>> status_steps;
+    double last_objective = 0.0;
+  };
+  std::vector<Level> levels;
 };
 
 struct EpisodeResult {
@@ -123,6 +130,7 @@ struct RunDescription {
   std::string objective;                   // the objective as text (ToString(ObjectiveSpec))
   const Controller* controller = nullptr;  // its options and resolved horizon, when there is one
   std::vector<std::pair<std::string, double>> knobs;  // set before the run
+  std::vector<std::pair<std::string, Eigen::Vector3d>> targets;  // set before the run
   std::vector<std::pair<std::string, double>> start;  // joint values of the start pose
 };
 
@@ -130,7 +138,9 @@ struct RunDescription {
 // (null without one), controller (scheme, evaluate_at, gain, horizon as resolved,
 // check_domain, domain_margin; null without one), seconds, fell, status, status_message, final
 // {state: value}, objective {spec, start, end}, settle_threshold, settle_time_s (null: never),
-// final_error, controller_status_steps, knobs, start; non-finite numbers as null. Indented, ending
+// final_error, controller_status_steps, levels (per level: spec, status_steps,
+// last_objective; [] without a controller), knobs, targets {name: [x, y, z]}, start;
+// non-finite numbers as null. Indented, ending
 // in a newline.
 std::string FormatRunJson(const EpisodeResult& result, const RunDescription& description);
 
@@ -138,6 +148,18 @@ std::string FormatRunJson(const EpisodeResult& result, const RunDescription& des
 // Throws cml::Error "what: ..." naming the 1-based column of the first bad character.
 std::vector<std::pair<std::string, double>> ParseNamedValues(std::string_view text,
                                                              std::string_view what);
+// Point targets "name=x,y,z" separated by ';' (spaces around tokens ignored; an empty text
+// gives none). Throws cml::Error "what: ..." naming the 1-based column of the first bad
+// character.
+std::vector<std::pair<std::string, Eigen::Vector3d>> ParseTargets(std::string_view text,
+                                                                  std::string_view what);
+
+// What to warn of before an episode under the controller, one line each (empty: nothing):
+// an objective target outside the training range of its variable (widened by the
+// controller's domain_margin on each side), and model inputs that the run's current state
+// puts outside that box (the controller then holds its safe action from the first step).
+std::vector<std::string> DomainWarnings(const PlantRun& run, const Controller& controller);
+
 // Joint values "joint=value" or "joint.component=value" (split at the last '.') as a pose.
 PlantPose ToPlantPose(const std::vector<std::pair<std::string, double>>& values);
 
