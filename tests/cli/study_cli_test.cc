@@ -1,0 +1,116 @@
+// cml study on a tiny study file (30 s of exploration, a degree-1 model, two 1 s tasks, one
+// seed): the summary's documented layout, the files it names; and cml run's bad input
+// against the model it wrote (an unknown variable, an empty level, an unknown target: exit
+// 1, nothing written), its --target and per-level report.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "io_test_util.h"
+#include "run_cml.h"
+
+namespace cml::testing {
+namespace {
+
+const std::string kPlantFile = std::string(CML_SOURCE_DIR) + "/plants/ubot5_wholebody.json";
+
+const std::string kStudy = R"({
+  "format": "cml-study-spec", "version": 1, "name": "tiny",
+  "plant": ")" + kPlantFile + R"(",
+  "exploration": {"seconds": 30},
+  "model": {"degree": 1,
+            "state": ["pitch", "pitch_rate", "wheel_left_vel", "wheel_right_vel", "forward_speed",
+                      "yaw_rate", "shoulder_pitch_left_pos", "shoulder_pitch_left_vel",
+                      "hand_left_hz", "reach_left_x", "reach_left_y"],
+            "action": ["shoulder_pitch_left_vel_ref", "forward_speed_ref"]},
+  "controller": {"horizon": 5},
+  "tasks": [
+    {"name": "hold", "seconds": 1, "objective": "forward_speed=0",
+     "metrics": [{"name": "speed", "error": "forward_speed=0", "tolerance": 0.05}]},
+    {"name": "stack", "seconds": 1, "targets": {"reach": [0.9, 0.2, 0.55]},
+     "objective": "forward_speed=0;reach_left_x=0,reach_left_y=0",
+     "pushes": [{"body": "trunk", "force_n": [10, 0, 0], "start_s": 0.2, "duration_s": 0.1}],
+     "metrics": [{"name": "position", "error": "base_x=0,base_y=0", "tolerance": 0.05, "require": "always"},
+                 {"name": "hand", "error": "reach_left_x=0,reach_left_y=0", "tolerance": 1.0}]}
+  ]
+})";
+
+TEST(StudyCommand, WritesTheSummaryLayoutAndRunRefusesBadInput) {
+  ScratchDir dir;
+  WriteFile(dir.File("tiny.json"), kStudy);
+  const std::string out = dir.File("out");
+  const RunResult r = RunCml(dir, {"study", dir.File("tiny.json"), "--out", out, "--seeds", "1",
+                                   "--python", dir.File("no-python"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "");
+  const auto summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
+  EXPECT_EQ(summary["format"], "cml-study");
+  EXPECT_EQ(summary["version"], 1);
+  EXPECT_EQ(summary["command"].get<std::string>().rfind("cml study ", 0), 0u);
+  EXPECT_EQ(summary["model"]["features"], 13);
+  EXPECT_GT(summary["model"]["fit_s"]["mean"].get<double>(), 0.0);
+  EXPECT_EQ(summary["model"]["runs"][0]["selected"].size(), 11u);
+  EXPECT_EQ(summary["exploration"]["runs"][0]["samples"], 750);
+  EXPECT_TRUE(summary["figures_skipped"].is_string());
+  for (const char* task : {"hold", "stack"}) {
+    const auto& t = summary["tasks"][task];
+    ASSERT_TRUE(t.is_object()) << task;
+    EXPECT_TRUE(t["oracle"].is_null());
+    const auto& run = t["learned"]["runs"][0];
+    EXPECT_EQ(run["seed"], 1);
+    for (const char* key : {"success", "final_error", "settle_time_s", "fell", "metrics", "csv"}) {
+      EXPECT_TRUE(run.contains(key)) << task << " " << key;
+    }
+    EXPECT_TRUE(std::filesystem::exists(out + "/" + run["csv"].get<std::string>()));
+    const auto& s = t["learned"]["summary"];
+    for (const char* key : {"runs", "successes", "success_rate", "falls", "mean_final_error",
+                            "median_final_error", "max_final_error", "median_settle_time_s"}) {
+      EXPECT_TRUE(s.contains(key)) << task << " " << key;
+    }
+  }
+  EXPECT_EQ(summary["tasks"]["stack"]["metrics"].size(), 2u);
+  EXPECT_TRUE(std::filesystem::exists(out + "/summary.md"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/model_seed1.json"));
+  // Again into the same folder: refused without --force.
+  const RunResult again = RunCml(dir, {"study", dir.File("tiny.json"), "--out", out, "-q"});
+  EXPECT_EQ(again.exit_code, 1);
+
+  // cml run with that model: bad input is refused before anything is written.
+  const std::string model = out + "/model_seed1.json";
+  const auto refused = [&](const std::string& objective, const std::string& target,
+                           const std::string& expected) {
+    const std::string run_out = dir.File("run");
+    std::vector<std::string> args = {"run", "--plant", kPlantFile, "--model", model,
+                                     "--objective", objective, "--seconds", "0.2", "--out", run_out};
+    if (!target.empty()) args.insert(args.end(), {"--target", target});
+    const RunResult bad = RunCml(dir, args);
+    EXPECT_EQ(bad.exit_code, 1) << objective << " " << target;
+    EXPECT_NE(bad.err.find(expected), std::string::npos) << bad.err;
+    EXPECT_FALSE(std::filesystem::exists(run_out));
+  };
+  refused("forward_speed=0;wheel=0", "", "unknown variable 'wheel'");
+  refused("forward_speed=0;;pitch=0", "", "level 2 is empty");
+  refused("forward_speed=0;", "", "is empty");
+  refused("forward_speed=0", "nowhere=1,2,3", "--target: PlantRun::SetTarget: unknown target 'nowhere'");
+  refused("forward_speed=0", "reach=1,2", "expected ',' and coordinate 3");
+
+  // Two levels and a target far away: a warning first, then the run with its levels.
+  const RunResult ok = RunCml(dir, {"run", "--plant", kPlantFile, "--model", model, "--objective",
+                                    "forward_speed=0;reach_left_x=0,reach_left_y=0", "--target",
+                                    "reach=40,0,0", "--seconds", "0.4", "--out", dir.File("run"), "-q"});
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_NE(ok.err.find("warning: the start is outside the model's training domain in reach_left_x"),
+            std::string::npos)
+      << ok.err;
+  const auto run = nlohmann::json::parse(ReadFile(dir.File("run/run.json")));
+  EXPECT_EQ(run["targets"]["reach"], nlohmann::json::array({40.0, 0.0, 0.0}));
+  ASSERT_EQ(run["levels"].size(), 2u);
+  EXPECT_EQ(run["levels"][1]["spec"], "reach_left_x=0:1,reach_left_y=0:1");
+  EXPECT_EQ(run["levels"][0]["status_steps"]["skipped"], 10);  // outside the domain throughout
+  EXPECT_EQ(run["controller_status_steps"]["outside_domain"], 10);
+}
+
+}  // namespace
+}  // namespace cml::testing
