@@ -52,5 +52,6 @@ if(TARGET cml_sim)
   # Building cml builds the program it runs.
   add_dependencies(cml_cli cml_sim_cli)
   install(TARGETS cml_sim_cli RUNTIME DESTINATION ${sim_helper_dir})
-  install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_results.py DESTINATION ${CMAKE_INSTALL_DATADIR}/cml)
+  install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_results.py ${PROJECT_SOURCE_DIR}/scripts/plot_study.py
+          DESTINATION ${CMAKE_INSTALL_DATADIR}/cml)
 endif()
