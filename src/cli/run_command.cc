@@ -160,7 +160,8 @@ void RunRun(RunCommandOptions& o) {
   const auto counts = [](const auto& status_steps) {
     std::string text;
     for (const auto& [status, count] : status_steps) {
-      text += (text.empty() ? "" : ", ") + std::string(ToString(status)) + " " + std::to_string(count);
+      text +=
+          (text.empty() ? "" : ", ") + std::string(ToString(status)) + " " + std::to_string(count);
     }
     return text;
   };
@@ -170,7 +171,8 @@ void RunRun(RunCommandOptions& o) {
   }
   if (m.levels.size() > 1) {
     for (std::size_t l = 0; l < m.levels.size(); ++l) {
-      std::printf("  level %zu: %s; last objective %s\n", l + 1, counts(m.levels[l].status_steps).c_str(),
+      std::printf("  level %zu: %s; last objective %s\n", l + 1,
+                  counts(m.levels[l].status_steps).c_str(),
                   Value(m.levels[l].last_objective).c_str());
     }
   }

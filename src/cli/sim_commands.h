@@ -1,7 +1,7 @@
-// The simulation commands (explore, run, plant, ramp, reproduce, study) are built into a helper program,
-// cml-sim, so that the learning commands start without loading MuJoCo and OpenGL:
-// `cml explore ...` runs `cml-sim explore ...` in its place. This table gives both
-// programs the commands' names and one-line descriptions.
+// The simulation commands (explore, run, plant, ramp, reproduce, study) are built into a helper
+// program, cml-sim, so that the learning commands start without loading MuJoCo and OpenGL: `cml
+// explore ...` runs `cml-sim explore ...` in its place. This table gives both programs the
+// commands' names and one-line descriptions.
 #pragma once
 
 #include <string_view>

@@ -63,7 +63,8 @@ std::vector<std::string> ResultFiles(const sim::StudySpec& spec, int seeds) {
     files.push_back(task.name + ".png");
     for (const char* controller : kControllers) {
       files.push_back(task.name + "_" + controller + ".mp4");
-      for (int seed = 1; seed <= seeds; ++seed) files.push_back(CsvName(task.name, controller, seed));
+      for (int seed = 1; seed <= seeds; ++seed)
+        files.push_back(CsvName(task.name, controller, seed));
     }
   }
   return files;
@@ -138,32 +139,38 @@ std::string SummaryMarkdown(const Json& summary, const sim::StudySpec& spec,
   md += "Model: degree " + std::to_string(model["degree"].get<int>()) + " over " +
         std::to_string(model["state"].size()) + " states and " +
         std::to_string(model["action"].size()) + " actions, " +
-        std::to_string(model["features"].get<int>()) + " features, lasso + BIC, fitted once per seed on " +
+        std::to_string(model["features"].get<int>()) +
+        " features, lasso + BIC, fitted once per seed on " +
         Fixed(summary["exploration"]["seconds"].get<double>(), 0) + " s of exploration; fit " +
         Fixed(model["fit_s"]["mean"].get<double>(), 1) + " s (mean over seeds).\n\n";
-  md += "| task | controller | success | final error (median, max) | settle time (median) | falls |\n";
+  md +=
+      "| task | controller | success | final error (median, max) | settle time (median) | falls "
+      "|\n";
   md += "|---|---|---|---|---|---|\n";
   for (const sim::StudyTask& task : spec.tasks) {
     const Json& t = summary["tasks"][task.name];
     for (const char* controller : kControllers) {
       const Json& s = t[controller]["summary"];
       const auto num = [](const Json& j) { return j.is_null() ? std::nan("") : j.get<double>(); };
-      md += "| " + task.name + " | " + controller + " | " + std::to_string(s["successes"].get<int>()) +
-            "/" + std::to_string(s["runs"].get<int>()) + " | " +
-            Fixed(num(s["median_final_error"]), 3) + ", " + Fixed(num(s["max_final_error"]), 3) +
-            " | " + (s["median_settle_time_s"].is_null() ? std::string("never")
-                                                         : Fixed(num(s["median_settle_time_s"]), 2) + " s") +
-            " | " + std::to_string(s["falls"].get<int>()) + " |\n";
+      md +=
+          "| " + task.name + " | " + controller + " | " +
+          std::to_string(s["successes"].get<int>()) + "/" + std::to_string(s["runs"].get<int>()) +
+          " | " + Fixed(num(s["median_final_error"]), 3) + ", " +
+          Fixed(num(s["max_final_error"]), 3) + " | " +
+          (s["median_settle_time_s"].is_null() ? std::string("never")
+                                               : Fixed(num(s["median_settle_time_s"]), 2) + " s") +
+          " | " + std::to_string(s["falls"].get<int>()) + " |\n";
     }
   }
-  md += "\nFinal error: the task's first metric, e = sqrt(sum w (s - r)^2) over plant states at the "
-        "last row; settled: e within the metric's tolerance from then to the end.\n\n";
+  md +=
+      "\nFinal error: the task's first metric, e = sqrt(sum w (s - r)^2) over plant states at the "
+      "last row; settled: e within the metric's tolerance from then to the end.\n\n";
   for (const sim::StudyTask& task : spec.tasks) {
     md += "- `" + task.name + "`: " + task.description + " Objective `" + ToString(task.objective) +
           "`; metrics:";
     for (const sim::TaskMetric& m : task.metrics) {
-      md += " " + m.name + " (`" + ToString(m.error) + "`, " + sim::ToString(m.require) + " within " +
-            Fixed(m.tolerance, 3) + ")";
+      md += " " + m.name + " (`" + ToString(m.error) + "`, " + sim::ToString(m.require) +
+            " within " + Fixed(m.tolerance, 3) + ")";
     }
     md += ".\n";
   }
@@ -206,7 +213,8 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
   const auto start = std::chrono::steady_clock::now();
   // Every check before the folder is touched: flags, the study file, the plant, the names.
   if (o.seeds < 1 || o.seeds > 1000) {
-    throw Error("--seeds: expected a number of seeds from 1 to 1000, got " + std::to_string(o.seeds));
+    throw Error("--seeds: expected a number of seeds from 1 to 1000, got " +
+                std::to_string(o.seeds));
   }
   const std::string study_file = FindStudy(o.study);
   const sim::StudySpec spec = sim::ReadStudySpec(study_file);
@@ -261,7 +269,8 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
       for (const char* controller : kControllers) {
         std::unique_ptr<TaskVideo> video;
         if (o.video && seed == 1) {
-          video = std::make_unique<TaskVideo>(InFolder(folder, task.name + "_" + controller + ".mp4"));
+          video =
+              std::make_unique<TaskVideo>(InFolder(folder, task.name + "_" + controller + ".mp4"));
         }
         sim::TaskResult r = sim::RunTask(plant, task, *model.model, spec.controller, {},
                                          video ? video->Callback() : sim::EpisodeStepCallback{});
@@ -286,8 +295,9 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
   for (const sim::StudyTask& task : spec.tasks) {
     Json t = TaskToJson(task);
     for (const char* controller : kControllers) {
-      t[controller] = {{"runs", runs[task.name][controller]},
-                       {"summary", SummaryToJson(sim::Summarize(results[task.name + "/" + controller]))}};
+      t[controller] = {
+          {"runs", runs[task.name][controller]},
+          {"summary", SummaryToJson(sim::Summarize(results[task.name + "/" + controller]))}};
     }
     t["oracle"] = nullptr;
     tasks[task.name] = t;
@@ -321,7 +331,8 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
   const std::string note = RunPlotScript(o.python, "plot_study.py", folder);
   std::vector<std::string> figures;
   for (const sim::StudyTask& task : spec.tasks) {
-    if (note.empty() && IsFile(InFolder(folder, task.name + ".png"))) figures.push_back(task.name + ".png");
+    if (note.empty() && IsFile(InFolder(folder, task.name + ".png")))
+      figures.push_back(task.name + ".png");
   }
   summary["figures"] = figures;
   if (!note.empty()) summary["figures_skipped"] = note;
@@ -330,7 +341,8 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
                          {"figures", SecondsSince(t0)},
                          {"total", SecondsSince(start)}};
   io::WriteFileAtomically(InFolder(folder, "summary.json"), summary.dump(2) + "\n");
-  io::WriteFileAtomically(InFolder(folder, "summary.md"), SummaryMarkdown(summary, spec, figures, note));
+  io::WriteFileAtomically(InFolder(folder, "summary.md"),
+                          SummaryMarkdown(summary, spec, figures, note));
   staged.Commit(files);
   if (!note.empty()) say("figures skipped: %s\n", note.c_str());
   if (!o.quiet) std::printf("%s", SummaryMarkdown(summary, spec, {}, "").c_str());

@@ -273,10 +273,12 @@ std::string FormatRunJson(const EpisodeResult& result, const RunDescription& des
     for (std::size_t l = 0; l < m.levels.size(); ++l) {
       ObjectiveSpec level;
       for (const ObjectiveTerm& term : spec.terms) {
-        if (term.level == static_cast<int>(l)) level.terms.push_back({term.variable, term.target, term.weight, 0});
+        if (term.level == static_cast<int>(l))
+          level.terms.push_back({term.variable, term.target, term.weight, 0});
       }
       Json level_steps = Json::object();
-      for (const auto& [status, count] : m.levels[l].status_steps) level_steps[ToString(status)] = count;
+      for (const auto& [status, count] : m.levels[l].status_steps)
+        level_steps[ToString(status)] = count;
       levels.push_back({{"spec", ToString(level)},
                         {"status_steps", level_steps},
                         {"last_objective", Number(m.levels[l].last_objective)}});
@@ -413,14 +415,20 @@ std::vector<std::string> DomainWarnings(const PlantRun& run, const Controller& c
   std::vector<std::string> warnings;
   if (d.input_min.size() == 0) return warnings;
   const double margin = controller.options().domain_margin;
-  const auto low = [&](Eigen::Index i) { return d.input_min[i] - margin * (d.input_max[i] - d.input_min[i]); };
-  const auto high = [&](Eigen::Index i) { return d.input_max[i] + margin * (d.input_max[i] - d.input_min[i]); };
+  const auto low = [&](Eigen::Index i) {
+    return d.input_min[i] - margin * (d.input_max[i] - d.input_min[i]);
+  };
+  const auto high = [&](Eigen::Index i) {
+    return d.input_max[i] + margin * (d.input_max[i] - d.input_min[i]);
+  };
   const auto text = [](double v) {
     char buffer[32];
     std::snprintf(buffer, sizeof buffer, "%.4g", v);
     return std::string(buffer);
   };
-  const auto range = [&](Eigen::Index i) { return "[" + text(low(i)) + ", " + text(high(i)) + "]"; };
+  const auto range = [&](Eigen::Index i) {
+    return "[" + text(low(i)) + ", " + text(high(i)) + "]";
+  };
   // Objective targets against their variables' boxes (state inputs only have one).
   for (const ObjectiveTerm& term : controller.objective().spec().terms) {
     const auto it = std::find(d.state.begin(), d.state.end(), term.variable);

@@ -56,7 +56,8 @@ ObjectiveSpec Spec(const JsonReader& r, const Json& j, const std::string& path) 
 // {"name": value, ...} in the file's order.
 std::vector<std::pair<std::string, double>> NamedNumbers(const JsonReader& r, const Json& j,
                                                          const std::string& path) {
-  if (!j.is_object()) r.Fail(path, std::string("expected an object, got ") + JsonReader::TypeName(j));
+  if (!j.is_object())
+    r.Fail(path, std::string("expected an object, got ") + JsonReader::TypeName(j));
   std::vector<std::pair<std::string, double>> values;
   for (const auto& [key, value] : j.items()) {
     values.emplace_back(key, r.Number(value, JsonReader::Child(path, key)));
@@ -76,7 +77,8 @@ TaskMetric ParseMetric(const JsonReader& r, const Json& j, const std::string& pa
   }
   const std::string tolerance = JsonReader::Child(path, "tolerance");
   m.tolerance = r.Number(r.Required(j, path, "tolerance"), tolerance);
-  if (m.tolerance < 0.0) r.Fail(tolerance, "expected a number >= 0, got " + JsonReader::Text(m.tolerance));
+  if (m.tolerance < 0.0)
+    r.Fail(tolerance, "expected a number >= 0, got " + JsonReader::Text(m.tolerance));
   if (const Json* q = r.Optional(j, "require")) {
     m.require = ParseIn(kRequirements, r.String(*q, JsonReader::Child(path, "require")),
                         JsonReader::Child(path, "require"));
@@ -92,7 +94,8 @@ TaskPush ParsePush(const JsonReader& r, const Json& j, const std::string& path) 
   const std::string start = JsonReader::Child(path, "start_s");
   p.start_s = r.Number(r.Required(j, path, "start_s"), start);
   if (p.start_s < 0.0) r.Fail(start, "expected a time >= 0 s, got " + JsonReader::Text(p.start_s));
-  p.duration_s = r.Positive(r.Required(j, path, "duration_s"), JsonReader::Child(path, "duration_s"));
+  p.duration_s =
+      r.Positive(r.Required(j, path, "duration_s"), JsonReader::Child(path, "duration_s"));
   return p;
 }
 
@@ -107,12 +110,16 @@ StudyTask ParseTask(const JsonReader& r, const Json& j, const std::string& path)
   }
   const std::string seconds = JsonReader::Child(path, "seconds");
   t.seconds = r.Positive(r.Required(j, path, "seconds"), seconds);
-  if (t.seconds > 1e6) r.Fail(seconds, "expected at most 1e6 s, got " + JsonReader::Text(t.seconds));
-  if (const Json* k = r.Optional(j, "knobs")) t.knobs = NamedNumbers(r, *k, JsonReader::Child(path, "knobs"));
-  if (const Json* s = r.Optional(j, "start")) t.start = NamedNumbers(r, *s, JsonReader::Child(path, "start"));
+  if (t.seconds > 1e6)
+    r.Fail(seconds, "expected at most 1e6 s, got " + JsonReader::Text(t.seconds));
+  if (const Json* k = r.Optional(j, "knobs"))
+    t.knobs = NamedNumbers(r, *k, JsonReader::Child(path, "knobs"));
+  if (const Json* s = r.Optional(j, "start"))
+    t.start = NamedNumbers(r, *s, JsonReader::Child(path, "start"));
   if (const Json* g = r.Optional(j, "targets")) {
     const std::string targets = JsonReader::Child(path, "targets");
-    if (!g->is_object()) r.Fail(targets, std::string("expected an object, got ") + JsonReader::TypeName(*g));
+    if (!g->is_object())
+      r.Fail(targets, std::string("expected an object, got ") + JsonReader::TypeName(*g));
     for (const auto& [name, position] : g->items()) {
       t.targets.emplace_back(name, r.Numbers(position, JsonReader::Child(targets, name), 3));
     }
@@ -234,8 +241,9 @@ StudySpec ParseStudySpec(std::string_view text, const std::string& source) {
                 io::JsonErrorReason(e) + ")");
   }
   const JsonReader r(source, io::EmptyStrings::kRejected);
-  r.Object(j, "", {"format", "version", "name", "description", "plant", "exploration", "model", "controller",
-                  "tasks"});
+  r.Object(j, "",
+           {"format", "version", "name", "description", "plant", "exploration", "model",
+            "controller", "tasks"});
   const std::string format = r.String(r.Required(j, "", "format"), "format");
   if (format != kStudySpecFormat) {
     r.Fail("format", "expected \"" + std::string(kStudySpecFormat) + "\", got " + Quoted(format) +
@@ -257,7 +265,8 @@ StudySpec ParseStudySpec(std::string_view text, const std::string& source) {
                                    : (std::filesystem::path(source).parent_path() / plant).string();
   if (const Json* e = r.Optional(j, "exploration")) {
     r.Object(*e, "exploration", {"seconds"});
-    spec.explore_seconds = r.Positive(r.Required(*e, "exploration", "seconds"), "exploration.seconds");
+    spec.explore_seconds =
+        r.Positive(r.Required(*e, "exploration", "seconds"), "exploration.seconds");
   }
   const Json& model = r.Required(j, "", "model");
   r.Object(model, "model", {"degree", "state", "action"});
@@ -270,8 +279,8 @@ StudySpec ParseStudySpec(std::string_view text, const std::string& source) {
   if (const Json* c = r.Optional(j, "controller")) {
     r.Object(*c, "controller", {"horizon", "gain"});
     if (const Json* h = r.Optional(*c, "horizon")) {
-      spec.controller.horizon = static_cast<int>(
-          r.Integer(*h, "controller.horizon", 0, Controller::kMaxAutoHorizon));
+      spec.controller.horizon =
+          static_cast<int>(r.Integer(*h, "controller.horizon", 0, Controller::kMaxAutoHorizon));
     }
     if (const Json* g = r.Optional(*c, "gain")) {
       spec.controller.gain = r.Number(*g, "controller.gain");
@@ -306,14 +315,15 @@ void CheckStudy(const Plant& plant, const StudySpec& spec) {
                                const char* what) {
     for (std::size_t i = 0; i < names.size(); ++i) {
       if (std::find(known.begin(), known.end(), names[i]) == known.end()) {
-        throw Error(spec.source + ": " + field + "[" + std::to_string(i) + "]: " + Quoted(names[i]) +
-                    " is not " + what + "; known: " + JoinNames(known));
+        throw Error(spec.source + ": " + field + "[" + std::to_string(i) +
+                    "]: " + Quoted(names[i]) + " is not " + what + "; known: " + JoinNames(known));
       }
     }
   };
   check_names(spec.state, plant.state_names(), "model.state", "a state of the plant");
   check_names(spec.action, plant.action_names(), "model.action", "an action of the plant");
-  const std::vector<std::string>& actions = spec.action.empty() ? plant.action_names() : spec.action;
+  const std::vector<std::string>& actions =
+      spec.action.empty() ? plant.action_names() : spec.action;
   PlantRun run(plant);
   for (std::size_t i = 0; i < spec.tasks.size(); ++i) {
     const StudyTask& task = spec.tasks[i];
@@ -329,22 +339,24 @@ void CheckStudy(const Plant& plant, const StudySpec& spec) {
     }
     for (std::size_t k = 0; k < task.effectors.size(); ++k) {
       if (std::find(actions.begin(), actions.end(), task.effectors[k]) == actions.end()) {
-        FailTask(spec, i, "effectors[" + std::to_string(k) + "]: " + Quoted(task.effectors[k]) +
-                              " is not an action of the model; its actions: " + JoinNames(actions));
+        FailTask(spec, i,
+                 "effectors[" + std::to_string(k) + "]: " + Quoted(task.effectors[k]) +
+                     " is not an action of the model; its actions: " + JoinNames(actions));
       }
     }
     for (std::size_t k = 0; k < task.pushes.size(); ++k) {
       if (BodyId(run.model(), task.pushes[k].body) < 0) {
-        FailTask(spec, i, "pushes[" + std::to_string(k) + "].body: no body " +
-                              Quoted(task.pushes[k].body) + " in the plant's model");
+        FailTask(spec, i,
+                 "pushes[" + std::to_string(k) + "].body: no body " + Quoted(task.pushes[k].body) +
+                     " in the plant's model");
       }
     }
     for (std::size_t k = 0; k < task.metrics.size(); ++k) {
       try {
         const Objective error(task.metrics[k].error, plant.state_names());
       } catch (const Error& e) {
-        FailTask(spec, i, "metrics[" + std::to_string(k) + "].error: over the plant's states: " +
-                              e.what());
+        FailTask(spec, i,
+                 "metrics[" + std::to_string(k) + "].error: over the plant's states: " + e.what());
       }
     }
     // The next task starts from the plant's own knobs and targets.
@@ -380,7 +392,8 @@ StudyModel ExploreAndFit(const Plant& plant, const StudySpec& spec, std::uint64_
   for (std::size_t row = 0; row + 1 < log.rows(); ++row) {
     if (log.at(row, episode) == log.at(row + 1, episode)) rows.push_back(row);
   }
-  Eigen::MatrixXd Z(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(inputs.size()));
+  Eigen::MatrixXd Z(static_cast<Eigen::Index>(rows.size()),
+                    static_cast<Eigen::Index>(inputs.size()));
   Eigen::MatrixXd Y(Z.rows(), static_cast<Eigen::Index>(spec.state.size()));
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const auto r = static_cast<Eigen::Index>(i);
@@ -422,7 +435,8 @@ TaskResult RunTask(const Plant& plant, const StudyTask& task, const ForwardModel
   if (!task.pushes.empty()) {
     const char* names[] = {"push_x", "push_y", "push_z"};
     for (int c = 0; c < 3; ++c) {
-      episode.channels.push_back({names[c], [&pushes, c](const PlantRun& r) { return pushes.Force(r, c); }});
+      episode.channels.push_back(
+          {names[c], [&pushes, c](const PlantRun& r) { return pushes.Force(r, c); }});
     }
   }
   std::vector<Objective> errors;
@@ -470,8 +484,7 @@ void ComputeTaskMetrics(const StudyTask& task, TaskResult& result) {
     // The first row after the last one above the tolerance (NaN counts as above).
     std::size_t first = rows;
     while (first > 0 && record.at(first - 1, column) <= metric.tolerance) --first;
-    m.settle_time_s =
-        !result.fell && first < rows ? record.at(first, 0) - record.at(0, 0) : kNaN;
+    m.settle_time_s = !result.fell && first < rows ? record.at(first, 0) - record.at(0, 0) : kNaN;
     switch (metric.require) {
       case MetricRequirement::kSettle:
         m.success = std::isfinite(m.settle_time_s);

@@ -18,7 +18,8 @@ const std::string kPlantFile = std::string(CML_SOURCE_DIR) + "/plants/ubot5_whol
 
 const std::string kStudy = R"({
   "format": "cml-study-spec", "version": 1, "name": "tiny",
-  "plant": ")" + kPlantFile + R"(",
+  "plant": ")" + kPlantFile +
+                           R"(",
   "exploration": {"seconds": 30},
   "model": {"degree": 1,
             "state": ["pitch", "pitch_rate", "wheel_left_vel", "wheel_right_vel", "forward_speed",
@@ -82,8 +83,9 @@ TEST(StudyCommand, WritesTheSummaryLayoutAndRunRefusesBadInput) {
   const auto refused = [&](const std::string& objective, const std::string& target,
                            const std::string& expected) {
     const std::string run_out = dir.File("run");
-    std::vector<std::string> args = {"run", "--plant", kPlantFile, "--model", model,
-                                     "--objective", objective, "--seconds", "0.2", "--out", run_out};
+    std::vector<std::string> args = {"run", "--plant",     kPlantFile, "--model",
+                                     model, "--objective", objective,  "--seconds",
+                                     "0.2", "--out",       run_out};
     if (!target.empty()) args.insert(args.end(), {"--target", target});
     const RunResult bad = RunCml(dir, args);
     EXPECT_EQ(bad.exit_code, 1) << objective << " " << target;
@@ -93,16 +95,19 @@ TEST(StudyCommand, WritesTheSummaryLayoutAndRunRefusesBadInput) {
   refused("forward_speed=0;wheel=0", "", "unknown variable 'wheel'");
   refused("forward_speed=0;;pitch=0", "", "level 2 is empty");
   refused("forward_speed=0;", "", "is empty");
-  refused("forward_speed=0", "nowhere=1,2,3", "--target: PlantRun::SetTarget: unknown target 'nowhere'");
+  refused("forward_speed=0", "nowhere=1,2,3",
+          "--target: PlantRun::SetTarget: unknown target 'nowhere'");
   refused("forward_speed=0", "reach=1,2", "expected ',' and coordinate 3");
 
   // Two levels and a target far away: a warning first, then the run with its levels.
-  const RunResult ok = RunCml(dir, {"run", "--plant", kPlantFile, "--model", model, "--objective",
-                                    "forward_speed=0;reach_left_x=0,reach_left_y=0", "--target",
-                                    "reach=40,0,0", "--seconds", "0.4", "--out", dir.File("run"), "-q"});
+  const RunResult ok =
+      RunCml(dir, {"run", "--plant", kPlantFile, "--model", model, "--objective",
+                   "forward_speed=0;reach_left_x=0,reach_left_y=0", "--target", "reach=40,0,0",
+                   "--seconds", "0.4", "--out", dir.File("run"), "-q"});
   ASSERT_EQ(ok.exit_code, 0) << ok.err;
-  EXPECT_NE(ok.err.find("warning: the start is outside the model's training domain in reach_left_x"),
-            std::string::npos)
+  EXPECT_NE(
+      ok.err.find("warning: the start is outside the model's training domain in reach_left_x"),
+      std::string::npos)
       << ok.err;
   const auto run = nlohmann::json::parse(ReadFile(dir.File("run/run.json")));
   EXPECT_EQ(run["targets"]["reach"], nlohmann::json::array({40.0, 0.0, 0.0}));

@@ -22,7 +22,8 @@ const std::string kPlantFile = std::string(CML_SOURCE_DIR) + "/plants/ubot5_whol
 std::string SmallStudy(const std::string& tasks) {
   return R"({
   "format": "cml-study-spec", "version": 1, "name": "small",
-  "plant": ")" + kPlantFile + R"(",
+  "plant": ")" +
+         kPlantFile + R"(",
   "exploration": {"seconds": 30},
   "model": {"degree": 1,
             "state": ["pitch", "pitch_rate", "wheel_left_vel", "wheel_right_vel", "forward_speed",
@@ -30,7 +31,8 @@ std::string SmallStudy(const std::string& tasks) {
                       "hand_left_z", "reach_left_x", "reach_left_y"],
             "action": ["shoulder_pitch_left_vel_ref", "forward_speed_ref"]},
   "controller": {"horizon": 5},
-  "tasks": [)" + tasks + "]}";
+  "tasks": [)" +
+         tasks + "]}";
 }
 
 const std::string kHoldTask = R"({"name": "hold", "seconds": 1, "objective": "forward_speed=0",
@@ -52,7 +54,7 @@ TEST(StudySpec, ParsesTheFile) {
     "pushes": [{"body": "trunk", "force_n": [30, 0, 0], "start_s": 0.4, "duration_s": 0.2}],
     "metrics": [{"name": "position", "error": "base_x=0,base_y=0", "tolerance": 0.05, "require": "always"},
                 {"name": "rolled", "error": "base_x=0", "tolerance": 0, "require": "report"}]})"),
-                                         "dir/s.json");
+                                        "dir/s.json");
   EXPECT_EQ(spec.name, "small");
   EXPECT_EQ(spec.plant, kPlantFile);
   EXPECT_EQ(spec.explore_seconds, 30.0);
@@ -70,13 +72,15 @@ TEST(StudySpec, ParsesTheFile) {
   // A relative plant path is taken from the study file's folder.
   const StudySpec relative = ParseStudySpec(
       R"({"format": "cml-study-spec", "version": 1, "name": "r", "plant": "p.json",
-          "model": {"state": ["a"]}, "tasks": [)" + kHoldTask + "]}",
+          "model": {"state": ["a"]}, "tasks": [)" +
+          kHoldTask + "]}",
       "dir/s.json");
   EXPECT_EQ(relative.plant, "dir/p.json");
 }
 
 TEST(StudySpec, ErrorsNameTheLineOrTheField) {
-  EXPECT_EQ(ErrorOf("{\n  \"format\": \"cml-study-spec\",\n  \"version\" 1\n}").rfind("s.json:3:", 0), 0u)
+  EXPECT_EQ(
+      ErrorOf("{\n  \"format\": \"cml-study-spec\",\n  \"version\" 1\n}").rfind("s.json:3:", 0), 0u)
       << ErrorOf("{\n  \"format\": \"cml-study-spec\",\n  \"version\" 1\n}");
   const auto with_task = [](const std::string& task) { return ErrorOf(SmallStudy(task)); };
   EXPECT_NE(with_task(R"({"name": "a", "seconds": 1, "objective": "x=0",
@@ -99,8 +103,9 @@ TEST(StudySpec, ErrorsNameTheLineOrTheField) {
       "metrics": [{"name": "m", "error": "x=0", "tolerance": 1}]})")
                 .find("tasks[0].name: expected letters, digits"),
             std::string::npos);
-  EXPECT_NE(with_task(kHoldTask + "," + kHoldTask).find("tasks[1].name: task 'hold' is named twice"),
-            std::string::npos);
+  EXPECT_NE(
+      with_task(kHoldTask + "," + kHoldTask).find("tasks[1].name: task 'hold' is named twice"),
+      std::string::npos);
   EXPECT_NE(with_task(R"({"name": "a", "seconds": 1, "objective": "x=0", "metrics": []})")
                 .find("tasks[0].metrics: expected at least one metric"),
             std::string::npos);
@@ -123,14 +128,16 @@ TEST(StudySpec, CheckNamesTheTaskAndItsField) {
       "metrics": [{"name": "m", "error": "base_x=0", "tolerance": 1}]})")
                 .find("tasks[0] (a).objective: over the model's state inputs"),
             std::string::npos);
-  EXPECT_NE(check(R"({"name": "a", "seconds": 1, "objective": "pitch=0", "effectors": ["yaw_rate_ref"],
+  EXPECT_NE(
+      check(R"({"name": "a", "seconds": 1, "objective": "pitch=0", "effectors": ["yaw_rate_ref"],
       "metrics": [{"name": "m", "error": "pitch=0", "tolerance": 1}]})")
-                .find("tasks[0] (a).effectors[0]: 'yaw_rate_ref' is not an action of the model"),
-            std::string::npos);
-  EXPECT_NE(check(R"({"name": "a", "seconds": 1, "objective": "pitch=0", "targets": {"there": [0, 0, 0]},
+          .find("tasks[0] (a).effectors[0]: 'yaw_rate_ref' is not an action of the model"),
+      std::string::npos);
+  EXPECT_NE(
+      check(R"({"name": "a", "seconds": 1, "objective": "pitch=0", "targets": {"there": [0, 0, 0]},
       "metrics": [{"name": "m", "error": "pitch=0", "tolerance": 1}]})")
-                .find("tasks[0] (a).targets.there: "),
-            std::string::npos);
+          .find("tasks[0] (a).targets.there: "),
+      std::string::npos);
   EXPECT_NE(check(R"({"name": "a", "seconds": 1, "objective": "pitch=0", "knobs": {"wind": 1},
       "metrics": [{"name": "m", "error": "pitch=0", "tolerance": 1}]})")
                 .find("tasks[0] (a).knobs.wind: "),
@@ -221,13 +228,13 @@ TEST_F(StudyTaskTest, TargetsKnobsAndTheHookAreSet) {
   long calls = 0;
   double friction = 0.0;
   Eigen::Vector3d target = Eigen::Vector3d::Zero();
-  const TaskResult r = RunTask(*plant_, task, *model_->model, spec_->controller,
-                               [&](PlantRun& run, long k) {
-                                 EXPECT_EQ(k, calls);
-                                 ++calls;
-                                 friction = run.knob("floor_friction");
-                                 target = run.target("reach");
-                               });
+  const TaskResult r =
+      RunTask(*plant_, task, *model_->model, spec_->controller, [&](PlantRun& run, long k) {
+        EXPECT_EQ(k, calls);
+        ++calls;
+        friction = run.knob("floor_friction");
+        target = run.target("reach");
+      });
   EXPECT_EQ(calls, 10);
   EXPECT_EQ(friction, 0.9);
   EXPECT_EQ(target, Eigen::Vector3d(1.5, 0.2, 0.55));
@@ -253,7 +260,8 @@ TEST_F(StudyTaskTest, OnlyTheEffectorsMove) {
   double arm_speed_ref = 0.0, arm_shoulder = 0.0, all_speed_ref = 0.0;
   for (std::size_t row = 0; row < arm.episode.record.rows(); ++row) {
     arm_speed_ref = std::max(arm_speed_ref, std::abs(Column(arm, row, "forward_speed_ref")));
-    arm_shoulder = std::max(arm_shoulder, std::abs(Column(arm, row, "shoulder_pitch_left_vel_ref")));
+    arm_shoulder =
+        std::max(arm_shoulder, std::abs(Column(arm, row, "shoulder_pitch_left_vel_ref")));
     all_speed_ref = std::max(all_speed_ref, std::abs(Column(all, row, "forward_speed_ref")));
   }
   EXPECT_EQ(arm_speed_ref, 0.0);

@@ -129,9 +129,9 @@ struct RunDescription {
   std::string model;                       // the model file ("" without a controller)
   std::string objective;                   // the objective as text (ToString(ObjectiveSpec))
   const Controller* controller = nullptr;  // its options and resolved horizon, when there is one
-  std::vector<std::pair<std::string, double>> knobs;  // set before the run
+  std::vector<std::pair<std::string, double>> knobs;             // set before the run
   std::vector<std::pair<std::string, Eigen::Vector3d>> targets;  // set before the run
-  std::vector<std::pair<std::string, double>> start;  // joint values of the start pose
+  std::vector<std::pair<std::string, double>> start;             // joint values of the start pose
 };
 
 // run.json (docs/file-formats.md, "Run JSON"): format "cml-run", version, plant, model

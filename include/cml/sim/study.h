@@ -62,13 +62,13 @@ struct TaskPush {
 struct StudyTask {
   std::string name, description;
   double seconds = 10.0;
-  std::vector<std::pair<std::string, double>> knobs;  // set before the reset
-  std::vector<std::pair<std::string, double>> start;  // joint values over the start pose
+  std::vector<std::pair<std::string, double>> knobs;             // set before the reset
+  std::vector<std::pair<std::string, double>> start;             // joint values over the start pose
   std::vector<std::pair<std::string, Eigen::Vector3d>> targets;  // world points (m)
-  ObjectiveSpec objective;              // the controller's levels, over model outputs
-  std::vector<std::string> effectors;   // actions the controller moves; empty: all
+  ObjectiveSpec objective;             // the controller's levels, over model outputs
+  std::vector<std::string> effectors;  // actions the controller moves; empty: all
   std::vector<TaskPush> pushes;
-  std::vector<TaskMetric> metrics;      // the first is the task's final error
+  std::vector<TaskMetric> metrics;  // the first is the task's final error
 };
 
 struct StudySpec {
