@@ -168,6 +168,7 @@ class PushScript {
       const int id = BodyId(run.model(), p.body);
       if (id < 0) throw Error("pushes: no body " + Quoted(p.body) + " in the plant's model");
       bodies_.push_back(id);
+      if (std::find(pushed_.begin(), pushed_.end(), id) == pushed_.end()) pushed_.push_back(id);
     }
     period_ = run.plant().action_period_s();
   }
@@ -175,12 +176,12 @@ class PushScript {
   // xfrc_applied of every pushed body: the sum of the pushes active in period k.
   void Apply(PlantRun& run, long k) const {
     mjData* d = run.data();
-    for (int id : bodies_) mju_zero(d->xfrc_applied + 6 * id, 3);
+    for (int id : pushed_) mju_zero(d->xfrc_applied + 6 * id, 3);
     const double t = static_cast<double>(k) * period_;
+    // Periods that start in [start, start + duration), to a millionth of a period.
+    const double tiny = 1e-6 * period_;
     for (std::size_t i = 0; i < pushes_.size(); ++i) {
       const TaskPush& p = pushes_[i];
-      // Periods that start in [start, start + duration), to a millionth of a period.
-      const double tiny = 1e-6 * period_;
       if (t + tiny < p.start_s || t + tiny >= p.start_s + p.duration_s) continue;
       for (int c = 0; c < 3; ++c) d->xfrc_applied[6 * bodies_[i] + c] += p.force_n[c];
     }
@@ -189,18 +190,14 @@ class PushScript {
   // The force now on the pushed bodies, world axis c (N).
   double Force(const PlantRun& run, int c) const {
     double sum = 0.0;
-    std::vector<int> seen;
-    for (int id : bodies_) {
-      if (std::find(seen.begin(), seen.end(), id) != seen.end()) continue;
-      seen.push_back(id);
-      sum += run.data()->xfrc_applied[6 * id + c];
-    }
+    for (int id : pushed_) sum += run.data()->xfrc_applied[6 * id + c];
     return sum;
   }
 
  private:
   std::vector<TaskPush> pushes_;
-  std::vector<int> bodies_;
+  std::vector<int> bodies_;  // per push, its body
+  std::vector<int> pushed_;  // each pushed body once
   double period_ = 0.0;
 };
 
