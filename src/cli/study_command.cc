@@ -44,7 +44,7 @@ struct StudyCommandOptions {
 // A study file, or a study of the source tree's studies/ by name.
 std::string FindStudy(const std::string& name) {
   if (IsFile(name)) return name;
-  const std::string source = std::string(CML_STUDIES_DIR) + "/" + name + ".json";
+  std::string source = std::string(CML_STUDIES_DIR) + "/" + name + ".json";
   if (IsFile(source)) return source;
   throw Error("study " + Quoted(name) + ": neither a file nor a study in " + CML_STUDIES_DIR +
               " (wholebody)");
@@ -178,7 +178,8 @@ std::string SummaryMarkdown(const Json& summary, const sim::StudySpec& spec,
   if (figures.empty()) {
     md += "Figures skipped: " + note + ".\n";
   } else {
-    for (const auto& name : figures) md += "![" + name + "](" + name + ")\n\n";
+    for (const auto& name : figures)
+      md.append("![").append(name).append("](").append(name).append(")\n\n");
   }
   return md;
 }
@@ -287,7 +288,7 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
       }
     }
     tasks_s += SecondsSince(tasks_start);
-    say("\n");
+    say("%s", "\n");
   }
 
   // The summary, JSON then Markdown; the figures read the JSON.
