@@ -176,7 +176,9 @@ class PushScript {
   // xfrc_applied of every pushed body: the sum of the pushes active in period k.
   void Apply(PlantRun& run, long k) const {
     mjData* d = run.data();
-    for (int id : pushed_) mju_zero(d->xfrc_applied + 6 * id, 3);
+    for (int id : pushed_) {
+      for (int c = 0; c < 3; ++c) d->xfrc_applied[6 * id + c] = 0.0;
+    }
     const double t = static_cast<double>(k) * period_;
     // Periods that start in [start, start + duration), to a millionth of a period.
     const double tiny = 1e-6 * period_;
