@@ -346,7 +346,7 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
                           SummaryMarkdown(summary, spec, figures, note));
   staged.Commit(files);
   if (!note.empty()) say("figures skipped: %s\n", note.c_str());
-  if (!o.quiet) std::printf("%s", SummaryMarkdown(summary, spec, {}, "").c_str());
+  if (!o.quiet) std::printf("%s", SummaryMarkdown(summary, spec, figures, note).c_str());
   say("wrote %s in %.1f s\n", InFolder(o.out, "summary.md").c_str(), SecondsSince(start));
 }
 
