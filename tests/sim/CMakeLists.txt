@@ -19,3 +19,4 @@ cml_add_test(sim_plant_humanoid_test SOURCES plant_humanoid_test.cc LIBS cml::si
 cml_add_test(sim_plant_tools_test SOURCES plant_tools_test.cc LIBS cml::sim)
 cml_add_test(sim_plant_wholebody_test SOURCES plant_wholebody_test.cc LIBS cml::sim)
 cml_add_test(sim_study_test SOURCES study_test.cc LIBS cml::sim)
+cml_add_test(sim_oracle_test SOURCES oracle_test.cc LIBS cml::sim)
