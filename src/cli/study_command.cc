@@ -1,6 +1,7 @@
 // cml study: a study file's tasks from one learned model per seed (docs/wholebody.md).
 // Explore and fit per seed, every task under each controller, one CSV per task, controller
 // and seed, figures, videos, summary.json and summary.md, published together.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +17,7 @@
 #include "cml/error.h"
 #include "cml/io/atomic_file.h"
 #include "cml/io/model_json.h"
+#include "cml/sim/oracle.h"
 #include "cml/sim/plant.h"
 #include "cml/sim/render.h"
 #include "cml/sim/study.h"
@@ -29,8 +31,9 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
-// The controllers a study runs; the oracle is not part of this build yet (docs/wholebody.md).
-constexpr const char* kControllers[] = {"learned"};
+// The controllers a study runs: the Controller on the learned model, and on the oracle (the
+// simulator's own one-step dynamics, docs/control.md "Oracle") with the same options.
+constexpr const char* kControllers[] = {"learned", "oracle"};
 
 struct StudyCommandOptions {
   std::string study, out;
@@ -210,6 +213,22 @@ class TaskVideo {
   std::unique_ptr<sim::VideoWriter> writer_;
 };
 
+// The task under the controller on the oracle: the learned model's names, kinds and action
+// box, the oracle's own look-ahead of the learned controller's horizon (at least one period)
+// at controller horizon 1, no disturbance estimate (the true dynamics have none), synced at
+// every step after the task's script.
+sim::TaskResult RunOracleTask(const sim::Plant& plant, const sim::StudyTask& task,
+                              const ForwardModel& learned, ControllerOptions options,
+                              const sim::EpisodeStepCallback& on_step) {
+  sim::OracleModel oracle(plant, learned.description(), sim::OracleModel::kDefaultRelativeStep,
+                          std::max(1, options.horizon));
+  options.horizon = 1;
+  options.estimate_disturbance = false;
+  return sim::RunTask(
+      plant, task, oracle, options, [&oracle](sim::PlantRun& run, long) { oracle.Sync(run); },
+      on_step);
+}
+
 void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
   const auto start = std::chrono::steady_clock::now();
   // Every check before the folder is touched: flags, the study file, the plant, the names.
@@ -273,8 +292,12 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
           video =
               std::make_unique<TaskVideo>(InFolder(folder, task.name + "_" + controller + ".mp4"));
         }
-        sim::TaskResult r = sim::RunTask(plant, task, *model.model, spec.controller, {},
-                                         video ? video->Callback() : sim::EpisodeStepCallback{});
+        sim::TaskResult r =
+            std::string(controller) == "learned"
+                ? sim::RunTask(plant, task, *model.model, spec.controller, {},
+                               video ? video->Callback() : sim::EpisodeStepCallback{})
+                : RunOracleTask(plant, task, *model.model, spec.controller,
+                                video ? video->Callback() : sim::EpisodeStepCallback{});
         if (video) {
           video->Close();
           videos.push_back(task.name + "_" + controller + ".mp4");
@@ -300,7 +323,6 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
           {"runs", runs[task.name][controller]},
           {"summary", SummaryToJson(sim::Summarize(results[task.name + "/" + controller]))}};
     }
-    t["oracle"] = nullptr;
     tasks[task.name] = t;
   }
   const std::vector<std::string> action = spec.action.empty() ? plant.action_names() : spec.action;
@@ -313,7 +335,11 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
       {"plant", spec.plant},
       {"seeds", o.seeds},
       {"controllers", kControllers},
-      {"oracle", "not available in this build (cml::sim::OracleModel not yet merged)"},
+      {"oracle",
+       {{"horizon", std::max(1, spec.controller.horizon)},
+        {"relative_step", sim::OracleModel::kDefaultRelativeStep},
+        {"controller_horizon", 1},
+        {"estimate_disturbance", false}}},
       {"exploration", {{"seconds", spec.explore_seconds}, {"runs", exploration_runs}}},
       {"model",
        {{"degree", spec.degree},

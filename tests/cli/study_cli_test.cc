@@ -1,7 +1,7 @@
 // cml study on a tiny study file (30 s of exploration, a degree-1 model, two 1 s tasks, one
-// seed): the summary's documented layout, the files it names; and cml run's bad input
-// against the model it wrote (an unknown variable, an empty level, an unknown target: exit
-// 1, nothing written), its --target and per-level report.
+// seed, the learned model and the oracle): the summary's documented layout, the files it
+// names; and cml run's bad input against the model it wrote (an unknown variable, an empty
+// level, an unknown target: exit 1, nothing written), its --target and per-level report.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -58,19 +58,23 @@ TEST(StudyCommand, WritesTheSummaryLayoutAndRunRefusesBadInput) {
   for (const char* task : {"hold", "stack"}) {
     const auto& t = summary["tasks"][task];
     ASSERT_TRUE(t.is_object()) << task;
-    EXPECT_TRUE(t["oracle"].is_null());
-    const auto& run = t["learned"]["runs"][0];
-    EXPECT_EQ(run["seed"], 1);
-    for (const char* key : {"success", "final_error", "settle_time_s", "fell", "metrics", "csv"}) {
-      EXPECT_TRUE(run.contains(key)) << task << " " << key;
-    }
-    EXPECT_TRUE(std::filesystem::exists(out + "/" + run["csv"].get<std::string>()));
-    const auto& s = t["learned"]["summary"];
-    for (const char* key : {"runs", "successes", "success_rate", "falls", "mean_final_error",
-                            "median_final_error", "max_final_error", "median_settle_time_s"}) {
-      EXPECT_TRUE(s.contains(key)) << task << " " << key;
+    for (const char* controller : {"learned", "oracle"}) {
+      const auto& run = t[controller]["runs"][0];
+      EXPECT_EQ(run["seed"], 1);
+      for (const char* key :
+           {"success", "final_error", "settle_time_s", "fell", "metrics", "csv"}) {
+        EXPECT_TRUE(run.contains(key)) << task << " " << controller << " " << key;
+      }
+      EXPECT_TRUE(std::filesystem::exists(out + "/" + run["csv"].get<std::string>()));
+      const auto& s = t[controller]["summary"];
+      for (const char* key : {"runs", "successes", "success_rate", "falls", "mean_final_error",
+                              "median_final_error", "max_final_error", "median_settle_time_s"}) {
+        EXPECT_TRUE(s.contains(key)) << task << " " << controller << " " << key;
+      }
     }
   }
+  EXPECT_EQ(summary["controllers"], nlohmann::json::array({"learned", "oracle"}));
+  EXPECT_EQ(summary["oracle"]["horizon"], 5);
   EXPECT_EQ(summary["tasks"]["stack"]["metrics"].size(), 2u);
   EXPECT_TRUE(std::filesystem::exists(out + "/summary.md"));
   EXPECT_TRUE(std::filesystem::exists(out + "/model_seed1.json"));
