@@ -24,12 +24,13 @@ build: deps
 test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
 
-# The paper's reproduction (9 s), then the whole-body study with one seed (45 s; together
-# 54 s measured on 2 busy cores, docs/wholebody.md); the study's five seeds take about 10 min.
+# The paper's reproduction (9 s), then the whole-body study with one seed, learned model and
+# oracle (together 1 min 40 s measured on 2 busy cores, docs/wholebody.md: under the two
+# minutes); the study's five seeds take about 9 min.
 demo: deps-demo build
 	$(BUILD)/cml reproduce --out $(RESULTS) --force
 	$(BUILD)/cml study wholebody --out $(RESULTS)/wholebody --seeds 1 --force
-	@echo "The whole-body study over 5 seeds (about 10 min): $(BUILD)/cml study wholebody --out $(RESULTS)/wholebody --seeds 5 --force"
+	@echo "The whole-body study over 5 seeds (about 9 min): $(BUILD)/cml study wholebody --out $(RESULTS)/wholebody --seeds 5 --force"
 
 bench: build
 	$(BUILD)/bench/bench_fit
