@@ -11,6 +11,14 @@ line's C++ code and in its file formats (docs/plants.md, docs/python.md "Plants"
                                   controller_options={"horizon": 3})   # as `cml run`
     episode.to_csv(), episode.to_json()                       # run.csv, run.json
 
+A study's tasks (cml study; docs/wholebody.md), on the learned model or the oracle:
+
+    spec = cml.sim.read_study("studies/wholebody.json")
+    plant = cml.sim.Plant(spec.plant)
+    model, log, explore_s, fit_s = cml.sim.explore_and_fit(plant, spec, seed=1)
+    result = cml.sim.run_task(plant, spec.task("reach"), model, "oracle", spec=spec)
+    oracle = cml.sim.OracleModel(plant, model, horizon=5)      # a model: cml.Controller(oracle, ...)
+
 The paper's uBot is the plant built into the library (plants/ubot5.json on models/ubot5.xml):
 Plant() without a path; its state and action names are plant.state_names, plant.action_names.
 """
@@ -31,6 +39,13 @@ Episode = _core.Episode
 explore_plant = _core.explore_plant
 explore = _core.explore
 format_log_csv = _core.format_log_csv
+StudySpec = _core.StudySpec
+StudyTask = _core.StudyTask
+TaskResult = _core.TaskResult
+read_study = _core.read_study
+parse_study = _core.parse_study
+check_study = _core.check_study
+explore_and_fit = _core.explore_and_fit
 
 _DEFAULTS = _core._EPISODE_DEFAULTS
 
@@ -91,5 +106,22 @@ def run_episode(run, seconds=_DEFAULTS["seconds"], model=None, objective=None,
                               float(settle_fraction))
 
 
+def OracleModel(plant, like, relative_step=1e-4, horizon=1):
+    """The simulator's own dynamics as a model (docs/control.md, "Oracle"), with the names,
+    kinds and action box of the learned model like; call .sync(run) before each step of a
+    controller on it. horizon: action periods a prediction spans (the controller then at 1)."""
+    return _core.OracleModel(plant, _core_model(like), relative_step, horizon)
+
+
+def run_task(plant, task, model, controller="learned", options=None, spec=None):
+    """One task of a study (spec.task(name)) under the controller on model (learned) or on the
+    oracle with model's names ("oracle"), as `cml study` runs it; options: a dict of controller
+    options (as Controller's keywords), else the spec's controller section, else the defaults."""
+    if isinstance(options, Mapping):
+        options = _controller_options(options)
+    return _core.run_task(plant, task, _core_model(model), controller, options, spec)
+
+
 __all__ = ["Plant", "PlantRun", "Episode", "explore_plant", "explore", "format_log_csv",
-           "run_episode"]
+           "run_episode", "OracleModel", "StudySpec", "StudyTask", "TaskResult", "read_study",
+           "parse_study", "check_study", "explore_and_fit", "run_task"]

@@ -1,6 +1,7 @@
 // Bindings of the MuJoCo simulation (cml::sim) as the submodule _cml.sim: plants (a plant file
 // loaded once, or the built-in paper uBot; runs of it), their exploration and episodes under the
-// learned-model controller, in the command line's file formats. Built only with CML_BUILD_SIM.
+// learned-model controller, in the command line's file formats; the oracle, and the study's
+// tasks (cml study). Built only with CML_BUILD_SIM.
 // The pure-Python part (run_episode's arguments) is cml/sim.py.
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
@@ -25,11 +26,13 @@
 #include "cml/forward_model.h"
 #include "cml/io/model_json.h"
 #include "cml/objective.h"
+#include "cml/sim/oracle.h"
 #include "cml/sim/paper_plant.h"
 #include "cml/sim/plant.h"
 #include "cml/sim/plant_exploration.h"
 #include "cml/sim/plant_tools.h"
 #include "cml/sim/runner.h"
+#include "cml/sim/study.h"
 
 namespace cml::python {
 namespace {
@@ -504,6 +507,138 @@ void BindEpisode(py::module_& s) {
         "run_episode's C++ part (cml.sim.run_episode converts its arguments)");
 }
 
+// A settle time, None for never.
+py::object TimeOrNone(double t) { return std::isnan(t) ? py::none() : py::object(py::float_(t)); }
+
+void BindStudy(py::module_& s) {
+  py::class_<sim::OracleModel, ForwardModel>(
+      s, "OracleModel",
+      "The simulator's own dynamics as a model (docs/control.md, 'Oracle'): predictions and "
+      "finite-difference action Jacobians of the plant's step from snapshots of a live run")
+      .def(py::init([](const sim::Plant& plant, const ForwardModel& like, double relative_step,
+                       int horizon) {
+             return std::make_unique<sim::OracleModel>(plant, like.description(), relative_step,
+                                                       horizon);
+           }),
+           "plant"_a, "like"_a, "relative_step"_a = sim::OracleModel::kDefaultRelativeStep,
+           "horizon"_a = 1,
+           "The names, kinds and action box of the model `like` (a learned model of the plant); "
+           "horizon: action periods a prediction spans")
+      .def(
+          "sync", [](sim::OracleModel& o, const BoundRun& r) { o.Sync(r.run); }, "run"_a,
+          "Takes a snapshot of the live run; call before each controller step");
+
+  py::class_<sim::StudyTask>(s, "StudyTask", "One task of a study file")
+      .def_readonly("name", &sim::StudyTask::name)
+      .def_readonly("description", &sim::StudyTask::description)
+      .def_readonly("seconds", &sim::StudyTask::seconds)
+      .def_property_readonly("objective",
+                             [](const sim::StudyTask& t) { return ToString(t.objective); })
+      .def_readonly("effectors", &sim::StudyTask::effectors)
+      .def_property_readonly("metrics", [](const sim::StudyTask& t) {
+        std::vector<std::string> names;
+        for (const sim::TaskMetric& metric : t.metrics) names.push_back(metric.name);
+        return names;
+      });
+
+  py::class_<sim::StudySpec>(s, "StudySpec", "A study file (cml study; docs/file-formats.md)")
+      .def_readonly("source", &sim::StudySpec::source)
+      .def_readonly("name", &sim::StudySpec::name)
+      .def_readonly("plant", &sim::StudySpec::plant)
+      .def_readonly("explore_seconds", &sim::StudySpec::explore_seconds)
+      .def_readonly("degree", &sim::StudySpec::degree)
+      .def_readonly("state", &sim::StudySpec::state)
+      .def_readonly("action", &sim::StudySpec::action)
+      .def_readonly("controller", &sim::StudySpec::controller)
+      .def_readonly("tasks", &sim::StudySpec::tasks)
+      .def(
+          "task",
+          [](const sim::StudySpec& spec, const std::string& name) {
+            for (const sim::StudyTask& t : spec.tasks) {
+              if (t.name == name) return t;
+            }
+            std::vector<std::string> names;
+            for (const sim::StudyTask& t : spec.tasks) names.push_back(t.name);
+            throw Error(spec.source + ": no task " + Quoted(name) + "; tasks: " + JoinNames(names));
+          },
+          "name"_a);
+
+  s.def("read_study", &sim::ReadStudySpec, "path"_a, "Reads and checks a study file's syntax");
+  s.def("parse_study", &sim::ParseStudySpec, "text"_a, "source"_a = "<python>",
+        "A study file's text");
+  s.def("check_study", &sim::CheckStudy, "plant"_a, "spec"_a,
+        "Checks every name of the study against the plant without simulating");
+  s.def(
+      "explore_and_fit",
+      [](const sim::Plant& plant, const sim::StudySpec& spec, std::uint64_t seed) {
+        sim::StudyModel m;
+        {
+          py::gil_scoped_release release;
+          m = sim::ExploreAndFit(plant, spec, seed);
+        }
+        return py::make_tuple(std::move(*m.model), LogDict(m.log), m.explore_s, m.fit_s);
+      },
+      "plant"_a, "spec"_a, "seed"_a = 1,
+      "The study's model of one seed: (model, log dict, explore seconds, fit seconds)");
+  s.def(
+      "run_task",
+      [](const sim::Plant& plant, const sim::StudyTask& task, const ForwardModel& model,
+         const std::string& controller, const std::optional<ControllerOptions>& options,
+         const sim::StudySpec* spec) {
+        if (controller != "learned" && controller != "oracle") {
+          throw Error("run_task: controller: expected 'learned' or 'oracle', got " +
+                      Quoted(controller));
+        }
+        const ControllerOptions o = options ? *options
+                                    : spec  ? spec->controller
+                                            : ControllerOptions{};
+        py::gil_scoped_release release;
+        return controller == "oracle" ? sim::RunOracleTask(plant, task, model, o)
+                                      : sim::RunTask(plant, task, model, o);
+      },
+      "plant"_a, "task"_a, "model"_a, "controller"_a = "learned", "options"_a = py::none(),
+      "spec"_a = py::none(),
+      "One task's episode under the controller on the learned model or on the oracle (the "
+      "learned model's names); options: the spec's controller section, else the defaults");
+
+  py::class_<sim::TaskResult>(s, "TaskResult", "A task's episode and its metrics")
+      .def_readonly("task", &sim::TaskResult::task)
+      .def_readonly("fell", &sim::TaskResult::fell)
+      .def_readonly("success", &sim::TaskResult::success)
+      .def_readonly("final_error", &sim::TaskResult::final_error)
+      .def_property_readonly("settle_time_s",
+                             [](const sim::TaskResult& r) { return TimeOrNone(r.settle_time_s); })
+      .def_property_readonly(
+          "metrics",
+          [](const sim::TaskResult& r) {
+            py::list metrics;
+            for (const sim::MetricResult& m : r.metrics) {
+              metrics.append(py::dict(
+                  "name"_a = m.name, "require"_a = ToString(m.require), "tolerance"_a = m.tolerance,
+                  "final_error"_a = m.final_error, "max_error"_a = m.max_error,
+                  "settle_time_s"_a = TimeOrNone(m.settle_time_s), "success"_a = m.success));
+            }
+            return metrics;
+          },
+          "per metric: name, require, tolerance, final_error, max_error, settle_time_s, success")
+      .def_property_readonly("columns",
+                             [](const sim::TaskResult& r) { return r.episode.record.columns; })
+      .def_property_readonly(
+          "values",
+          [](const sim::TaskResult& r) {
+            const sim::EpisodeRecord& rec = r.episode.record;
+            py::array_t<double> values({static_cast<py::ssize_t>(rec.rows()),
+                                        static_cast<py::ssize_t>(rec.columns.size())});
+            std::copy(rec.values.begin(), rec.values.end(), values.mutable_data());
+            return values;
+          },
+          "the rows (rows x columns, a copy): t, states, actions, push_x/y/z, error_<metric>")
+      .def("__repr__", [](const sim::TaskResult& r) {
+        return "<cml.sim.TaskResult " + r.task + ": " + (r.success ? "success" : "failure") +
+               ", final error " + ShortNumber(r.final_error) + (r.fell ? ", fell" : "") + ">";
+      });
+}
+
 }  // namespace
 
 void BindSim(py::module_& m) {
@@ -513,6 +648,7 @@ void BindSim(py::module_& m) {
   BindPlant(s);
   BindExploration(s);
   BindEpisode(s);
+  BindStudy(s);
 }
 
 }  // namespace cml::python

@@ -213,22 +213,6 @@ class TaskVideo {
   std::unique_ptr<sim::VideoWriter> writer_;
 };
 
-// The task under the controller on the oracle: the learned model's names, kinds and action
-// box, the oracle's own look-ahead of the learned controller's horizon (at least one period)
-// at controller horizon 1, no disturbance estimate (the true dynamics have none), synced at
-// every step after the task's script.
-sim::TaskResult RunOracleTask(const sim::Plant& plant, const sim::StudyTask& task,
-                              const ForwardModel& learned, ControllerOptions options,
-                              const sim::EpisodeStepCallback& on_step) {
-  sim::OracleModel oracle(plant, learned.description(), sim::OracleModel::kDefaultRelativeStep,
-                          std::max(1, options.horizon));
-  options.horizon = 1;
-  options.estimate_disturbance = false;
-  return sim::RunTask(
-      plant, task, oracle, options, [&oracle](sim::PlantRun& run, long) { oracle.Sync(run); },
-      on_step);
-}
-
 void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
   const auto start = std::chrono::steady_clock::now();
   // Every check before the folder is touched: flags, the study file, the plant, the names.
@@ -296,8 +280,8 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
             std::string(controller) == "learned"
                 ? sim::RunTask(plant, task, *model.model, spec.controller, {},
                                video ? video->Callback() : sim::EpisodeStepCallback{})
-                : RunOracleTask(plant, task, *model.model, spec.controller,
-                                video ? video->Callback() : sim::EpisodeStepCallback{});
+                : sim::RunOracleTask(plant, task, *model.model, spec.controller,
+                                     video ? video->Callback() : sim::EpisodeStepCallback{});
         if (video) {
           video->Close();
           videos.push_back(task.name + "_" + controller + ".mp4");

@@ -14,6 +14,7 @@
 #include "cml/error.h"
 #include "cml/io/model_json.h"
 #include "cml/names.h"
+#include "cml/sim/oracle.h"
 #include "json_reader.h"
 
 namespace cml::sim {
@@ -534,6 +535,20 @@ TaskSummary Summarize(const std::vector<TaskResult>& runs) {
   s.median_final_error = median(errors);
   s.median_settle_time_s = median(settles);
   return s;
+}
+
+// The task under the controller on the oracle: the learned model's names, kinds and action
+// box, the oracle's own look-ahead of the learned controller's horizon (at least one period)
+// at controller horizon 1, no disturbance estimate (the true dynamics have none), synced at
+// every step after the task's script.
+TaskResult RunOracleTask(const Plant& plant, const StudyTask& task, const ForwardModel& learned,
+                         ControllerOptions options, const EpisodeStepCallback& on_step) {
+  OracleModel oracle(plant, learned.description(), OracleModel::kDefaultRelativeStep,
+                     std::max(1, options.horizon));
+  options.horizon = 1;
+  options.estimate_disturbance = false;
+  return RunTask(
+      plant, task, oracle, options, [&oracle](PlantRun& run, long) { oracle.Sync(run); }, on_step);
 }
 
 }  // namespace cml::sim

@@ -140,6 +140,13 @@ TaskResult RunTask(const Plant& plant, const StudyTask& task, const ForwardModel
                    ControllerOptions options, const StepHook& hook = {},
                    const EpisodeStepCallback& on_step = {});
 
+// The task under the controller on the oracle (oracle.h) in place of the learned model: its
+// names, kinds and action box, the oracle's own look-ahead of options.horizon periods (at least
+// one) at controller horizon 1, no disturbance estimate (the true dynamics have none), synced
+// at every step after the task's script; the options otherwise the learned controller's.
+TaskResult RunOracleTask(const Plant& plant, const StudyTask& task, const ForwardModel& learned,
+                         ControllerOptions options, const EpisodeStepCallback& on_step = {});
+
 // The metrics of a finished episode (exposed for tests): per metric, its error channel.
 void ComputeTaskMetrics(const StudyTask& task, TaskResult& result);
 
