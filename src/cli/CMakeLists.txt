@@ -38,6 +38,8 @@ if(TARGET cml_sim)
     ramp_report.cc
     ramp_command.cc
     reproduce_command.cc
+    plot_script.cc
+    compare_command.cc
   )
   target_link_libraries(cml_sim_cli PRIVATE cml::cml cml::io cml::sim CLI11::CLI11
                         nlohmann_json::nlohmann_json)
@@ -49,5 +51,6 @@ if(TARGET cml_sim)
   # Building cml builds the program it runs.
   add_dependencies(cml_cli cml_sim_cli)
   install(TARGETS cml_sim_cli RUNTIME DESTINATION ${sim_helper_dir})
-  install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_results.py DESTINATION ${CMAKE_INSTALL_DATADIR}/cml)
+  install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_results.py
+                ${PROJECT_SOURCE_DIR}/scripts/plot_compare.py DESTINATION ${CMAKE_INSTALL_DATADIR}/cml)
 endif()

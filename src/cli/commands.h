@@ -28,5 +28,6 @@ void AddRunCommand(CLI::App& app);
 void AddPlantCommand(CLI::App& app);
 void AddRampCommand(CLI::App& app);
 void AddReproduceCommand(CLI::App& app);
+void AddCompareCommand(CLI::App& app);
 
 }  // namespace cml::cli

@@ -1,8 +1,6 @@
 // cml reproduce: the paper's whole study from nothing. Explore on flat ground, fit the
 // sparse model (degree 2, lasso + BIC), run the ramp experiment with it, then write a
 // summary (JSON and a Markdown table beside the paper's numbers) and the figures.
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
@@ -24,6 +22,7 @@
 #include "cml/sim/plant_exploration.h"
 #include "cml/sim/ramp.h"
 #include "commands.h"
+#include "plot_script.h"
 #include "ramp_report.h"
 #include "sim_commands.h"
 
@@ -57,46 +56,6 @@ std::vector<std::string> ResultFiles() {
   for (const auto& name : RampResultFiles()) files.push_back(name);
   files.insert(files.end(), std::begin(kFigures), std::end(kFigures));
   return files;
-}
-
-bool IsFile(const std::string& path) {
-  std::error_code no;  // a path that cannot be looked at is not a file here
-  return std::filesystem::is_regular_file(path, no);
-}
-
-// The plotting script: installed (<prefix>/share/cml, found from this program's folder),
-// else in the source tree this binary was built from; "" when neither exists.
-std::string FindPlotScript() {
-  std::vector<char> self(4096, '\0');
-  const ssize_t n = ::readlink("/proc/self/exe", self.data(), self.size() - 1);
-  if (n > 0) {
-    std::string bin(self.data(), static_cast<std::size_t>(n));
-    bin = bin.substr(0, bin.rfind('/'));
-    std::string installed = bin + "/" CML_DATA_FROM_PROGRAM "/plot_results.py";
-    if (IsFile(installed)) return installed;
-  }
-  const std::string source = std::string(CML_SCRIPTS_DIR) + "/plot_results.py";
-  return IsFile(source) ? source : "";
-}
-
-// Runs python script folder; returns "" on success, else why the figures were skipped.
-std::string RunPlotScript(const std::string& python, const std::string& folder) {
-  const std::string script = FindPlotScript();
-  if (script.empty()) return "plot_results.py not found (neither installed nor in the source tree)";
-  if (::access(python.c_str(), X_OK) != 0) return python + " not found";
-  const pid_t pid = ::fork();
-  if (pid < 0) return "cannot start " + python;
-  if (pid == 0) {
-    const char* argv[] = {python.c_str(), script.c_str(), folder.c_str(), nullptr};
-    ::execv(python.c_str(), const_cast<char* const*>(argv));
-    std::_Exit(127);
-  }
-  int status = 0;
-  if (::waitpid(pid, &status, 0) < 0) return "lost the plotting process";
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return "";
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 3)
-    return "matplotlib is not available to " + python;
-  return script + " failed (see its message above)";
 }
 
 // The sensed state, optionally without the absolute wheel angles.
@@ -311,7 +270,7 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
 
   // 4. Figures through matplotlib; their absence is reported, not an error.
   t0 = std::chrono::steady_clock::now();
-  const std::string figures_note = RunPlotScript(o.python, folder);
+  const std::string figures_note = RunPlotScript(o.python, "plot_results.py", folder);
   std::vector<std::string> figures;
   for (const char* name : kFigures) {
     if (figures_note.empty() && IsFile(InFolder(folder, name))) figures.push_back(name);

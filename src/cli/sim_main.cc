@@ -10,6 +10,7 @@ int main(int argc, char** argv) try {
   cml::cli::AddPlantCommand(app);
   cml::cli::AddRampCommand(app);
   cml::cli::AddReproduceCommand(app);
+  cml::cli::AddCompareCommand(app);
   return cml::cli::Run(app, argc, argv);
 } catch (...) {
   return cml::cli::ReportUncaught();

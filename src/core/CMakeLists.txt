@@ -12,6 +12,7 @@ add_library(cml
   objective.cc
   controller.cc
   task_priority.cc
+  comparison.cc
 )
 add_library(cml::cml ALIAS cml)
 target_include_directories(cml PUBLIC

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <set>
 
+#include "cml/comparison.h"
 #include "cml/error.h"
 #include "cml/io/csv_log.h"
 
@@ -217,6 +218,31 @@ TransitionStats AddTransitions(const std::string& path, const TransitionSpec& sp
         builder.AddRows(Z, Y);
       },
       progress);
+}
+
+TransitionSet ReadTransitionSet(const std::string& path, const TransitionSpec& spec,
+                                TransitionStats* stats) {
+  if (!spec.targets.empty()) {
+    throw Error("ReadTransitionSet: the targets are the next values of the states, got " +
+                JoinNames(spec.targets));
+  }
+  // Blocks are appended to row-major buffers, then shaped once.
+  std::vector<double> z, y;
+  const TransitionStats read = ReadTransitions(
+      path, spec,
+      [&](const Eigen::Ref<const Eigen::MatrixXd>& Z, const Eigen::Ref<const Eigen::MatrixXd>& Y) {
+        for (Eigen::Index i = 0; i < Z.rows(); ++i) {
+          for (Eigen::Index j = 0; j < Z.cols(); ++j) z.push_back(Z(i, j));
+          for (Eigen::Index j = 0; j < Y.cols(); ++j) y.push_back(Y(i, j));
+        }
+      });
+  if (stats) *stats = read;
+  const auto rows = static_cast<Eigen::Index>(read.transitions);
+  const auto n_z = static_cast<Eigen::Index>(spec.state.size() + spec.action.size());
+  const auto n_y = static_cast<Eigen::Index>(spec.state.size());
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  return MakeTransitionSet(spec.state, spec.action, Eigen::Map<RowMajor>(z.data(), rows, n_z),
+                           Eigen::Map<RowMajor>(y.data(), rows, n_y));
 }
 
 }  // namespace cml::io

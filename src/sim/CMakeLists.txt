@@ -17,6 +17,7 @@ add_library(cml_sim
   lqr.cc
   mujoco_errors.cc
   ramp.cc
+  compare.cc
   plant.cc
   plant_file.cc
   plant_exploration.cc

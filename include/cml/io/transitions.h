@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "cml/comparison.h"
 #include "cml/fit.h"
 
 namespace cml::io {
@@ -72,5 +73,11 @@ TransitionStats ReadTransitions(const std::string& path, const TransitionSpec& s
 // The same, feeding builder.AddRows(). The builder's inputs and targets must match spec.
 TransitionStats AddTransitions(const std::string& path, const TransitionSpec& spec,
                                ModelBuilder& builder, const ProgressCallback& progress = {});
+
+// The whole log as a TransitionSet (comparison.h) in next-state mode (spec.targets empty),
+// row i + 1 continuing row i where its state is row i's next state. Throws cml::Error as
+// ReadTransitions does, and for explicit targets.
+TransitionSet ReadTransitionSet(const std::string& path, const TransitionSpec& spec,
+                                TransitionStats* stats = nullptr);
 
 }  // namespace cml::io
