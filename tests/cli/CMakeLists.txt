@@ -13,6 +13,10 @@ if(TARGET cml_sim)
                              ${PROJECT_SOURCE_DIR}/tests/sim)
   target_compile_definitions(cli_plant_test PRIVATE CML_BINARY="$<TARGET_FILE:cml_cli>")
   add_dependencies(cli_plant_test cml_cli)
+  cml_add_test(cli_compare_test SOURCES compare_test.cc LIBS nlohmann_json::nlohmann_json)
+  target_include_directories(cli_compare_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/io)
+  target_compile_definitions(cli_compare_test PRIVATE CML_BINARY="$<TARGET_FILE:cml_cli>")
+  add_dependencies(cli_compare_test cml_cli)
 endif()
 # The learning commands start without the simulator: cml needs neither MuJoCo nor OpenGL.
 add_test(NAME cli_links_no_simulator
