@@ -69,10 +69,10 @@ Eigen::VectorXd NormalizedMse(const Eigen::Ref<const Eigen::MatrixXd>& predicted
 // model input or output the set does not have, or a model state that is not an output (the
 // rollout feeds predictions back).
 struct ModelColumns {
-  std::vector<int> state;        // per model state: its column of the set's Z
-  std::vector<int> action;       // per model action: its column of the set's Z
-  std::vector<int> output;       // per model output: its column of the set's Y
-  std::vector<int> state_from;   // per model state: the model output that predicts it
+  std::vector<int> state;       // per model state: its column of the set's Z
+  std::vector<int> action;      // per model action: its column of the set's Z
+  std::vector<int> output;      // per model output: its column of the set's Y
+  std::vector<int> state_from;  // per model state: the model output that predicts it
 };
 ModelColumns FindModelColumns(const ForwardModel& model, const TransitionSet& set);
 

@@ -26,8 +26,8 @@ namespace {
 
 struct CompareCommandOptions {
   std::string out;
-  std::string data;    // a log: prediction only
-  std::string plant;   // a plant file; empty (and no log): the built-in uBot
+  std::string data;         // a log: prediction only
+  std::string plant;        // a plant file; empty (and no log): the built-in uBot
   io::TransitionSpec spec;  // the log's columns; with a plant, the state only
   std::vector<double> lwpr_init_D = {1, 5, 25, 100};
   int lwpr_epochs = 1;
@@ -103,7 +103,8 @@ std::string CostTable(const sim::CompareResult& r) {
     std::vector<double> fit, update, predict, jacobian, parameters, bytes;
     for (const auto& run : c.runs) {
       fit.push_back(run.fit_seconds);
-      if (run.updates > 0) update.push_back(1e6 * run.fit_seconds / static_cast<double>(run.updates));
+      if (run.updates > 0)
+        update.push_back(1e6 * run.fit_seconds / static_cast<double>(run.updates));
       predict.push_back(run.times.predict_us);
       jacobian.push_back(run.times.predict_jacobian_us);
       parameters.push_back(run.parameters);

@@ -109,8 +109,8 @@ TransitionSet WithoutConstantInputs(const TransitionSet& set, const TransitionSe
 Eigen::VectorXd NormalizedMse(const Eigen::Ref<const Eigen::MatrixXd>& predicted,
                               const Eigen::Ref<const Eigen::MatrixXd>& target) {
   if (predicted.rows() != target.rows() || predicted.cols() != target.cols()) {
-    throw Error("nMSE: predictions are " + Size(predicted.rows(), predicted.cols()) +
-                ", targets " + Size(target.rows(), target.cols()));
+    throw Error("nMSE: predictions are " + Size(predicted.rows(), predicted.cols()) + ", targets " +
+                Size(target.rows(), target.cols()));
   }
   if (target.rows() == 0) throw Error("nMSE: no rows");
   const auto n = static_cast<double>(target.rows());
@@ -220,7 +220,8 @@ CallTimes MeasureCallTimes(const ForwardModel& model, const TransitionSet& set, 
       if (jacobian) model.JacobianAction(s, a, J, *ws);
       sink = sink + y[0] + (jacobian ? J(0, 0) : 0.0);
     }
-    const std::chrono::duration<double, std::micro> spent = std::chrono::steady_clock::now() - start;
+    const std::chrono::duration<double, std::micro> spent =
+        std::chrono::steady_clock::now() - start;
     return spent.count() / n;
   };
   // A warm-up pass, then the fastest of three passes each (the machine is shared: the minimum

@@ -87,9 +87,9 @@ void CompareSeed(const TransitionSet& set, const CompareOptions& options, std::u
     run.updates = fitted.updates;
     run.parameters = fitted.parameters;
     const ModelColumns columns = FindModelColumns(model, test);
-    run.one_step_nmse = NormalizedMse(PredictOneStep(model, test), test.Y(Eigen::all, columns.output));
-    const Rollouts rollouts =
-        PredictRollouts(model, test, options.horizon, options.rollout_stride);
+    run.one_step_nmse =
+        NormalizedMse(PredictOneStep(model, test), test.Y(Eigen::all, columns.output));
+    const Rollouts rollouts = PredictRollouts(model, test, options.horizon, options.rollout_stride);
     run.rollout_windows = static_cast<long>(rollouts.starts.size());
     run.rollout_nmse = NormalizedMse(rollouts.predicted, rollouts.target);
     run.times = MeasureCallTimes(model, test, options.timing_calls);
@@ -342,7 +342,8 @@ std::string FormatCompareJson(const CompareResult& result, const CompareOptions&
       {"state", result.state},
       {"action", result.action},
       {"split",
-       {{"scheme", "time: the first train_fraction of each seed's transitions train, the rest test"},
+       {{"scheme",
+         "time: the first train_fraction of each seed's transitions train, the rest test"},
         {"train_fraction", options.train_fraction}}},
       {"rollout",
        {{"horizon", options.horizon},
@@ -353,8 +354,8 @@ std::string FormatCompareJson(const CompareResult& result, const CompareOptions&
       {"timing_calls", options.timing_calls},
       {"seeds", seeds},
       {"control", control},
-      {"control_skipped", result.control_skipped.empty() ? Json(nullptr)
-                                                         : Json(result.control_skipped)},
+      {"control_skipped",
+       result.control_skipped.empty() ? Json(nullptr) : Json(result.control_skipped)},
       {"classes", classes},
   };
   return json.dump(2) + "\n";

@@ -78,9 +78,9 @@ TEST(CompareCli, OnALogOfALinearSystemTheLinearModelIsExact) {
   }
   log.close();
   const std::string out = dir.File("cmp");
-  const RunResult r = RunCml(dir, {"compare", "--data", dir.File("log.csv"), "--state", "x",
-                                   "--action", "u", "--lwpr-init-d", "5", "--out", out, "-q",
-                                   "--python", dir.File("no-python")});
+  const RunResult r =
+      RunCml(dir, {"compare", "--data", dir.File("log.csv"), "--state", "x", "--action", "u",
+                   "--lwpr-init-d", "5", "--out", out, "-q", "--python", dir.File("no-python")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json j = ReadJson(out + "/compare.json");
   EXPECT_EQ(j["source"]["kind"], "log");

@@ -98,8 +98,8 @@ TEST(Comparison, OneStepAndRolloutsByHand) {
 
 TEST(Comparison, ColumnsAreFoundByName) {
   const FeatureModel model = HalfPlusAction();
-  const TransitionSet other = MakeTransitionSet({"y"}, {"u"}, Eigen::MatrixXd::Zero(2, 2),
-                                                Eigen::MatrixXd::Ones(2, 1));
+  const TransitionSet other =
+      MakeTransitionSet({"y"}, {"u"}, Eigen::MatrixXd::Zero(2, 2), Eigen::MatrixXd::Ones(2, 1));
   EXPECT_NE(ErrorOf([&] { PredictOneStep(model, other); }).find("'x'"), std::string::npos);
 }
 

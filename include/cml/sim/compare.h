@@ -49,17 +49,17 @@ struct CompareOptions {
 // One class on one seed.
 struct ClassRun {
   std::uint64_t seed = 0;
-  std::vector<std::string> outputs;    // the model's outputs, the order of the nMSE vectors
-  Eigen::VectorXd one_step_nmse;       // per output, on every test row
-  Eigen::VectorXd rollout_nmse;        // per output, at the horizon's step (NaN: no window)
+  std::vector<std::string> outputs;  // the model's outputs, the order of the nMSE vectors
+  Eigen::VectorXd one_step_nmse;     // per output, on every test row
+  Eigen::VectorXd rollout_nmse;      // per output, at the horizon's step (NaN: no window)
   long rollout_windows = 0;
   double fit_seconds = 0.0;
-  long updates = 0;                    // LWPR's samples learned
-  int parameters = 0;                  // FittedClass::parameters
-  std::size_t model_bytes = 0;         // the model file's size (indented JSON)
+  long updates = 0;             // LWPR's samples learned
+  int parameters = 0;           // FittedClass::parameters
+  std::size_t model_bytes = 0;  // the model file's size (indented JSON)
   CallTimes times;
-  bool ramp_run = false;               // whether the model drove the ramp
-  RampMetrics ramp;                    // the learned-arms condition
+  bool ramp_run = false;  // whether the model drove the ramp
+  RampMetrics ramp;       // the learned-arms condition
 };
 
 struct ClassResult {
