@@ -6,12 +6,14 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "cli_util.h"
 #include "cml/error.h"
 #include "cml/io/atomic_file.h"
+#include "cml/io/model_json.h"
 #include "cml/io/transitions.h"
 #include "cml/sim/compare.h"
 #include "cml/sim/paper_plant.h"
@@ -34,6 +36,7 @@ struct CompareCommandOptions {
   sim::CompareOptions compare;
   double ramp_seconds = 30.0;
   bool no_control = false;
+  bool save_models = false;
   std::string python = "/usr/bin/python3";
   bool force = false;
   bool quiet = false;
@@ -41,9 +44,22 @@ struct CompareCommandOptions {
 
 constexpr const char* kFigures[] = {"nmse.png", "ramp.png"};
 
-std::vector<std::string> ResultFiles() {
+// model-<class>-seed<k>.json, with --save-models.
+std::string ModelFile(const std::string& model_class, std::uint64_t seed) {
+  return "model-" + model_class + "-seed" + std::to_string(seed) + ".json";
+}
+
+std::vector<std::string> ResultFiles(const CompareCommandOptions& o) {
   std::vector<std::string> files = {"compare.json", "compare.md"};
   files.insert(files.end(), std::begin(kFigures), std::end(kFigures));
+  if (!o.save_models) return files;
+  const int seeds = o.data.empty() ? o.compare.seeds : 1;
+  for (const auto& c : o.compare.classes) {
+    for (int k = 0; k < seeds; ++k) {
+      files.push_back(
+          ModelFile(c.name, o.compare.exploration.seed + static_cast<std::uint64_t>(k)));
+    }
+  }
   return files;
 }
 
@@ -210,7 +226,8 @@ void RunCompare(CompareCommandOptions o, const std::string& command) {
     if (!IsFile(o.data)) throw Error(o.data + ": no such file");
     inputs.push_back(o.data);
   }
-  CheckOutputFolder(o.out, ResultFiles(), o.force, inputs);
+  const std::vector<std::string> result_files = ResultFiles(o);
+  CheckOutputFolder(o.out, result_files, o.force, inputs);
 
   const auto start = std::chrono::steady_clock::now();
   const sim::CompareProgress progress = [&](const std::string& line) {
@@ -218,15 +235,27 @@ void RunCompare(CompareCommandOptions o, const std::string& command) {
     std::printf("%s\n", line.c_str());
     std::fflush(stdout);
   };
+  // Every file goes to a staging folder, published at the end; made when the first file is
+  // written, so that a comparison that fails before its first model leaves nothing.
+  std::optional<io::StagedFolder> staged;
+  auto stage = [&]() -> const std::string& {
+    if (!staged) {
+      CreateOutputFolder(o.out);
+      staged.emplace(o.out);
+    }
+    return staged->path();
+  };
+  sim::CompareModelCallback save;
+  if (o.save_models) {
+    save = [&](const ModelClass& c, std::uint64_t seed, const ForwardModel& model) {
+      io::SaveModel(model, InFolder(stage(), ModelFile(c.name, seed)));
+    };
+  }
   const sim::CompareResult result =
-      plant ? sim::CompareOnPlant(*plant, o.compare, progress)
+      plant ? sim::CompareOnPlant(*plant, o.compare, progress, save)
             : sim::CompareOnTransitions(io::ReadTransitionSet(o.data, o.spec), o.data, o.compare,
-                                        o.compare.exploration.seed, progress);
-
-  // Every file goes to a staging folder, published at the end.
-  CreateOutputFolder(o.out);
-  io::StagedFolder staged(o.out);
-  const std::string& folder = staged.path();
+                                        o.compare.exploration.seed, progress, save);
+  const std::string& folder = stage();
   io::WriteFileAtomically(InFolder(folder, "compare.json"),
                           sim::FormatCompareJson(result, o.compare, command));
   const std::string figures_note = RunPlotScript(o.python, "plot_compare.py", folder);
@@ -236,7 +265,7 @@ void RunCompare(CompareCommandOptions o, const std::string& command) {
   }
   io::WriteFileAtomically(InFolder(folder, "compare.md"),
                           CompareMarkdown(result, o.compare, command, figures, figures_note));
-  staged.Commit(ResultFiles());
+  staged->Commit(result_files);
   if (!figures_note.empty() && !o.quiet) std::printf("figures skipped: %s\n", figures_note.c_str());
   if (!o.quiet) {
     std::printf("wrote %s: compare.json, compare.md%s in %.1f s\n", InFolder(o.out, "").c_str(),
@@ -290,6 +319,8 @@ void AddCompareCommand(CLI::App& app) {
   cmd->add_option("--ramp-seconds", o->ramp_seconds, "Simulated time of the ramp per model")
       ->capture_default_str();
   cmd->add_flag("--no-control", o->no_control, "Prediction only: no ramp");
+  cmd->add_flag("--save-models", o->save_models,
+                "Also write every fitted model, model-<class>-seed<k>.json");
   cmd->add_option("--python", o->python, "Python with matplotlib for the figures")
       ->capture_default_str();
   cmd->add_flag("--force", o->force, "Replace the results of an earlier run in --out");

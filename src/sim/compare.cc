@@ -57,7 +57,8 @@ TransitionSet TransitionsOf(const ExplorationLog& log, const std::vector<std::st
 
 // One seed: split, fit every class, measure; with a plant, drive the ramp with every model.
 void CompareSeed(const TransitionSet& set, const CompareOptions& options, std::uint64_t seed,
-                 const Plant* plant, CompareResult& result, const CompareProgress& progress) {
+                 const Plant* plant, CompareResult& result, const CompareProgress& progress,
+                 const CompareModelCallback& on_model) {
   SeedInfo info;
   info.seed = seed;
   info.rows = set.rows();
@@ -104,6 +105,7 @@ void CompareSeed(const TransitionSet& set, const CompareOptions& options, std::u
         info.position_lqr = ramp.run(RampCondition::kPositionLqr).metrics;
       }
     }
+    if (on_model) on_model(model_class, seed, model);
     if (progress) {
       std::string line = "seed " + std::to_string(seed) + ": " + model_class.name + " fitted in " +
                          Format("%.3g", run.fit_seconds) + " s, one-step nMSE (mean) " +
@@ -221,17 +223,19 @@ void CompareOptions::Validate() const {
 
 CompareResult CompareOnTransitions(const TransitionSet& set, const std::string& source,
                                    const CompareOptions& options, std::uint64_t seed,
-                                   const CompareProgress& progress) {
+                                   const CompareProgress& progress,
+                                   const CompareModelCallback& on_model) {
   options.Validate();
   set.Validate();
   CompareResult result = EmptyResult(source, options);
   result.control_skipped = "a log has no plant to drive";
-  CompareSeed(set, options, seed, nullptr, result, progress);
+  CompareSeed(set, options, seed, nullptr, result, progress, on_model);
   return result;
 }
 
 CompareResult CompareOnPlant(const Plant& plant, const CompareOptions& options,
-                             const CompareProgress& progress) {
+                             const CompareProgress& progress,
+                             const CompareModelCallback& on_model) {
   options.Validate();
   std::vector<std::string> state = options.state.empty() ? plant.state_names() : options.state;
   for (const auto& name : state) {
@@ -264,7 +268,7 @@ CompareResult CompareOnPlant(const Plant& plant, const CompareOptions& options,
     PlantRun run(plant);
     const ExplorationLog log = ExplorePlant(run, exploration);
     CompareSeed(TransitionsOf(log, state, plant.action_names()), options, exploration.seed,
-                ramp_plant, result, progress);
+                ramp_plant, result, progress, on_model);
     result.seeds.back().episodes = log.episodes;
     result.seeds.back().falls = log.falls;
   }

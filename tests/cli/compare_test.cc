@@ -1,6 +1,6 @@
 // cml compare end to end, shortened: on the uBot (30 s exploration, 1 seed, one LWPR class of
 // one epoch, an 8 s ramp) the layout of compare.json; on a log of a known linear system the
-// exact model's nMSE; bad input refused before any work, nothing written.
+// exact model's nMSE and the saved models; bad input refused before any work, nothing written.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -78,9 +78,9 @@ TEST(CompareCli, OnALogOfALinearSystemTheLinearModelIsExact) {
   }
   log.close();
   const std::string out = dir.File("cmp");
-  const RunResult r =
-      RunCml(dir, {"compare", "--data", dir.File("log.csv"), "--state", "x", "--action", "u",
-                   "--lwpr-init-d", "5", "--out", out, "-q", "--python", dir.File("no-python")});
+  const RunResult r = RunCml(dir, {"compare", "--data", dir.File("log.csv"), "--state", "x",
+                                   "--action", "u", "--lwpr-init-d", "5", "--out", out, "-q",
+                                   "--python", dir.File("no-python"), "--save-models"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json j = ReadJson(out + "/compare.json");
   EXPECT_EQ(j["source"]["kind"], "log");
@@ -91,6 +91,9 @@ TEST(CompareCli, OnALogOfALinearSystemTheLinearModelIsExact) {
   EXPECT_LT(linear["runs"][0]["one_step_nmse"]["x"].get<double>(), 1e-12);
   EXPECT_LT(linear["runs"][0]["rollout_nmse"]["x"].get<double>(), 1e-12);
   EXPECT_TRUE(linear["runs"][0]["control"].is_null());
+  for (const char* name : {"lasso-bic", "ols", "linear", "lwpr-D5"}) {
+    EXPECT_TRUE(fs::exists(out + "/model-" + name + "-seed1.json")) << name;
+  }
 }
 
 TEST(CompareCli, BadInputIsRefusedBeforeAnyWork) {

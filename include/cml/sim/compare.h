@@ -88,20 +88,25 @@ struct CompareResult {
 
 // Progress lines ("seed 1: lasso-bic fitted in 0.12 s").
 using CompareProgress = std::function<void(const std::string& line)>;
+// Called with every fitted model once it is measured (to save it), before the next is fitted.
+using CompareModelCallback = std::function<void(const ModelClass& model_class, std::uint64_t seed,
+                                                const ForwardModel& model)>;
 
 // The comparison on one set of transitions (seed: LWPR's sample order). No control.
 // Throws cml::Error for bad options or a set too small for the split and the horizon, before
 // fitting anything.
 CompareResult CompareOnTransitions(const TransitionSet& set, const std::string& source,
                                    const CompareOptions& options, std::uint64_t seed,
-                                   const CompareProgress& progress = {});
+                                   const CompareProgress& progress = {},
+                                   const CompareModelCallback& on_model = {});
 
 // The comparison on a plant: per seed, explore, then compare; with control, the ramp too.
 // Control runs when options.control and the plant suits the ramp (CheckRampPlant), else
 // control_skipped says why. Throws cml::Error for bad options or state names, before
 // simulating.
 CompareResult CompareOnPlant(const Plant& plant, const CompareOptions& options,
-                             const CompareProgress& progress = {});
+                             const CompareProgress& progress = {},
+                             const CompareModelCallback& on_model = {});
 
 // compare.json (docs/file-formats.md, "Compare JSON"); non-finite numbers as null. Indented,
 // ending in a newline.
