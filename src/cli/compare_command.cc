@@ -197,7 +197,8 @@ std::string CompareMarkdown(const sim::CompareResult& r, const sim::CompareOptio
   if (figures.empty()) {
     md += "Figures skipped: " + figures_note + ".\n";
   } else {
-    for (const auto& name : figures) md += "![" + name + "](" + name + ")\n\n";
+    for (const auto& name : figures)
+      md.append("![").append(name).append("](").append(name).append(")\n\n");
   }
   return md;
 }

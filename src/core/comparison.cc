@@ -72,7 +72,8 @@ TimeSplit SplitByTime(const TransitionSet& set, double train_fraction) {
     throw Error("split: expected a train fraction in (0, 1), got " +
                 std::to_string(train_fraction));
   }
-  const auto train_rows = static_cast<long>(std::floor(train_fraction * set.rows()));
+  const auto train_rows =
+      static_cast<long>(std::floor(train_fraction * static_cast<double>(set.rows())));
   if (train_rows < 1 || train_rows >= set.rows()) {
     throw Error("split: " + std::to_string(set.rows()) + " rows leave no train or no test rows");
   }

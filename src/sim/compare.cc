@@ -35,6 +35,7 @@ TransitionSet TransitionsOf(const ExplorationLog& log, const std::vector<std::st
     return static_cast<std::size_t>(it - log.columns.begin());
   };
   std::vector<std::size_t> inputs;
+  inputs.reserve(state.size() + action.size());
   for (const auto& name : state) inputs.push_back(column(name));
   for (const auto& name : action) inputs.push_back(column(name));
   const std::size_t episode = column("episode");
