@@ -9,7 +9,7 @@
 //            follow each other (TransitionSet::continues).
 //
 // Model classes (ModelClass) are fitted from a TransitionSet: the polynomial model through
-// ModelBuilder (lasso + criterion, least squares, any degree, ridge), LWPR through Lwpr::Fit.
+// ModelBuilder (lasso + criterion, least squares, any degree), LWPR through Lwpr::Fit.
 #pragma once
 
 #include <Eigen/Dense>
