@@ -1,3 +1,4 @@
+// Runs a plotting script in a child process (plot_script.h).
 #include "plot_script.h"
 
 #include <sys/wait.h>
@@ -5,15 +6,16 @@
 
 #include <cstdlib>
 #include <filesystem>
-#include <system_error>
 #include <vector>
 
 namespace cml::cli {
-namespace {
 
-// The script: installed (<prefix>/share/cml, found from this program's folder), else in the
-// source tree this binary was built from; "" when neither exists.
-std::string FindPlotScript(const std::string& name) {
+bool IsFile(const std::string& path) {
+  std::error_code no;  // a path that cannot be looked at is not a file here
+  return std::filesystem::is_regular_file(path, no);
+}
+
+std::string FindScript(const std::string& name) {
   std::vector<char> self(4096, '\0');
   const ssize_t n = ::readlink("/proc/self/exe", self.data(), self.size() - 1);
   if (n > 0) {
@@ -26,17 +28,12 @@ std::string FindPlotScript(const std::string& name) {
   return IsFile(source) ? source : "";
 }
 
-}  // namespace
-
-bool IsFile(const std::string& path) {
-  std::error_code no;  // a path that cannot be looked at is not a file here
-  return std::filesystem::is_regular_file(path, no);
-}
-
 std::string RunPlotScript(const std::string& python, const std::string& script_name,
                           const std::string& folder) {
-  const std::string script = FindPlotScript(script_name);
-  if (script.empty()) return script_name + " not found (neither installed nor in the source tree)";
+  const std::string script = FindScript(script_name);
+  if (script.empty()) {
+    return script_name + " not found (neither installed nor in the source tree)";
+  }
   if (::access(python.c_str(), X_OK) != 0) return python + " not found";
   const pid_t pid = ::fork();
   if (pid < 0) return "cannot start " + python;
@@ -48,8 +45,9 @@ std::string RunPlotScript(const std::string& python, const std::string& script_n
   int status = 0;
   if (::waitpid(pid, &status, 0) < 0) return "lost the plotting process";
   if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return "";
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 3)
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 3) {
     return "matplotlib is not available to " + python;
+  }
   return script + " failed (see its message above)";
 }
 

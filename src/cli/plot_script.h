@@ -1,16 +1,18 @@
-// Figures through a Python script of scripts/ (matplotlib), for `cml reproduce` and
-// `cml compare`: found installed in <prefix>/share/cml or in the source tree.
+// Figures through a plotting script of scripts/ (matplotlib, run by an outside Python), shared
+// by `cml reproduce` (plot_results.py) and `cml study` (plot_study.py).
 #pragma once
 
 #include <string>
 
 namespace cml::cli {
 
-// Whether path is a regular file (false when it cannot be looked at).
 bool IsFile(const std::string& path);
 
-// Runs `python <script> folder` for the script of that name; returns "" on success, else why
-// the figures were skipped (script or python missing, matplotlib missing: exit code 3, failure).
+// The script: installed (<prefix>/share/cml, found from this program's folder), else in the
+// source tree this binary was built from; "" when neither exists.
+std::string FindScript(const std::string& name);
+
+// Runs `python script folder`; returns "" on success, else why the figures were skipped.
 std::string RunPlotScript(const std::string& python, const std::string& script_name,
                           const std::string& folder);
 

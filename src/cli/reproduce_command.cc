@@ -1,11 +1,8 @@
 // cml reproduce: the paper's whole study from nothing. Explore on flat ground, fit the
 // sparse model (degree 2, lasso + BIC), run the ramp experiment with it, then write a
 // summary (JSON and a Markdown table beside the paper's numbers) and the figures.
-
 #include <chrono>
 #include <cstdio>
-#include <cstdlib>
-#include <filesystem>
 #include <iterator>
 #include <memory>
 #include <optional>
