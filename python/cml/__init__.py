@@ -3,6 +3,7 @@
     import cml
     model = cml.ForwardModel(degree=2, criterion="bic").fit(S, A, S_next)
     model.predict(S, A); model.jacobian_action(s, a); model.save("model.json")
+    cml.fit(S, A, S_next, method="ridge"); cml.fit(S, A, S_next, method="lwpr", init_D=25)
     cml.load("model.json"); cml.lars_path(X, y)
     cml.Controller(model, "wheel_left_vel=0,wheel_right_vel=0").step(s, a)
 
@@ -11,14 +12,16 @@ file raises FileNotFoundError.
 """
 
 from . import _cml
-from ._cml import (ACTION_KINDS, ACTION_SCHEMES, CONTROL_STATUSES, CRITERIA, JACOBIAN_ROWS,
-                   LEVEL_STATUSES, LIMIT_SCHEMES, OBJECTIVE_POINTS, TARGET_MODES,
+from ._cml import (ACTION_KINDS, ACTION_SCHEMES, CONTROL_STATUSES, CRITERIA, FIT_METHODS,
+                   JACOBIAN_ROWS, LEVEL_STATUSES, LIMIT_SCHEMES, OBJECTIVE_POINTS, TARGET_MODES,
                    ControllerOptions, ControlOutput, DampedLeastSquares, FeatureModel, FitOptions,
-                   FitSummary, LarsPath, LevelOutput, LevelResult, Model, NullSpaceProjector,
-                   Objective, ObjectiveSpec, ObjectiveTerm, OutputFit, OutputModel, OutputPath,
-                   PolynomialBasis, TaskStack, parse_objective_spec)
+                   FitSummary, LarsPath, LevelOutput, LevelResult, Lwpr, LwprModel, LwprOptions,
+                   Model, NullSpaceProjector, Objective, ObjectiveSpec, ObjectiveTerm, OutputFit,
+                   OutputModel, OutputPath, PolynomialBasis, TaskStack, make_lwpr_model,
+                   parse_objective_spec)
 from ._control import Controller
 from ._estimator import ForwardModel, NotFittedError, from_json, load
+from ._fit import LWPR_PARAMETERS, fit
 from ._paths import lars_path, lars_path_gram
 
 # cml.LassoLarsIC (scikit-learn's regressor) imports scikit-learn, seconds: only when used.
@@ -38,11 +41,12 @@ if HAVE_SIM:
 __version__ = "0.1.0"
 
 __all__ = [
-    "ACTION_KINDS", "ACTION_SCHEMES", "CONTROL_STATUSES", "CRITERIA", "JACOBIAN_ROWS",
-    "LEVEL_STATUSES", "LIMIT_SCHEMES", "OBJECTIVE_POINTS", "TARGET_MODES", "HAVE_SIM",
-    "Controller", "ControllerOptions", "ControlOutput", "DampedLeastSquares", "FeatureModel",
-    "FitOptions", "FitSummary", "ForwardModel", "LarsPath", "LevelOutput", "LevelResult",
-    "OutputFit", "Model", "NotFittedError", "NullSpaceProjector", "Objective", "ObjectiveSpec",
-    "ObjectiveTerm", "OutputModel", "OutputPath", "PolynomialBasis", "TaskStack", "from_json",
-    "lars_path", "lars_path_gram", "load", "parse_objective_spec", "LassoLarsIC",
+    "ACTION_KINDS", "ACTION_SCHEMES", "CONTROL_STATUSES", "CRITERIA", "FIT_METHODS",
+    "JACOBIAN_ROWS", "LEVEL_STATUSES", "LIMIT_SCHEMES", "LWPR_PARAMETERS", "OBJECTIVE_POINTS",
+    "TARGET_MODES", "HAVE_SIM", "Controller", "ControllerOptions", "ControlOutput",
+    "DampedLeastSquares", "FeatureModel", "FitOptions", "FitSummary", "ForwardModel", "LarsPath",
+    "LevelOutput", "LevelResult", "Lwpr", "LwprModel", "LwprOptions", "Model", "NotFittedError",
+    "NullSpaceProjector", "Objective", "ObjectiveSpec", "ObjectiveTerm", "OutputFit",
+    "OutputModel", "OutputPath", "PolynomialBasis", "TaskStack", "fit", "from_json", "lars_path",
+    "lars_path_gram", "load", "make_lwpr_model", "parse_objective_spec", "LassoLarsIC",
 ]
