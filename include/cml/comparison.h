@@ -9,7 +9,7 @@
 //            follow each other (TransitionSet::continues).
 //
 // Model classes (ModelClass) are fitted from a TransitionSet: the polynomial model through
-// ModelBuilder (lasso + criterion, least squares, any degree), LWPR through Lwpr::Fit.
+// ModelBuilder (lasso + criterion, least squares, ridge, any degree), LWPR through Lwpr::Fit.
 #pragma once
 
 #include <Eigen/Dense>
@@ -106,7 +106,7 @@ struct ModelClass {
   enum class Learner { kFeatures, kLwpr };
   std::string name;  // names the class in results ("lasso-bic", "lwpr-D25")
   Learner learner = Learner::kFeatures;
-  FitOptions fit;  // kFeatures: degree, criterion
+  FitOptions fit;  // kFeatures: degree, method, criterion
   // kLwpr: its options; norm_in and norm_out, when empty, become the ranges of the
   // training inputs and targets (the reference's advice: the expected ranges).
   LwprOptions lwpr;

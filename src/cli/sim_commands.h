@@ -31,8 +31,9 @@ inline constexpr SimCommand kSimCommands[] = {
      "The paper's study end to end: explore, fit (degree 2, lasso + BIC), ramp experiment, "
      "summary and figures in one folder"},
     {"compare",
-     "Compare model classes (lasso, least squares, linear, LWPR) on one log or a plant: held-out "
-     "one-step and rollout nMSE, fit and call times, model size and, on the uBot, the ramp"},
+     "Compare model classes (lasso, least squares, linear, ridge, LWPR) on one log or a plant: "
+     "held-out one-step and rollout nMSE, fit and call times, model size and, on the uBot, the "
+     "ramp"},
 };
 
 // The description of a simulation command; "" for a name that is not one.

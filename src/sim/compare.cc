@@ -156,8 +156,9 @@ Json ClassJson(const ModelClass& c) {
   Json j = {{"name", c.name}};
   if (c.learner == ModelClass::Learner::kFeatures) {
     j["learner"] = "features";
+    j["method"] = ToString(c.fit.method);
     j["degree"] = c.fit.degree;
-    j["criterion"] = ToString(c.fit.criterion);
+    j["criterion"] = c.fit.method == FitMethod::kRidge ? "gcv" : ToString(c.fit.criterion);
   } else {
     j["learner"] = "lwpr";
     j["init_D"] = c.lwpr.init_D(0, 0);
@@ -177,12 +178,14 @@ Json ClassJson(const ModelClass& c) {
 
 std::vector<ModelClass> DefaultModelClasses(const std::vector<double>& lwpr_init_D,
                                             int lwpr_epochs) {
-  std::vector<ModelClass> classes(3);
+  std::vector<ModelClass> classes(4);
   classes[0].name = "lasso-bic";
   classes[1].name = "ols";
   classes[1].fit.criterion = Criterion::kOls;
   classes[2].name = "linear";
   classes[2].fit.degree = 1;
+  classes[3].name = "ridge-gcv";
+  classes[3].fit.method = FitMethod::kRidge;
   for (double d : lwpr_init_D) {
     ModelClass lwpr;
     lwpr.name = "lwpr-D" + Format("%g", d);

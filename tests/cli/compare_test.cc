@@ -41,7 +41,8 @@ TEST(CompareCli, OnThePlantWritesEveryClassWithItsMeasuresAndTheRamp) {
   ASSERT_FALSE(j["control"].is_null());
   std::vector<std::string> names;
   for (const auto& c : j["classes"]) names.push_back(c["name"]);
-  EXPECT_EQ(names, (std::vector<std::string>{"lasso-bic", "ols", "linear", "lwpr-D25"}));
+  EXPECT_EQ(names,
+            (std::vector<std::string>{"lasso-bic", "ols", "linear", "ridge-gcv", "lwpr-D25"}));
   for (const auto& c : j["classes"]) {
     ASSERT_EQ(c["runs"].size(), 1u) << c["name"];
     const auto& run = c["runs"][0];
@@ -58,8 +59,10 @@ TEST(CompareCli, OnThePlantWritesEveryClassWithItsMeasuresAndTheRamp) {
     EXPECT_TRUE(run["control"].contains("rolled_m"));
     EXPECT_TRUE(run["control"].contains("fell"));
   }
-  EXPECT_EQ(j["classes"][3]["init_D"], 25.0);
-  EXPECT_GT(j["classes"][3]["runs"][0]["updates"].get<long>(), 0);
+  EXPECT_EQ(j["classes"][3]["method"], "ridge");
+  EXPECT_EQ(j["classes"][3]["criterion"], "gcv");
+  EXPECT_EQ(j["classes"][4]["init_D"], 25.0);
+  EXPECT_GT(j["classes"][4]["runs"][0]["updates"].get<long>(), 0);
 }
 
 TEST(CompareCli, OnALogOfALinearSystemTheLinearModelIsExact) {
@@ -91,7 +94,7 @@ TEST(CompareCli, OnALogOfALinearSystemTheLinearModelIsExact) {
   EXPECT_LT(linear["runs"][0]["one_step_nmse"]["x"].get<double>(), 1e-12);
   EXPECT_LT(linear["runs"][0]["rollout_nmse"]["x"].get<double>(), 1e-12);
   EXPECT_TRUE(linear["runs"][0]["control"].is_null());
-  for (const char* name : {"lasso-bic", "ols", "linear", "lwpr-D5"}) {
+  for (const char* name : {"lasso-bic", "ols", "linear", "ridge-gcv", "lwpr-D5"}) {
     EXPECT_TRUE(fs::exists(out + "/model-" + name + "-seed1.json")) << name;
   }
 }

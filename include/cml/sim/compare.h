@@ -21,7 +21,8 @@ inline constexpr const char* kCompareFormat = "cml-compare";
 inline constexpr int kCompareVersion = 1;
 
 // The classes compared by default: "lasso-bic" (degree 2, the paper's), "ols" (degree 2,
-// least squares on all features), "linear" (degree 1, lasso + BIC), then "lwpr-D<d>" for each
+// least squares on all features), "linear" (degree 1, lasso + BIC), "ridge-gcv" (degree 2,
+// ridge with its penalty per output by GCV), then "lwpr-D<d>" for each
 // init_D = d I in lwpr_init_D (the reference's defaults otherwise: diagonal metrics adapted,
 // no meta learning; inputs normalized by their training ranges), each over lwpr_epochs.
 std::vector<ModelClass> DefaultModelClasses(const std::vector<double>& lwpr_init_D,
