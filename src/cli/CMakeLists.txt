@@ -40,6 +40,7 @@ if(TARGET cml_sim)
     reproduce_command.cc
     plot_script.cc
     study_command.cc
+    compare_command.cc
   )
   target_link_libraries(cml_sim_cli PRIVATE cml::cml cml::io cml::sim CLI11::CLI11
                         nlohmann_json::nlohmann_json)
@@ -53,5 +54,5 @@ if(TARGET cml_sim)
   add_dependencies(cml_cli cml_sim_cli)
   install(TARGETS cml_sim_cli RUNTIME DESTINATION ${sim_helper_dir})
   install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_results.py ${PROJECT_SOURCE_DIR}/scripts/plot_study.py
-          DESTINATION ${CMAKE_INSTALL_DATADIR}/cml)
+                ${PROJECT_SOURCE_DIR}/scripts/plot_compare.py DESTINATION ${CMAKE_INSTALL_DATADIR}/cml)
 endif()

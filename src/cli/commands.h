@@ -29,5 +29,6 @@ void AddPlantCommand(CLI::App& app);
 void AddRampCommand(CLI::App& app);
 void AddReproduceCommand(CLI::App& app);
 void AddStudyCommand(CLI::App& app);
+void AddCompareCommand(CLI::App& app);
 
 }  // namespace cml::cli

@@ -33,6 +33,10 @@ inline constexpr SimCommand kSimCommands[] = {
     {"study",
      "A study of several tasks from one learned model per seed (studies/wholebody.json): "
      "explore, fit, every task, figures, videos, summary"},
+    {"compare",
+     "Compare model classes (lasso, least squares, linear, ridge, LWPR) on one log or a plant: "
+     "held-out one-step and rollout nMSE, fit and call times, model size and, on the uBot, the "
+     "ramp"},
 };
 
 // The description of a simulation command; "" for a name that is not one.

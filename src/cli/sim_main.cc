@@ -11,6 +11,7 @@ int main(int argc, char** argv) try {
   cml::cli::AddRampCommand(app);
   cml::cli::AddReproduceCommand(app);
   cml::cli::AddStudyCommand(app);
+  cml::cli::AddCompareCommand(app);
   return cml::cli::Run(app, argc, argv);
 } catch (...) {
   return cml::cli::ReportUncaught();

@@ -18,6 +18,7 @@ add_library(cml_sim
   oracle.cc
   mujoco_errors.cc
   ramp.cc
+  compare.cc
   plant.cc
   plant_file.cc
   plant_exploration.cc
