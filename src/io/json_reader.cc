@@ -197,4 +197,15 @@ std::string JsonErrorReason(const std::exception& e) {
   return Printable(reason == std::string::npos ? what : what.substr(reason + 2), 2 * kQuotedChars);
 }
 
+Json ParseJsonText(std::string_view text, const std::string& source) {
+  try {
+    return Json::parse(text.begin(), text.end());
+  } catch (const Json::exception& e) {
+    const std::size_t byte = e.id == 101 ? static_cast<const Json::parse_error&>(e).byte : 0;
+    const auto [line, column] = LineColumn(text, byte > 0 ? byte - 1 : 0);
+    throw Error(Where(source, byte > 0 ? line : 0, byte > 0 ? column : 0) + ": not valid JSON (" +
+                JsonErrorReason(e) + ")");
+  }
+}
+
 }  // namespace cml::io

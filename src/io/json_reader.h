@@ -96,4 +96,8 @@ std::pair<long, long> LineColumn(std::string_view text, std::size_t offset);
 // 2 * kQuotedChars characters.
 std::string JsonErrorReason(const std::exception& e);
 
+// The JSON document in text; throws cml::Error "source:line:column: not valid JSON (reason)"
+// for a syntax error.
+Json ParseJsonText(std::string_view text, const std::string& source);
+
 }  // namespace cml::io

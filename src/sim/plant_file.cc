@@ -613,16 +613,7 @@ const char* ToString(KnobType type) {
 }
 
 PlantSpec ParsePlantJson(std::string_view text, const std::string& source) {
-  // Parse, turning byte offsets of syntax errors into line:column.
-  Json j;
-  try {
-    j = Json::parse(text.begin(), text.end());
-  } catch (const Json::exception& e) {
-    const std::size_t byte = e.id == 101 ? static_cast<const Json::parse_error&>(e).byte : 0;
-    const auto [line, column] = io::LineColumn(text, byte > 0 ? byte - 1 : 0);
-    throw Error(Where(source, byte > 0 ? line : 0, byte > 0 ? column : 0) + ": not valid JSON (" +
-                io::JsonErrorReason(e) + ")");
-  }
+  const Json j = io::ParseJsonText(text, source);
   const JsonReader r(source, io::EmptyStrings::kRejected);
 
   // Format and version first: anything else may differ between versions.
