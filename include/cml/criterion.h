@@ -52,14 +52,16 @@ struct KnotCriterionOptions {
 // Not for kOls. Throws cml::Error on arguments out of range.
 class KnotCriterion {
  public:
-  KnotCriterion(Criterion criterion, long num_samples, double yty, double ols_rss, int rank,
+  // num_samples: N, the number of rows, or the sum of their weights for weighted rows
+  // (frequency weights: a row of weight 2 counts twice), so not always a whole number.
+  KnotCriterion(Criterion criterion, double num_samples, double yty, double ols_rss, int rank,
                 const KnotCriterionOptions& options = {});
   double operator()(const LarsKnot& knot) const;
   double noise_variance() const { return noise_variance_; }  // s2 (0 unless fixed variance)
 
  private:
-  long num_samples_;
-  long max_df_;     // knots with df >= this score +inf (ML variance only)
+  double num_samples_;
+  double max_df_;   // knots with df >= this score +inf (ML variance only)
   double penalty_;  // per degree of freedom: log N or 2
   bool fixed_variance_;
   double rss_floor_;
@@ -85,7 +87,7 @@ class KnotChooser {
 };
 
 // Evaluate the criterion at every knot of path and pick the minimum.
-Selection SelectKnot(const LarsPath& path, Criterion criterion, long num_samples, double yty,
+Selection SelectKnot(const LarsPath& path, Criterion criterion, double num_samples, double yty,
                      double ols_rss, int rank, const KnotCriterionOptions& options = {});
 
 }  // namespace cml

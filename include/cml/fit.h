@@ -122,6 +122,27 @@ class ModelBuilder {
   // Add a block of rows: Z (rows x n_z), Y (rows x n_y). Throws on non-finite values.
   void AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
                const Eigen::Ref<const Eigen::MatrixXd>& Y);
+  // The same with a frequency weight per row (weights: rows, finite, >= 0; statistics.h):
+  // the fit's sample size N (its criterion's, ridge's GCV, the noise covariance's divisor)
+  // is then the sum of the weights, and the lasso needs that sum, as well as the rows of
+  // weight > 0, to reach k + 1. Rows of weight 0 are left out, of the training box too.
+  void AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
+               const Eigen::Ref<const Eigen::MatrixXd>& Y,
+               const Eigen::Ref<const Eigen::VectorXd>& weights);
+
+  // For statistics kept elsewhere (an online learner, online_learner.h): the k features
+  // psi(z) of one row z (n_z) and the values its statistics hold for the targets y (n_y):
+  // y itself, or the changes in delta mode. Sizes checked by assertions only; allocates
+  // nothing; const, so it may run beside a Fit on another thread.
+  int num_features() const { return basis_.num_features(); }
+  void Transform(const Eigen::Ref<const Eigen::VectorXd>& z,
+                 const Eigen::Ref<const Eigen::VectorXd>& y, Eigen::Ref<Eigen::VectorXd> psi,
+                 Eigen::Ref<Eigen::VectorXd> y_fit) const;
+  // Replaces the rows added so far by statistics gathered elsewhere: of this builder's
+  // features and Transform's targets (k and n_y), with the training box of their inputs
+  // (n_z each; +inf and -inf where no row). Throws cml::Error on other sizes.
+  void SetStatistics(const SufficientStatistics& stats, const Eigen::VectorXd& input_min,
+                     const Eigen::VectorXd& input_max);
 
   // Drop constant inputs (and the targets that are their next values) unless
   // keep_constant_inputs, then fit every output. Throws cml::Error when there are fewer rows
@@ -140,6 +161,10 @@ class ModelBuilder {
 
  private:
   struct Problem;  // the (standardized) regression over the kept inputs, in fit.cc
+  // AddRows, with weights or without (nullptr).
+  void AddBlocks(const Eigen::Ref<const Eigen::MatrixXd>& Z,
+                 const Eigen::Ref<const Eigen::MatrixXd>& Y,
+                 const Eigen::Ref<const Eigen::VectorXd>* weights);
   Problem Prepare() const;
   ActionKind action_kind(int j) const {
     return options_.action_kinds.empty() ? ActionKind::kVelocity : options_.action_kinds[j];

@@ -50,8 +50,11 @@ class RidgeGcv {
  public:
   // gram: the (k x k) centred, scaled Gram of N samples; features with a zero diagonal
   // (set aside as constant) keep zero coefficients. Throws cml::Error for N < 2, a gram that
-  // is not square, symmetric and finite, or invalid options.
-  RidgeGcv(const Eigen::MatrixXd& gram, long num_samples, const RidgeOptions& options = {});
+  // is not square, symmetric and finite, or invalid options. Weighted rows (frequency
+  // weights): N is the sum of the weights, and num_rows the rows of weight > 0, which bound
+  // the rank (least squares interpolates at rank num_rows - 1); 0: N rows.
+  RidgeGcv(const Eigen::MatrixXd& gram, double num_samples, const RidgeOptions& options = {},
+           long num_rows = 0);
 
   int num_features() const { return num_features_; }
   int rank() const { return rank_; }                         // eigenvalues above the tolerance
@@ -75,7 +78,8 @@ class RidgeGcv {
   double DfOf(double alpha) const;
 
   RidgeOptions options_;
-  long n_ = 0;
+  double n_ = 0;   // N
+  long rows_ = 0;  // rows
   int num_features_ = 0, rank_ = 0;
   std::vector<int> usable_;  // features with a nonzero Gram diagonal
   Eigen::VectorXd d_;        // eigenvalues of the usable features' Gram, above the tolerance

@@ -75,7 +75,8 @@ py::dict LassoLarsIc(const DoubleArray& X, const DoubleArray& Y, bool fit_interc
       }
       OutputChoice choice{LassoPath(m.gram, xty, m.yty[i], n, lars), {}};
       if (max_iter == 0) choice.path.knots.resize(1);
-      choice.selection = SelectKnot(choice.path, criterion, n, m.yty[i], ols_rss, rank, options);
+      choice.selection = SelectKnot(choice.path, criterion, static_cast<double>(n), m.yty[i],
+                                    ols_rss, rank, options);
       choices.push_back(std::move(choice));
     }
   }

@@ -36,20 +36,22 @@ Criterion ParseCriterion(std::string_view name) {
 }
 std::vector<std::string> CriterionNames() { return NamesIn(kCriterionNames); }
 
-KnotCriterion::KnotCriterion(Criterion criterion, long num_samples, double yty, double ols_rss,
+KnotCriterion::KnotCriterion(Criterion criterion, double num_samples, double yty, double ols_rss,
                              int rank, const KnotCriterionOptions& options)
     : num_samples_(num_samples), max_df_(num_samples - (options.intercept ? 1 : 0)) {
   if (criterion == Criterion::kOls) {
     throw Error("criterion: 'ols' selects no knot; fit least squares on all features");
   }
-  if (num_samples < 1) {
-    throw Error("criterion: expected num_samples >= 1, got " + std::to_string(num_samples));
+  if (!(std::isfinite(num_samples) && num_samples >= 1)) {
+    std::ostringstream os;
+    os << "criterion: expected num_samples >= 1, got " << num_samples;
+    throw Error(os.str());
   }
   if (!std::isfinite(yty) || yty < 0.0) {
     throw Error("criterion: expected a finite y^T y >= 0, got " + std::to_string(yty));
   }
   const bool bic = criterion == Criterion::kBic || criterion == Criterion::kBicFixedVariance;
-  penalty_ = bic ? std::log(static_cast<double>(num_samples)) : 2.0;
+  penalty_ = bic ? std::log(num_samples) : 2.0;
   fixed_variance_ =
       criterion == Criterion::kBicFixedVariance || criterion == Criterion::kAicFixedVariance;
   rss_floor_ = std::max(kRssFloorFraction * yty, std::numeric_limits<double>::min());
@@ -65,7 +67,7 @@ KnotCriterion::KnotCriterion(Criterion criterion, long num_samples, double yty, 
     noise_variance_ = s2;
   } else if (fixed_variance_) {
     const int intercept = options.intercept ? 1 : 0;
-    const long residual_dof = num_samples - rank - intercept;
+    const double residual_dof = num_samples - rank - intercept;
     if (residual_dof <= 0 || rank < 0) {
       std::ostringstream os;
       os << "criterion '" << ToString(criterion) << "' estimates the noise variance from the "
@@ -78,12 +80,12 @@ KnotCriterion::KnotCriterion(Criterion criterion, long num_samples, double yty, 
       throw Error("criterion: expected a finite least-squares RSS >= 0, got " +
                   std::to_string(ols_rss));
     }
-    noise_variance_ = std::max(ols_rss, rss_floor_) / static_cast<double>(residual_dof);
+    noise_variance_ = std::max(ols_rss, rss_floor_) / residual_dof;
   }
 }
 
 double KnotCriterion::operator()(const LarsKnot& knot) const {
-  const double n = static_cast<double>(num_samples_);
+  const double n = num_samples_;
   const double rss = std::max(knot.rss, rss_floor_);
   if (fixed_variance_) {
     const double s2 = noise_variance_;
@@ -105,7 +107,7 @@ bool KnotChooser::Consider(const LarsKnot& knot) {
   return best;
 }
 
-Selection SelectKnot(const LarsPath& path, Criterion criterion, long num_samples, double yty,
+Selection SelectKnot(const LarsPath& path, Criterion criterion, double num_samples, double yty,
                      double ols_rss, int rank, const KnotCriterionOptions& options) {
   const KnotCriterion score(criterion, num_samples, yty, ols_rss, rank, options);
   if (path.knots.empty()) throw Error("SelectKnot: the path has no knots");

@@ -1,6 +1,7 @@
 #include "cml/fit.h"
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -105,6 +106,25 @@ ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::stri
 
 void ModelBuilder::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
                            const Eigen::Ref<const Eigen::MatrixXd>& Y) {
+  AddBlocks(Z, Y, nullptr);
+}
+
+void ModelBuilder::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
+                           const Eigen::Ref<const Eigen::MatrixXd>& Y,
+                           const Eigen::Ref<const Eigen::VectorXd>& weights) {
+  if (weights.size() != Z.rows()) {
+    throw Error("fit: expected one weight per row (" + std::to_string(Z.rows()) + "), got " +
+                std::to_string(weights.size()));
+  }
+  if (!weights.allFinite() || (weights.array() < 0.0).any()) {
+    throw Error("fit: expected finite row weights >= 0");
+  }
+  AddBlocks(Z, Y, &weights);
+}
+
+void ModelBuilder::AddBlocks(const Eigen::Ref<const Eigen::MatrixXd>& Z,
+                             const Eigen::Ref<const Eigen::MatrixXd>& Y,
+                             const Eigen::Ref<const Eigen::VectorXd>* weights) {
   if (Z.cols() != num_inputs() || Y.cols() != num_targets()) {
     throw Error("fit: expected rows of " + std::to_string(num_inputs()) + " inputs and " +
                 std::to_string(num_targets()) + " targets, got " + std::to_string(Z.cols()) +
@@ -135,15 +155,58 @@ void ModelBuilder::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
     for (int i = 0; i < num_targets(); ++i) {
       if (delta_index_[i] >= 0) y_.col(i) -= z.col(delta_index_[i]);
     }
-    input_min_ = input_min_.cwiseMin(z.colwise().minCoeff().transpose());
-    input_max_ = input_max_.cwiseMax(z.colwise().maxCoeff().transpose());
+    if (weights == nullptr) {
+      input_min_ = input_min_.cwiseMin(z.colwise().minCoeff().transpose());
+      input_max_ = input_max_.cwiseMax(z.colwise().maxCoeff().transpose());
+    } else {
+      for (Eigen::Index r = 0; r < rows; ++r) {
+        if ((*weights)[begin + r] == 0.0) continue;
+        input_min_ = input_min_.cwiseMin(z.row(r).transpose());
+        input_max_ = input_max_.cwiseMax(z.row(r).transpose());
+      }
+    }
     const auto gram_start = Clock::now();
     timing_.features += std::chrono::duration<double>(gram_start - start).count();
 
     // The shared Gram, cross products and target moments.
-    stats_.AddRows(psi_, y_);
+    if (weights == nullptr) {
+      stats_.AddRows(psi_, y_);
+    } else {
+      stats_.AddRows(psi_, y_, weights->segment(begin, rows));
+    }
     timing_.gram += SecondsSince(gram_start);
   }
+}
+
+void ModelBuilder::Transform(const Eigen::Ref<const Eigen::VectorXd>& z,
+                             const Eigen::Ref<const Eigen::VectorXd>& y,
+                             Eigen::Ref<Eigen::VectorXd> psi,
+                             Eigen::Ref<Eigen::VectorXd> y_fit) const {
+  assert(z.size() == num_inputs() && y.size() == num_targets());
+  assert(psi.size() == basis_.num_features() && y_fit.size() == num_targets());
+  basis_.Evaluate(z, psi);
+  y_fit = y;
+  for (int i = 0; i < num_targets(); ++i) {
+    if (delta_index_[i] >= 0) y_fit[i] -= z[delta_index_[i]];
+  }
+}
+
+void ModelBuilder::SetStatistics(const SufficientStatistics& stats,
+                                 const Eigen::VectorXd& input_min,
+                                 const Eigen::VectorXd& input_max) {
+  if (stats.num_features() != basis_.num_features() || stats.num_outputs() != num_targets() ||
+      input_min.size() != num_inputs() || input_max.size() != num_inputs()) {
+    throw Error("fit: expected statistics of " + std::to_string(basis_.num_features()) +
+                " features and " + std::to_string(num_targets()) + " targets and a box of " +
+                std::to_string(num_inputs()) + " inputs, got " +
+                std::to_string(stats.num_features()) + ", " + std::to_string(stats.num_outputs()) +
+                " and " + std::to_string(input_min.size()) + ", " +
+                std::to_string(input_max.size()));
+  }
+  stats_ = stats;
+  input_min_ = input_min;
+  input_max_ = input_max;
+  timing_ = FitTiming{};
 }
 
 // The regression over the kept inputs: features standardized (or not), centred moments.
@@ -154,7 +217,9 @@ struct ModelBuilder::Problem {
   std::vector<ActionKind> action_kinds;  // of the kept actions
   std::optional<PolynomialBasis> basis;  // over the kept inputs
   std::vector<int> kept_targets;         // indices into the builder's targets
+  // Rows (of weight > 0), LARS's sample limit, and N, the sum of their weights (n unweighted).
   long n = 0;
+  double weight = 0.0;
   Eigen::VectorXd mean_x, scale;  // (k) feature means and column scales
   Eigen::VectorXd mean_y;         // (n_y)
   Eigen::MatrixXd gram;           // (k x k) of the scaled centred features
@@ -172,6 +237,7 @@ struct ModelBuilder::Problem {
 ModelBuilder::Problem ModelBuilder::Prepare() const {
   Problem p;
   p.n = count();
+  p.weight = stats_.weight();
   if (p.n == 0) throw Error("fit: no data rows");
   // One row makes every input look constant; say what is really missing.
   const bool lasso = options_.method == FitMethod::kLasso;
@@ -242,6 +308,12 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
                 " features: at least " + std::to_string(free + 1) +
                 " are needed (a longer log, or a lower degree)");
   }
+  if (lasso && p.weight < free + 1) {
+    throw Error("fit: the weights of the " + std::to_string(p.n) + " samples sum to " +
+                std::to_string(p.weight) + ", too few for " + std::to_string(free) +
+                " features: at least " + std::to_string(free + 1) +
+                " are needed (a longer memory or window)");
+  }
 
   // Moments of the kept features and targets.
   const int n_y = static_cast<int>(p.kept_targets.size());
@@ -265,7 +337,7 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   // units do not decide what enters.
   p.scale = Eigen::VectorXd::Ones(k);
   for (int a = 0; a < k; ++a) {
-    const double sd = std::sqrt(std::max(p.gram(a, a), 0.0) / static_cast<double>(p.n));
+    const double sd = std::sqrt(std::max(p.gram(a, a), 0.0) / p.weight);
     if (of_constant_input[a] || sd == 0.0 ||
         IsConstant(sd, std::abs(p.mean_x[a]), options_.constant_tolerance)) {
       p.gram.row(a).setZero();
@@ -291,12 +363,14 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
   const Problem p = Prepare();
   const int k = p.basis->num_features();
   const int n_y = static_cast<int>(p.kept_targets.size());
-  const double n = static_cast<double>(p.n);
+  const double n = p.weight;
+  // LARS's alpha is max |c_j| / rows; with weights, the lasso's is max |c_j| / N.
+  const double alpha_scale = static_cast<double>(p.n) / p.weight;
   // Ridge: one eigendecomposition of the Gram for every output; the lasso: least squares.
   std::optional<RidgeGcv> gcv;
   Eigen::MatrixXd beta_ols;
   if (ridge) {
-    gcv.emplace(p.gram, p.n, options_.ridge);
+    gcv.emplace(p.gram, p.weight, options_.ridge, p.n);
   } else {
     beta_ols = LeastSquares(p.gram, p.xty);
   }
@@ -337,7 +411,7 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
     } else {
       // The criterion's knot, knot by knot as LARS reaches them unless the path is kept.
       const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
-      const KnotCriterion score(options_.criterion, p.n, yty, ols_rss, p.usable_features);
+      const KnotCriterion score(options_.criterion, p.weight, yty, ols_rss, p.usable_features);
       KnotChooser chooser(score);
       LarsKnot chosen;
       const auto consider = [&](const LarsKnot& knot) {
@@ -354,7 +428,7 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
       out.criterion_value = chooser.value();
       out.knots = chooser.count();
       out.rss = chosen.rss;
-      out.alpha = chosen.alpha;
+      out.alpha = chosen.alpha * alpha_scale;
     }
     OutputModel model;
     model.target = out.target;
@@ -424,11 +498,13 @@ OutputPath ModelBuilder::Describe(const Problem& p, LarsPath path, double ols_rs
   out.path = std::move(path);
   if (options_.criterion != Criterion::kOls) {
     Selection sel =
-        SelectKnot(out.path, options_.criterion, p.n, p.syy(i, i), ols_rss, p.usable_features);
+        SelectKnot(out.path, options_.criterion, p.weight, p.syy(i, i), ols_rss, p.usable_features);
     out.criterion = std::move(sel.values);
     out.chosen = sel.knot;
   }
+  const double alpha_scale = static_cast<double>(p.n) / p.weight;
   for (LarsKnot& knot : out.path.knots) {
+    knot.alpha *= alpha_scale;
     knot.coefficients = p.Unscale(knot.coefficients);
     out.intercepts.push_back(p.Intercept(i, knot.coefficients));
   }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <string>
 
 #include "cml/error.h"
@@ -28,11 +29,16 @@ struct RidgeGcv::Curve {
   double rss0 = 0.0;  // least-squares RSS
 };
 
-RidgeGcv::RidgeGcv(const Eigen::MatrixXd& gram, long num_samples, const RidgeOptions& options)
-    : options_((options.Validate(), options)), n_(num_samples) {
-  if (num_samples < 2) {
-    throw Error("ridge: " + std::to_string(num_samples) +
-                " samples are too few: at least 2 are needed (one goes to the intercept)");
+RidgeGcv::RidgeGcv(const Eigen::MatrixXd& gram, double num_samples, const RidgeOptions& options,
+                   long num_rows)
+    : options_((options.Validate(), options)),
+      n_(num_samples),
+      rows_(num_rows > 0 ? num_rows : (num_samples >= 2 ? static_cast<long>(num_samples) : 0)) {
+  if (!(num_samples >= 2) || rows_ < 2) {
+    std::ostringstream os;
+    os << "ridge: " << num_samples
+       << " samples are too few: at least 2 are needed (one goes to the intercept)";
+    throw Error(os.str());
   }
   if (gram.rows() != gram.cols()) {
     throw Error("ridge: expected a square Gram matrix, got " + std::to_string(gram.rows()) + "x" +
@@ -91,7 +97,7 @@ RidgeGcv::Curve RidgeGcv::CurveOf(const Eigen::Ref<const Eigen::VectorXd>& xty, 
   }
   // With rank N - 1 least squares interpolates the centred data: RSS_0 is 0, not rounding.
   curve.rss0 =
-      rank_ >= n_ - 1 ? 0.0 : std::max(yty - curve.q.cwiseAbs2().cwiseQuotient(d_).sum(), 0.0);
+      rank_ >= rows_ - 1 ? 0.0 : std::max(yty - curve.q.cwiseAbs2().cwiseQuotient(d_).sum(), 0.0);
   return curve;
 }
 
@@ -108,10 +114,9 @@ double RidgeGcv::RssOf(const Curve& curve, double alpha) const {
 double RidgeGcv::GcvOf(const Curve& curve, double alpha) const {
   // N - 1 - df summed from its parts, (N - 1 - rank) + sum alpha / (d + alpha): the
   // difference would cancel as alpha -> 0 where the rank is N - 1.
-  const double residual_df =
-      static_cast<double>(n_ - 1 - rank_) + (alpha / (d_.array() + alpha)).sum();
+  const double residual_df = (n_ - 1 - rank_) + (alpha / (d_.array() + alpha)).sum();
   if (!(residual_df > 0.0)) return std::numeric_limits<double>::infinity();
-  return static_cast<double>(n_) * RssOf(curve, alpha) / (residual_df * residual_df);
+  return n_ * RssOf(curve, alpha) / (residual_df * residual_df);
 }
 
 double RidgeGcv::Gcv(const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, double alpha) const {

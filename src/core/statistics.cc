@@ -1,5 +1,9 @@
 #include "cml/statistics.h"
 
+#include <cassert>
+#include <cmath>
+#include <string>
+
 #include "cml/error.h"
 
 namespace cml {
@@ -9,18 +13,31 @@ SufficientStatistics::SufficientStatistics(int num_features, int num_outputs)
       mean_y_(Eigen::VectorXd::Zero(num_outputs)),
       sxx_(Eigen::MatrixXd::Zero(num_features, num_features)),
       sxy_(Eigen::MatrixXd::Zero(num_features, num_outputs)),
-      syy_(Eigen::MatrixXd::Zero(num_outputs, num_outputs)) {
+      syy_(Eigen::MatrixXd::Zero(num_outputs, num_outputs)),
+      dx_(num_features),
+      dy_(num_outputs),
+      scaled_dx_(num_features),
+      scaled_dy_(num_outputs) {
   if (num_features < 0 || num_outputs < 0) throw Error("sufficient statistics: negative size");
 }
 
+namespace {
+
+void CheckBlock(const Eigen::Ref<const Eigen::MatrixXd>& X,
+                const Eigen::Ref<const Eigen::MatrixXd>& Y, int k, int n_y) {
+  if (X.cols() != k || Y.cols() != n_y || X.rows() != Y.rows()) {
+    throw Error("sufficient statistics: expected blocks of " + std::to_string(k) + " and " +
+                std::to_string(n_y) + " columns with equal rows, got " + std::to_string(X.rows()) +
+                "x" + std::to_string(X.cols()) + " and " + std::to_string(Y.rows()) + "x" +
+                std::to_string(Y.cols()));
+  }
+}
+
+}  // namespace
+
 void SufficientStatistics::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& X,
                                    const Eigen::Ref<const Eigen::MatrixXd>& Y) {
-  if (X.cols() != num_features() || Y.cols() != num_outputs() || X.rows() != Y.rows()) {
-    throw Error("sufficient statistics: expected blocks of " + std::to_string(num_features()) +
-                " and " + std::to_string(num_outputs()) + " columns with equal rows, got " +
-                std::to_string(X.rows()) + "x" + std::to_string(X.cols()) + " and " +
-                std::to_string(Y.rows()) + "x" + std::to_string(Y.cols()));
-  }
+  CheckBlock(X, Y, num_features(), num_outputs());
   if (X.rows() == 0) return;
 
   // The block's own means and centred cross products (Sxx by a symmetric rank update).
@@ -33,31 +50,107 @@ void SufficientStatistics::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& X,
   block_xx_.triangularView<Eigen::StrictlyUpper>() = block_xx_.transpose();
   block_xy_.noalias() = xc_.transpose() * yc_;
   block_yy_.noalias() = yc_.transpose() * yc_;
-  MergeMoments(X.rows(), block_mx_, block_my_, block_xx_, block_xy_, block_yy_);
+  MergeMoments(X.rows(), static_cast<double>(X.rows()), block_mx_, block_my_, block_xx_, block_xy_,
+               block_yy_);
+}
+
+void SufficientStatistics::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& X,
+                                   const Eigen::Ref<const Eigen::MatrixXd>& Y,
+                                   const Eigen::Ref<const Eigen::VectorXd>& weights) {
+  CheckBlock(X, Y, num_features(), num_outputs());
+  if (weights.size() != X.rows()) {
+    throw Error("sufficient statistics: expected one weight per row (" + std::to_string(X.rows()) +
+                "), got " + std::to_string(weights.size()));
+  }
+  for (Eigen::Index i = 0; i < weights.size(); ++i) {
+    if (!(std::isfinite(weights[i]) && weights[i] >= 0.0)) {
+      throw Error("sufficient statistics: expected finite weights >= 0, got " +
+                  std::to_string(weights[i]) + " for row " + std::to_string(i));
+    }
+  }
+  const double wb = weights.sum();
+  if (wb == 0.0) return;
+  const auto nb = static_cast<std::int64_t>((weights.array() > 0.0).count());
+
+  // The block's weighted means, then its rows centred and scaled by sqrt(w_i), so that the
+  // centred products are those of unweighted rows.
+  block_mx_.noalias() = X.transpose() * weights / wb;
+  block_my_.noalias() = Y.transpose() * weights / wb;
+  const Eigen::ArrayXd root = weights.array().sqrt();
+  xc_ = (X.rowwise() - block_mx_.transpose()).array().colwise() * root;
+  yc_ = (Y.rowwise() - block_my_.transpose()).array().colwise() * root;
+  block_xx_.setZero(num_features(), num_features());
+  block_xx_.selfadjointView<Eigen::Lower>().rankUpdate(xc_.transpose());
+  block_xx_.triangularView<Eigen::StrictlyUpper>() = block_xx_.transpose();
+  block_xy_.noalias() = xc_.transpose() * yc_;
+  block_yy_.noalias() = yc_.transpose() * yc_;
+  MergeMoments(nb, wb, block_mx_, block_my_, block_xx_, block_xy_, block_yy_);
+}
+
+void SufficientStatistics::AddRow(const Eigen::Ref<const Eigen::VectorXd>& x,
+                                  const Eigen::Ref<const Eigen::VectorXd>& y, double w) {
+  assert(x.size() == num_features() && y.size() == num_outputs());
+  assert(std::isfinite(w) && w >= 0.0);
+  if (w == 0.0) return;
+  // The pairwise update with a block of one row, whose own centred products are zero.
+  const double n = weight_ + w;
+  const double c = weight_ * w / n;
+  dx_ = x - mean_x_;
+  dy_ = y - mean_y_;
+  scaled_dx_ = c * dx_;
+  scaled_dy_ = c * dy_;
+  sxx_.noalias() += scaled_dx_ * dx_.transpose();
+  sxy_.noalias() += scaled_dx_ * dy_.transpose();
+  syy_.noalias() += scaled_dy_ * dy_.transpose();
+  mean_x_ += (w / n) * dx_;
+  mean_y_ += (w / n) * dy_;
+  weight_ = n;
+  ++count_;
+}
+
+void SufficientStatistics::Scale(double factor) {
+  assert(std::isfinite(factor) && factor > 0.0);
+  weight_ *= factor;
+  sxx_ *= factor;
+  sxy_ *= factor;
+  syy_ *= factor;
 }
 
 void SufficientStatistics::Merge(const SufficientStatistics& other) {
   if (other.num_features() != num_features() || other.num_outputs() != num_outputs()) {
     throw Error("sufficient statistics: cannot merge statistics of different sizes");
   }
-  MergeMoments(other.count_, other.mean_x_, other.mean_y_, other.sxx_, other.sxy_, other.syy_);
+  MergeMoments(other.count_, other.weight_, other.mean_x_, other.mean_y_, other.sxx_, other.sxy_,
+               other.syy_);
 }
 
-void SufficientStatistics::MergeMoments(std::int64_t nb, const Eigen::VectorXd& mx,
+void SufficientStatistics::Clear() {
+  count_ = 0;
+  weight_ = 0.0;
+  mean_x_.setZero();
+  mean_y_.setZero();
+  sxx_.setZero();
+  sxy_.setZero();
+  syy_.setZero();
+}
+
+void SufficientStatistics::MergeMoments(std::int64_t nb, double wb, const Eigen::VectorXd& mx,
                                         const Eigen::VectorXd& my, const Eigen::MatrixXd& bxx,
                                         const Eigen::MatrixXd& bxy, const Eigen::MatrixXd& byy) {
-  if (nb == 0) return;
-  // Chan, Golub, LeVeque: S = S_a + S_b + (n_a n_b / n) d d^T, with d the difference of means.
-  const double na = static_cast<double>(count_), n = na + static_cast<double>(nb);
-  const double w = na * static_cast<double>(nb) / n;
+  if (nb == 0 || wb == 0.0) return;
+  // Chan, Golub, LeVeque: S = S_a + S_b + (w_a w_b / w) d d^T, with d the difference of
+  // means and w the weights (the row counts of unweighted rows, exactly).
+  const double na = weight_, n = na + wb;
+  const double w = na * wb / n;
   const Eigen::VectorXd dx = mx - mean_x_;
   const Eigen::VectorXd dy = my - mean_y_;
   sxx_ += bxx + w * dx * dx.transpose();
   sxy_ += bxy + w * dx * dy.transpose();
   syy_ += byy + w * dy * dy.transpose();
-  mean_x_ += (static_cast<double>(nb) / n) * dx;
-  mean_y_ += (static_cast<double>(nb) / n) * dy;
+  mean_x_ += (wb / n) * dx;
+  mean_y_ += (wb / n) * dy;
   count_ += nb;
+  weight_ = n;
 }
 
 }  // namespace cml

@@ -10,6 +10,10 @@ cml_add_test(controller_test SOURCES controller_test.cc LIBS cml::cml)
 cml_add_test(task_priority_test SOURCES task_priority_test.cc LIBS cml::cml)
 cml_add_test(feature_model_sparse_test SOURCES feature_model_sparse_test.cc LIBS cml::cml)
 cml_add_test(comparison_test SOURCES comparison_test.cc LIBS cml::cml)
+# Weighted and forgetting statistics, the online learner on one thread; its threads (the
+# tsan preset's tests).
+cml_add_test(online_test SOURCES online_test.cc LIBS cml::cml)
+cml_add_test(online_thread_test SOURCES online_thread_test.cc LIBS cml::cml)
 # LARS-lasso path, information criteria, parity with scikit-learn's reference files, and
 # exact-arithmetic paths of wide designs.
 cml_add_test(lars_test SOURCES lars_test.cc LIBS cml::cml)
