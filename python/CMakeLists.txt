@@ -15,6 +15,7 @@ set(CML_PYTHON_SOURCES
   cml/_fit.py
   cml/_paths.py
   cml/_control.py
+  cml/_online.py
   cml/_lasso_lars_ic.py
   cml/sim.py
 )
@@ -25,6 +26,7 @@ pybind11_add_module(cml_python MODULE NO_EXTRAS
   src/bind_lwpr.cc
   src/bind_lasso_lars_ic.cc
   src/bind_control.cc
+  src/bind_online.cc
 )
 target_link_libraries(cml_python PRIVATE cml::cml cml::io)
 # The simulated robot as cml.sim when cml::sim is built.

@@ -6,6 +6,8 @@
     cml.fit(S, A, S_next, method="ridge"); cml.fit(S, A, S_next, method="lwpr", init_D=25)
     cml.load("model.json"); cml.lars_path(X, y)
     cml.Controller(model, "wheel_left_vel=0,wheel_right_vel=0").step(s, a)
+    learner = cml.OnlineLearner(state, action, memory="forgetting", seconds=20, refit_hz=2)
+    learner.add_sample(s, a, s_next); learner.install(controller); learner.log
 
 Errors on bad input raise ValueError with the command line's messages; a missing input
 file raises FileNotFoundError.
@@ -13,15 +15,17 @@ file raises FileNotFoundError.
 
 from . import _cml
 from ._cml import (ACTION_KINDS, ACTION_SCHEMES, CONTROL_STATUSES, CRITERIA, FIT_METHODS,
-                   JACOBIAN_ROWS, LEVEL_STATUSES, LIMIT_SCHEMES, OBJECTIVE_POINTS, TARGET_MODES,
-                   ControllerOptions, ControlOutput, DampedLeastSquares, FeatureModel, FitOptions,
-                   FitSummary, LarsPath, LevelOutput, LevelResult, Lwpr, LwprModel, LwprOptions,
-                   Model, NullSpaceProjector, Objective, ObjectiveSpec, ObjectiveTerm, OutputFit,
-                   OutputModel, OutputPath, PolynomialBasis, TaskStack, make_lwpr_model,
+                   JACOBIAN_ROWS, LEVEL_STATUSES, LIMIT_SCHEMES, MEMORY_KINDS, OBJECTIVE_POINTS,
+                   TARGET_MODES, ControllerOptions, ControlOutput, DampedLeastSquares,
+                   FeatureModel, FitOptions, FitSummary, LarsPath, LevelOutput, LevelResult, Lwpr,
+                   LwprModel, LwprOptions, MemoryOptions, Model, NullSpaceProjector, Objective,
+                   ObjectiveSpec, ObjectiveTerm, OnlineLearnerOptions, OutputFit, OutputModel,
+                   OutputPath, PolynomialBasis, RefitRecord, TaskStack, make_lwpr_model,
                    parse_objective_spec)
 from ._control import Controller
 from ._estimator import ForwardModel, NotFittedError, from_json, load
 from ._fit import LWPR_PARAMETERS, fit
+from ._online import OnlineLearner
 from ._paths import lars_path, lars_path_gram
 
 # cml.LassoLarsIC (scikit-learn's regressor) imports scikit-learn, seconds: only when used.
@@ -42,11 +46,12 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ACTION_KINDS", "ACTION_SCHEMES", "CONTROL_STATUSES", "CRITERIA", "FIT_METHODS",
-    "JACOBIAN_ROWS", "LEVEL_STATUSES", "LIMIT_SCHEMES", "LWPR_PARAMETERS", "OBJECTIVE_POINTS",
-    "TARGET_MODES", "HAVE_SIM", "Controller", "ControllerOptions", "ControlOutput",
+    "JACOBIAN_ROWS", "LEVEL_STATUSES", "LIMIT_SCHEMES", "LWPR_PARAMETERS", "MEMORY_KINDS",
+    "OBJECTIVE_POINTS", "TARGET_MODES", "HAVE_SIM", "Controller", "ControllerOptions", "ControlOutput",
     "DampedLeastSquares", "FeatureModel", "FitOptions", "FitSummary", "ForwardModel", "LarsPath",
-    "LevelOutput", "LevelResult", "Lwpr", "LwprModel", "LwprOptions", "Model", "NotFittedError",
-    "NullSpaceProjector", "Objective", "ObjectiveSpec", "ObjectiveTerm", "OutputFit",
-    "OutputModel", "OutputPath", "PolynomialBasis", "TaskStack", "fit", "from_json", "lars_path",
+    "LevelOutput", "LevelResult", "Lwpr", "LwprModel", "LwprOptions", "MemoryOptions", "Model",
+    "NotFittedError", "NullSpaceProjector", "Objective", "ObjectiveSpec", "ObjectiveTerm",
+    "OnlineLearner", "OnlineLearnerOptions", "OutputFit", "OutputModel", "OutputPath",
+    "PolynomialBasis", "RefitRecord", "TaskStack", "fit", "from_json", "lars_path",
     "lars_path_gram", "load", "make_lwpr_model", "parse_objective_spec", "LassoLarsIC",
 ]

@@ -13,6 +13,8 @@ void BindLwpr(pybind11::module_& m);
 void BindLassoLarsIc(pybind11::module_& m);
 // Objectives and the controller.
 void BindControl(pybind11::module_& m);
+// The online learner: statistics that forget, refits on a worker thread, its log.
+void BindOnline(pybind11::module_& m);
 // The simulated robot, as the submodule sim (only with CML_PYTHON_WITH_SIM).
 void BindSim(pybind11::module_& m);
 
