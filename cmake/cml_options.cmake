@@ -16,6 +16,17 @@ if(CML_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# ThreadSanitizer (GCC or clang) for the threaded code's tests (the tsan preset); not with
+# CML_SANITIZE (the two runtimes cannot share a process).
+option(CML_SANITIZE_THREAD "Build with ThreadSanitizer" OFF)
+if(CML_SANITIZE_THREAD)
+  if(CML_SANITIZE)
+    message(FATAL_ERROR "CML_SANITIZE_THREAD and CML_SANITIZE cannot be combined")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+
 # libFuzzer targets (tests/fuzz): clang only; the libraries get coverage instrumentation.
 option(CML_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
 if(CML_BUILD_FUZZERS)

@@ -1,6 +1,7 @@
 // Counts heap allocations: include in exactly one translation unit of a test binary, which
 // then replaces malloc and the global operator new. Set g_counting around the code that must
-// not allocate; g_allocations holds the count. Under AddressSanitizer malloc is not hooked
+// not allocate; g_allocations holds the count. Under AddressSanitizer (or ThreadSanitizer,
+// whose runtime must see every allocation) malloc is not hooked
 // (CML_TEST_HOOK_MALLOC is 0): Eigen's own check (EIGEN_RUNTIME_NO_MALLOC, defined before
 // any Eigen header) then catches Eigen's allocations.
 #pragma once
@@ -18,10 +19,10 @@ void CountAllocation() {
 }
 }  // namespace
 
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define CML_TEST_HOOK_MALLOC 0
 #elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
 #define CML_TEST_HOOK_MALLOC 0
 #else
 #define CML_TEST_HOOK_MALLOC 1
