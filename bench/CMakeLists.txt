@@ -10,6 +10,8 @@ endfunction()
 
 cml_add_benchmark(bench_fit SOURCES fit_bench.cc LIBS cml::cml)
 cml_add_benchmark(bench_control SOURCES control_bench.cc LIBS cml::cml)
+# The online learner: one sample, one refit, the control tick with refits running.
+cml_add_benchmark(bench_online SOURCES online_bench.cc LIBS cml::cml)
 
 if(TARGET cml_sim)
   cml_add_benchmark(bench_sim SOURCES sim_bench.cc LIBS cml::sim)
