@@ -4,18 +4,21 @@
 //   BM_OnlineUpdate/<memory>: one sample into the statistics, as the control thread adds it
 //     (features, the update; no refit due). Memory 0 all, 1 forgetting, 2 window.
 //   BM_Refit/<memory>: one refit of the ten outputs from statistics of 6000 samples (the
-//     snapshot, then the lasso + BIC fit), on the calling thread. Counter snapshot_us: the
-//     time the statistics stay locked for the snapshot.
+//     snapshot, then the lasso + BIC fit), on the calling thread. Counters snapshot_us and
+//     snapshot_max_us: the median and the longest time the statistics stayed locked for
+//     the snapshot (a copy; the window: the merge of its 10 blocks).
 //   BM_ControlTick/<refit_hz x 10>: a control loop at 1 kHz for 10 s (sample period 1 ms):
 //     per tick AddSample, Install and the controller's step, timed; the worker refitting at
 //     refit_hz of sample time (0: a rate that never comes due; 1000: a refit due at every
-//     tick, so that the worker refits back to back). Counters: the tick's
-//     maximum, 99.9th and 99th percentiles and median in us, the installs, the refits and
-//     their median duration.
+//     tick, so that the worker refits back to back). Counters: the tick's wall time, maximum,
+//     99.9th and 99th percentiles and median in us; its CPU time (the thread's clock, which
+//     leaves out time spent descheduled), maximum and 99.9th percentile; the installs, the
+//     refits and their median duration, the samples dropped.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <random>
 #include <string>
 #include <thread>
@@ -48,6 +51,7 @@ Data MakeData(int rows) {
 
 std::vector<std::string> Names(const char* prefix, int n) {
   std::vector<std::string> names;
+  names.reserve(n);
   for (int i = 0; i < n; ++i) names.push_back(prefix + std::to_string(i));
   return names;
 }
@@ -94,16 +98,26 @@ void BM_Refit(benchmark::State& state) {
   for (Eigen::Index r = 0; r < d.Z.rows(); ++r) {
     learner.AddSample(d.Z.row(r).transpose(), d.Y.row(r).transpose());
   }
-  double snapshot = 0.0;
+  std::vector<double> snapshot;
   for (auto _ : state) {
     const cml::RefitRecord record = learner.RefitNow();
     if (!record.ok) state.SkipWithError(record.reason.c_str());
-    snapshot = std::max(snapshot, record.snapshot_duration_s);
+    snapshot.push_back(record.snapshot_duration_s * 1e6);
   }
-  state.counters["snapshot_us"] = snapshot * 1e6;
+  std::sort(snapshot.begin(), snapshot.end());
+  state.counters["snapshot_us"] = snapshot[snapshot.size() / 2];
+  state.counters["snapshot_max_us"] = snapshot.back();
   state.SetLabel(MemoryName(memory));
 }
 BENCHMARK(BM_Refit)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+
+// CPU time of the calling thread, us (what a tick costs, without the time it waited to be
+// scheduled on a shared machine).
+double ThreadCpuMicroseconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e6 + static_cast<double>(t.tv_nsec) * 1e-3;
+}
 
 // The q-quantile of sorted values.
 double Quantile(const std::vector<double>& sorted, double q) {
@@ -133,14 +147,17 @@ void BM_ControlTick(benchmark::State& state) {
   options.check_domain = false;
   cml::Controller controller(*learner.model(), cml::ParseObjectiveSpec("s3=0,s4=0"), options);
 
-  std::vector<double> ticks;
+  std::vector<double> ticks, cpu;
   ticks.reserve(kTicks);
+  cpu.reserve(kTicks);
   int installs = 0;
   for (auto _ : state) {
     ticks.clear();
+    cpu.clear();
     auto next = std::chrono::steady_clock::now();
     for (int t = 0; t < kTicks; ++t) {
       const Eigen::Index r = 3000 + t % 3000;
+      const double cpu_start = ThreadCpuMicroseconds();
       const auto start = std::chrono::steady_clock::now();
       learner.AddSample(d.Z.row(r).transpose(), d.Y.row(r).transpose());
       installs += learner.Install(controller) ? 1 : 0;
@@ -149,11 +166,13 @@ void BM_ControlTick(benchmark::State& state) {
       benchmark::DoNotOptimize(out.action.data());
       const auto end = std::chrono::steady_clock::now();
       ticks.push_back(std::chrono::duration<double, std::micro>(end - start).count());
+      cpu.push_back(ThreadCpuMicroseconds() - cpu_start);
       next += std::chrono::microseconds(static_cast<int>(kTick * 1e6));
       std::this_thread::sleep_until(next);
     }
   }
   std::sort(ticks.begin(), ticks.end());
+  std::sort(cpu.begin(), cpu.end());
   std::vector<double> fits;
   for (const cml::RefitRecord& r : learner.Log()) {
     if (r.attempt > 1) fits.push_back(r.duration_s * 1e3);
@@ -163,6 +182,8 @@ void BM_ControlTick(benchmark::State& state) {
   state.counters["p999_us"] = Quantile(ticks, 0.999);
   state.counters["p99_us"] = Quantile(ticks, 0.99);
   state.counters["p50_us"] = Quantile(ticks, 0.5);
+  state.counters["max_cpu_us"] = cpu.back();
+  state.counters["p999_cpu_us"] = Quantile(cpu, 0.999);
   state.counters["installs"] = installs;
   state.counters["refits"] = static_cast<double>(fits.size());
   state.counters["refit_ms"] = fits.empty() ? 0.0 : Quantile(fits, 0.5);

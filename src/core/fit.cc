@@ -7,6 +7,7 @@
 #include <limits>
 #include <optional>
 #include <set>
+#include <sstream>
 
 #include "cml/error.h"
 #include "cml/names.h"
@@ -178,10 +179,11 @@ void ModelBuilder::AddBlocks(const Eigen::Ref<const Eigen::MatrixXd>& Z,
   }
 }
 
-void ModelBuilder::Transform(const Eigen::Ref<const Eigen::VectorXd>& z,
-                             const Eigen::Ref<const Eigen::VectorXd>& y,
-                             Eigen::Ref<Eigen::VectorXd> psi,
-                             Eigen::Ref<Eigen::VectorXd> y_fit) const {
+void ModelBuilder::Transform(
+    const Eigen::Ref<const Eigen::VectorXd>& z, const Eigen::Ref<const Eigen::VectorXd>& y,
+    Eigen::Ref<Eigen::VectorXd> psi,  // NOLINT(performance-unnecessary-value-param): a writable
+                                      // view, by value as Eigen's Ref is meant
+    Eigen::Ref<Eigen::VectorXd> y_fit) const {
   assert(z.size() == num_inputs() && y.size() == num_targets());
   assert(psi.size() == basis_.num_features() && y_fit.size() == num_targets());
   basis_.Evaluate(z, psi);
@@ -309,10 +311,11 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
                 " are needed (a longer log, or a lower degree)");
   }
   if (lasso && p.weight < free + 1) {
+    std::ostringstream weight;
+    weight << p.weight;
     throw Error("fit: the weights of the " + std::to_string(p.n) + " samples sum to " +
-                std::to_string(p.weight) + ", too few for " + std::to_string(free) +
-                " features: at least " + std::to_string(free + 1) +
-                " are needed (a longer memory or window)");
+                weight.str() + ", too few for " + std::to_string(free) + " features: at least " +
+                std::to_string(free + 1) + " are needed (a longer memory or window)");
   }
 
   // Moments of the kept features and targets.

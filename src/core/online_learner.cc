@@ -79,7 +79,9 @@ OnlineLearner::OnlineLearner(std::vector<std::string> state, std::vector<std::st
                   " the lasso needs for " + std::to_string(k) + " features: at least " +
                   Number(least) + " s");
     }
-    const double least = (static_cast<double>(k) / (m.window_blocks - 1)) * m.window_blocks * dt;
+    // (B - 1) L + 1 >= k + 1 with L = ceil(k / (B - 1)) samples per block
+    const int rows = (k + m.window_blocks - 2) / (m.window_blocks - 1);
+    const double least = static_cast<double>(rows) * m.window_blocks * dt;
     throw Error("memory.window_s: a window of " + Number(m.window_s) + " s holds as few as " +
                 Number(m.SettledWeight()) + " samples of " + Number(dt) + " s, fewer than the " +
                 std::to_string(k + 1) + " the lasso needs for " + std::to_string(k) +

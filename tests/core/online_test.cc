@@ -787,10 +787,16 @@ TEST(OnlineLearner, BadOptionsAreRefusedBeforeAnythingRuns) {
   const std::string short_memory = error(o);
   EXPECT_TRUE(starts(short_memory, "memory.forgetting_s: a memory of 0.2 s"));
   EXPECT_NE(short_memory.find("fewer than the 10"), std::string::npos) << short_memory;
+  // -dt / log(1 - 1 / 10) s
+  EXPECT_NE(short_memory.find("at least 0.379649 s"), std::string::npos) << short_memory;
   o.memory = Forgetting(0.4);  // 10.5 samples: enough
   EXPECT_EQ(error(o), "");
   o.memory = Window(0.32, 4);  // 4 blocks of 2: as few as 7 samples
-  EXPECT_TRUE(starts(error(o), "memory.window_s: a window of 0.32 s holds as few as 7"));
+  const std::string short_window = error(o);
+  EXPECT_TRUE(starts(short_window, "memory.window_s: a window of 0.32 s holds as few as 7"));
+  EXPECT_NE(short_window.find("at least 0.48 s"), std::string::npos) << short_window;  // 3 a block
+  o.memory = Window(0.32, 3);  // 3 blocks of 3: 7 samples; 9 features need blocks of 5: 0.6 s
+  EXPECT_NE(error(o).find("at least 0.6 s"), std::string::npos) << error(o);
   o.memory = Window(0.48, 4);  // 3 blocks of 3 + 1 = 10
   EXPECT_EQ(error(o), "");
   // Names are the builder's errors
