@@ -32,6 +32,9 @@ struct TransitionSet {
   Eigen::MatrixXd Y;  // (N x n_s): row i is s_{i+1}
   // (N) continues[i]: row i + 1 is the transition after row i (its state is row i's target).
   std::vector<char> continues;
+  // What each action is to the plant (n_a), given to every model fitted on the set; empty:
+  // every action kVelocity.
+  std::vector<ActionKind> action_kinds;
 
   long rows() const { return static_cast<long>(Z.rows()); }
   // Throws cml::Error naming what is inconsistent (names, sizes, non-finite values).

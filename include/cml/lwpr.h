@@ -63,6 +63,11 @@ struct LwprOptions {
   Eigen::VectorXd norm_out;  // (n_out) output scales, > 0; empty: ones
   // Prediction only: fields activated at most this much are left out; [0, 1).
   double cutoff = 0.001;
+  // A bound on memory (not in the publications): once all outputs together have this many
+  // fields, no field is made; a sample that would make one updates the active fields only,
+  // and is counted (Lwpr::refused). Each field holds five n_in x n_in matrices: 67 KB at 41
+  // inputs, so the default bounds that model near 1.4 GB. >= 1.
+  int max_fields = 20000;
 
   // Throws cml::Error naming the parameter ("w_gen: expected a number in (0, 1), got 1.5").
   void Validate(int num_inputs, int num_outputs) const;
@@ -108,6 +113,8 @@ struct LwprFitSummary {
   std::vector<double> train_nmse;
   std::vector<int> fields;  // per output, after the fit
   std::vector<int> pruned;  // per output, fields removed during the fit
+  // Per output, samples of the fit that would have made a field beyond max_fields.
+  std::vector<long> refused;
 };
 
 class Lwpr {
@@ -125,6 +132,8 @@ class Lwpr {
   const LwprOptions& options() const { return options_; }
   const std::vector<LwprReceptiveField>& fields(int output) const { return fields_[output]; }
   int num_fields() const;  // over all outputs
+  // Samples of output i that would have made a field beyond max_fields, so far.
+  long refused(int output) const { return refused_[output]; }
 
   // Learns one sample: inputs x (n_in), targets y (n_out), original units. Throws
   // cml::Error for a sample of the wrong width or with non-finite values, unchanged then.
@@ -155,7 +164,8 @@ class Lwpr {
   LwprOptions options_;
   Eigen::MatrixXd init_M_;  // upper Cholesky factor of init_D
   std::vector<std::vector<LwprReceptiveField>> fields_;
-  std::vector<int> pruned_;  // per output, fields removed so far
+  std::vector<int> pruned_;    // per output, fields removed so far
+  std::vector<long> refused_;  // per output, fields not made at max_fields
 
   // Scratch of one update, sized once (n = n_in; at most n projections).
   struct Scratch {

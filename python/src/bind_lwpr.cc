@@ -35,7 +35,7 @@ Eigen::MatrixXd ParameterMatrix(const DoubleArray& value, const char* name) {
 // A fit's record as a dict.
 py::dict SummaryDict(const LwprFitSummary& s) {
   return py::dict("updates"_a = s.updates, "train_nmse"_a = s.train_nmse, "fields"_a = s.fields,
-                  "pruned"_a = s.pruned);
+                  "pruned"_a = s.pruned, "refused"_a = s.refused);
 }
 
 // The rows of a 2-D array with cols columns, copied (the learner needs contiguous rows).
@@ -106,6 +106,7 @@ void BindLwpr(py::module_& m) {
       .def_readwrite("norm_in", &LwprOptions::norm_in, "input scales (n_in); empty: ones")
       .def_readwrite("norm_out", &LwprOptions::norm_out, "output scales (n_out); empty: ones")
       .def_readwrite("cutoff", &LwprOptions::cutoff)
+      .def_readwrite("max_fields", &LwprOptions::max_fields)
       .def("validate", &LwprOptions::Validate, "num_inputs"_a, "num_outputs"_a,
            "Raises ValueError naming the first parameter out of range");
 
@@ -148,7 +149,7 @@ void BindLwpr(py::module_& m) {
           },
           "X"_a, "Y"_a, "epochs"_a = 1, "seed"_a = 1,
           "epochs passes over the rows of X and Y, each in an order drawn from seed; returns "
-          "{updates, train_nmse (per epoch), fields, pruned (per output)}");
+          "{updates, train_nmse (per epoch), fields, pruned, refused (per output)}");
 
   py::class_<LwprModel, ForwardModel>(m, "LwprModel",
                                       "An LWPR forward model (kind lwpr): a constant snapshot "

@@ -44,6 +44,8 @@ if(TARGET cml_sim)
   )
   target_link_libraries(cml_sim_cli PRIVATE cml::cml cml::io cml::sim CLI11::CLI11
                         nlohmann_json::nlohmann_json)
+  # study and compare write task runs with cml::sim's internal JSON of one (src/sim/task_json.h).
+  target_include_directories(cml_sim_cli PRIVATE ${PROJECT_SOURCE_DIR}/src/sim)
   target_compile_definitions(cml_sim_cli PRIVATE CML_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts"
                              CML_STUDIES_DIR="${PROJECT_SOURCE_DIR}/studies"
                              CML_DATA_FROM_PROGRAM="${data_from_sim_helper}")

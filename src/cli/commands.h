@@ -4,6 +4,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <string>
 
 namespace cml::cli {
 
@@ -29,6 +30,8 @@ void AddPlantCommand(CLI::App& app);
 void AddRampCommand(CLI::App& app);
 void AddReproduceCommand(CLI::App& app);
 void AddStudyCommand(CLI::App& app);
+// A study file, or the name of one in the source tree's studies/ (cml study, cml compare).
+std::string FindStudy(const std::string& name);
 void AddCompareCommand(CLI::App& app);
 
 }  // namespace cml::cli

@@ -1,6 +1,7 @@
 // cml compare: model classes side by side on one log or on a plant (sim/compare.h): held-out
 // one-step and rollout nMSE, fit and call times, model size and, on the uBot, the ramp with
-// each model driving the paper's controller; compare.json, compare.md and figures in a folder.
+// each model driving the paper's controller, or with --study every task of a study; compare.json,
+// compare.md and figures in a folder.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -28,8 +29,10 @@ namespace {
 
 struct CompareCommandOptions {
   std::string out;
-  std::string data;         // a log: prediction only
-  std::string plant;        // a plant file; empty (and no log): the built-in uBot
+  std::string data;   // a log: prediction only
+  std::string plant;  // a plant file; empty (and no log): the built-in uBot
+  std::string study;  // a study file or name: its plant, inputs and tasks
+  bool explore_seconds_given = false;
   io::TransitionSpec spec;  // the log's columns; with a plant, the state only
   std::vector<double> lwpr_init_D = {1, 5, 25, 100};
   int lwpr_epochs = 1;
@@ -42,7 +45,7 @@ struct CompareCommandOptions {
   bool quiet = false;
 };
 
-constexpr const char* kFigures[] = {"nmse.png", "ramp.png"};
+constexpr const char* kFigures[] = {"nmse.png", "ramp.png", "tasks.png"};
 
 // model-<class>-seed<k>.json, with --save-models.
 std::string ModelFile(const std::string& model_class, std::uint64_t seed) {
@@ -166,6 +169,33 @@ std::string ControlTable(const sim::CompareResult& r) {
   return md;
 }
 
+// Per task and class: runs that succeeded, falls, the median final error and settle time.
+std::string TaskTable(const sim::CompareResult& r, const sim::StudySpec& study) {
+  std::string md =
+      "Runs that succeeded / seeds (falls), median final error of the task's first metric, "
+      "median settle time of the settled runs:\n\n| class |";
+  for (const auto& task : study.tasks) md += " " + task.name + " |";
+  md += "\n|---|";
+  for (std::size_t k = 0; k < study.tasks.size(); ++k) md += "---|";
+  md += "\n";
+  for (const auto& c : r.classes) {
+    md += "| " + c.model_class.name + " |";
+    for (std::size_t t = 0; t < study.tasks.size(); ++t) {
+      std::vector<sim::TaskResult> runs;
+      for (const auto& run : c.runs) runs.push_back(run.tasks[t]);
+      const sim::TaskSummary s = sim::Summarize(runs);
+      md += " " + std::to_string(s.successes) + " / " + std::to_string(s.runs) +
+            (s.falls > 0 ? " (" + std::to_string(s.falls) + " F)" : "") + ", " +
+            Number(s.median_final_error) + ", " +
+            (std::isfinite(s.median_settle_time_s) ? Number(s.median_settle_time_s, "%.2f") + " s"
+                                                   : "never") +
+            " |";
+    }
+    md += "\n";
+  }
+  return md;
+}
+
 std::string CompareMarkdown(const sim::CompareResult& r, const sim::CompareOptions& o,
                             const std::string& command, const std::vector<std::string>& figures,
                             const std::string& figures_note) {
@@ -187,13 +217,17 @@ std::string CompareMarkdown(const sim::CompareResult& r, const sim::CompareOptio
         NmseTable(r, true);
   md += "\n## Cost (mean over seeds; call times over " + std::to_string(o.timing_calls) +
         " calls)\n\n" + CostTable(r);
-  md += "\n## Control: the paper's ramp, learned-arms condition\n\n";
-  if (r.control_skipped.empty()) {
-    md += ControlTable(r);
+  if (o.study) {
+    md += "\n## Control: the tasks of study " + o.study->name + "\n\n";
   } else {
-    md += "Skipped: " + r.control_skipped + ".\n";
+    md += "\n## Control: the paper's ramp, learned-arms condition\n\n";
   }
-  md += "\nWhole-body tasks: not on main yet (docs/comparison.md).\n\n";
+  if (!r.control_skipped.empty()) {
+    md += "Skipped: " + r.control_skipped + ".\n";
+  } else {
+    md += o.study ? TaskTable(r, *o.study) : ControlTable(r);
+  }
+  md += "\n";
   if (figures.empty()) {
     md += "Figures skipped: " + figures_note + ".\n";
   } else {
@@ -205,7 +239,12 @@ std::string CompareMarkdown(const sim::CompareResult& r, const sim::CompareOptio
 
 void RunCompare(CompareCommandOptions o, const std::string& command) {
   // Every check before any work: flags, classes, the source, the folder.
-  if (!o.data.empty() && !o.plant.empty()) throw Error("--data and --plant: give one of them");
+  if (!o.data.empty() + !o.plant.empty() + !o.study.empty() > 1) {
+    throw Error("--data, --plant and --study: give one of them");
+  }
+  if (!o.study.empty() && !o.spec.state.empty()) {
+    throw Error("--state: not with --study (the study names the model's inputs)");
+  }
   if (!o.data.empty() && o.spec.state.empty()) throw Error("--data: needs --state");
   if (o.data.empty() && !o.spec.action.empty()) throw Error("--action: only with --data");
   for (double d : o.lwpr_init_D) {
@@ -216,10 +255,20 @@ void RunCompare(CompareCommandOptions o, const std::string& command) {
   o.compare.classes = sim::DefaultModelClasses(o.lwpr_init_D, o.lwpr_epochs);
   o.compare.control = o.data.empty() && !o.no_control;
   o.compare.ramp.seconds = o.ramp_seconds;
-  o.compare.Validate();
   std::unique_ptr<sim::Plant> plant;
   std::vector<std::string> inputs = {o.python};
-  if (o.data.empty()) {
+  if (!o.study.empty()) {
+    const std::string study_file = FindStudy(o.study);
+    o.compare.study = sim::ReadStudySpec(study_file);
+    if (!o.explore_seconds_given) o.compare.exploration.seconds = o.compare.study->explore_seconds;
+    plant = std::make_unique<sim::Plant>(o.compare.study->plant);
+    inputs.push_back(study_file);
+    inputs.push_back(o.compare.study->plant);
+  }
+  o.compare.Validate();
+  if (plant) {
+    sim::CheckStudy(*plant, *o.compare.study);
+  } else if (o.data.empty()) {
     plant = std::make_unique<sim::Plant>(sim::ReadPlantFileOrPaper(o.plant));
     o.compare.state = o.spec.state.empty() ? ControlState(*plant) : o.spec.state;
     if (!o.plant.empty()) inputs.push_back(o.plant);
@@ -285,6 +334,9 @@ void AddCompareCommand(CLI::App& app) {
   cmd->add_option("--data", o->data, "A log CSV to compare on (prediction only)");
   cmd->add_option("--plant", o->plant,
                   "A plant file to explore and compare on (default: the built-in uBot)");
+  cmd->add_option("--study", o->study,
+                  "A study file, or the name of one in studies/ (wholebody): its plant, its "
+                  "model inputs and exploration time, and every task driven by every model");
   cmd->add_option("--state", o->spec.state,
                   "State columns, comma separated (with a plant: default its states without "
                   "the absolute wheel angles, as reproduce's control model)")
@@ -327,6 +379,7 @@ void AddCompareCommand(CLI::App& app) {
   cmd->add_flag("--force", o->force, "Replace the results of an earlier run in --out");
   cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");
   cmd->callback([o, cmd] {
+    o->explore_seconds_given = cmd->get_option("--explore-seconds")->count() > 0;
     std::string command_line = "cml compare";
     for (const auto* opt : cmd->get_options()) {
       if (opt->count() == 0 || opt->get_name() == "--help") continue;

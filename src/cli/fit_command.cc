@@ -103,6 +103,10 @@ const std::vector<LwprParameter>& LwprParameters() {
       {"meta", [](LwprSettings& s, double v) { s.options.meta = v != 0.0; }, true},
       {"meta_rate", [](LwprSettings& s, double v) { s.options.meta_rate = v; }},
       {"cutoff", [](LwprSettings& s, double v) { s.options.cutoff = v; }},
+      {"max_fields",
+       [](LwprSettings& s, double v) {
+         s.options.max_fields = v >= 1 && v <= 1e9 ? static_cast<int>(v) : 0;  // 0: refused
+       }},
       {"norm_in",
        [](LwprSettings& s, double v) {
          s.norm_in_range = false;

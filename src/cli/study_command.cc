@@ -25,6 +25,7 @@
 #include "plot_script.h"
 #include "ramp_report.h"
 #include "sim_commands.h"
+#include "task_json.h"
 
 namespace cml::cli {
 namespace {
@@ -43,15 +44,6 @@ struct StudyCommandOptions {
   bool video = false;
   bool quiet = false;
 };
-
-// A study file, or a study of the source tree's studies/ by name.
-std::string FindStudy(const std::string& name) {
-  if (IsFile(name)) return name;
-  std::string source = std::string(CML_STUDIES_DIR) + "/" + name + ".json";
-  if (IsFile(source)) return source;
-  throw Error("study " + Quoted(name) + ": neither a file nor a study in " + CML_STUDIES_DIR +
-              " (wholebody)");
-}
 
 std::string CsvName(const std::string& task, const std::string& controller, int seed) {
   return task + "_" + controller + "_seed" + std::to_string(seed) + ".csv";
@@ -76,26 +68,10 @@ std::vector<std::string> ResultFiles(const sim::StudySpec& spec, int seeds) {
 Json Number(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 
 Json RunToJson(const sim::TaskResult& r, int seed, const std::string& csv) {
-  Json metrics = Json::object();
-  for (const sim::MetricResult& m : r.metrics) {
-    metrics[m.name] = {{"final_error", Number(m.final_error)},
-                       {"max_error", Number(m.max_error)},
-                       {"settle_time_s", Number(m.settle_time_s)},
-                       {"success", m.success}};
-  }
-  Json steps = Json::object();
-  for (const auto& [status, count] : r.episode.metrics.controller_status_steps) {
-    steps[ToString(status)] = count;
-  }
-  return {{"seed", seed},
-          {"success", r.success},
-          {"final_error", Number(r.final_error)},
-          {"settle_time_s", Number(r.settle_time_s)},
-          {"fell", r.fell},
-          {"status", std::string(sim::StatusName(r.episode.metrics.status))},
-          {"metrics", metrics},
-          {"controller_status_steps", steps},
-          {"csv", csv}};
+  Json run = {{"seed", seed}};
+  run.update(sim::TaskRunJson(r));
+  run["csv"] = csv;
+  return run;
 }
 
 Json SummaryToJson(const sim::TaskSummary& s) {
@@ -361,6 +337,14 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
 }
 
 }  // namespace
+
+std::string FindStudy(const std::string& name) {
+  if (IsFile(name)) return name;
+  std::string source = std::string(CML_STUDIES_DIR) + "/" + name + ".json";
+  if (IsFile(source)) return source;
+  throw Error("study " + Quoted(name) + ": neither a file nor a study in " + CML_STUDIES_DIR +
+              " (wholebody)");
+}
 
 void AddStudyCommand(CLI::App& app) {
   auto o = std::make_shared<StudyCommandOptions>();

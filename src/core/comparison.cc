@@ -39,12 +39,16 @@ void TransitionSet::Validate() const {
     throw Error("transitions: continues: expected " + std::to_string(Z.rows()) + " flags, got " +
                 std::to_string(continues.size()));
   }
+  if (!action_kinds.empty() && action_kinds.size() != action.size()) {
+    throw Error("transitions: action_kinds: expected " + std::to_string(action.size()) +
+                " kinds, got " + std::to_string(action_kinds.size()));
+  }
   if (!Z.allFinite() || !Y.allFinite()) throw Error("transitions: a value is not finite");
 }
 
 TransitionSet MakeTransitionSet(std::vector<std::string> state, std::vector<std::string> action,
                                 Eigen::MatrixXd Z, Eigen::MatrixXd Y) {
-  TransitionSet set{std::move(state), std::move(action), std::move(Z), std::move(Y), {}};
+  TransitionSet set{std::move(state), std::move(action), std::move(Z), std::move(Y), {}, {}};
   set.continues.assign(static_cast<std::size_t>(set.Z.rows()), 0);
   set.Validate();
   const auto n_s = static_cast<Eigen::Index>(set.state.size());
@@ -60,9 +64,12 @@ TransitionSet SliceRows(const TransitionSet& set, long begin, long end) {
     throw Error("transitions: rows [" + std::to_string(begin) + ", " + std::to_string(end) +
                 ") are not within the " + std::to_string(set.rows()) + " rows");
   }
-  TransitionSet part{set.state, set.action, set.Z.middleRows(begin, end - begin),
+  TransitionSet part{set.state,
+                     set.action,
+                     set.Z.middleRows(begin, end - begin),
                      set.Y.middleRows(begin, end - begin),
-                     std::vector<char>(set.continues.begin() + begin, set.continues.begin() + end)};
+                     std::vector<char>(set.continues.begin() + begin, set.continues.begin() + end),
+                     set.action_kinds};
   part.continues.back() = 0;
   return part;
 }
@@ -95,6 +102,8 @@ TransitionSet WithoutConstantInputs(const TransitionSet& set, const TransitionSe
     }
     kept.push_back(j);
     (j < n_s ? out.state : out.action).push_back(name);
+    if (j >= n_s && !set.action_kinds.empty())
+      out.action_kinds.push_back(set.action_kinds[j - n_s]);
   }
   // A state goes with its target: the target columns are the kept state columns.
   std::vector<int> kept_states;
@@ -242,7 +251,9 @@ FittedClass FitModelClass(const ModelClass& model_class, const TransitionSet& tr
   const auto start = std::chrono::steady_clock::now();
   FittedClass fitted;
   if (model_class.learner == ModelClass::Learner::kFeatures) {
-    ModelBuilder builder(train.state, train.action, train.state, model_class.fit);
+    FitOptions options = model_class.fit;
+    options.action_kinds = train.action_kinds;
+    ModelBuilder builder(train.state, train.action, train.state, options);
     builder.AddRows(train.Z, train.Y);
     auto model = std::make_unique<FeatureModel>(builder.Fit());
     fitted.parameters = static_cast<int>(model->num_outputs());
@@ -266,7 +277,8 @@ FittedClass FitModelClass(const ModelClass& model_class, const TransitionSet& tr
     const LwprFitSummary summary = lwpr.Fit(train.Z, train.Y, model_class.lwpr_epochs, seed);
     fitted.updates = summary.updates;
     fitted.parameters = lwpr.num_fields();
-    ModelDescription description{train.state, train.action, {}, train.state, {}, {}, {}};
+    ModelDescription description{train.state, train.action, train.action_kinds, train.state, {}, {},
+                                 {}};
     fitted.model = std::make_unique<LwprModel>(
         MakeLwprModel(std::move(description), std::move(lwpr), train.Z, train.Y));
   }

@@ -127,6 +127,9 @@ void LwprOptions::Validate(int num_inputs, int num_outputs) const {
   CheckIn(add_threshold, 0, 1, true, false, "add_threshold");
   CheckIn(meta_rate, 0, std::numeric_limits<double>::infinity(), true, true, "meta_rate");
   CheckIn(cutoff, 0, 1, false, true, "cutoff");
+  if (max_fields < 1) {
+    throw Error("max_fields: expected at least 1, got " + std::to_string(max_fields));
+  }
   const auto check_norm = [](const Eigen::VectorXd& v, int size, const char* name) {
     if (v.size() != 0 && v.size() != size) {
       throw Error(std::string(name) + ": expected " + std::to_string(size) + " numbers, got " +
@@ -172,6 +175,7 @@ Lwpr::Lwpr(int num_inputs, int num_outputs, LwprOptions options)
   init_M_ = UpperCholesky(options_.init_D);
   fields_.resize(num_outputs);
   pruned_.assign(num_outputs, 0);
+  refused_.assign(num_outputs, 0);
 }
 
 Lwpr::Lwpr(int num_inputs, LwprOptions options, std::vector<std::vector<LwprReceptiveField>> fields)
@@ -275,6 +279,7 @@ LwprFitSummary Lwpr::Fit(const Eigen::Ref<const Eigen::MatrixXd>& X,
   }
   LwprFitSummary summary;
   const std::vector<int> pruned_before = pruned_;
+  const std::vector<long> refused_before = refused_;
   // The targets' variances, for the training nMSE.
   const Eigen::RowVectorXd mean = Y.colwise().mean();
   const Eigen::RowVectorXd var =
@@ -308,6 +313,7 @@ LwprFitSummary Lwpr::Fit(const Eigen::Ref<const Eigen::MatrixXd>& X,
   for (int i = 0; i < num_outputs(); ++i) {
     summary.fields.push_back(static_cast<int>(fields_[i].size()));
     summary.pruned.push_back(pruned_[i] - pruned_before[i]);
+    summary.refused.push_back(refused_[i] - refused_before[i]);
   }
   return summary;
 }
@@ -355,7 +361,9 @@ double Lwpr::UpdateOutput(int i, const Eigen::VectorXd& x, double y) {
 
   // A new field where none is active enough, like the most active one when that one is
   // reliable and not too far; else one of two fields that overlap too much goes.
-  if (w_max <= options_.w_gen) {
+  if (w_max <= options_.w_gen && num_fields() >= options_.max_fields) {
+    ++refused_[i];
+  } else if (w_max <= options_.w_gen) {
     const bool like = k_max >= 0 && w_max > 0.1 * options_.w_gen && rfs[k_max].trustworthy;
     LwprReceptiveField rf = NewField(x, y, like ? &rfs[k_max] : nullptr);
     rfs.push_back(std::move(rf));

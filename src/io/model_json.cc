@@ -313,6 +313,7 @@ void WriteLwprModel(const ForwardModel& base, Json& j, Json& outputs) {
                      {"meta", o.meta},
                      {"meta_rate", o.meta_rate},
                      {"cutoff", o.cutoff},
+                     {"max_fields", o.max_fields},
                      {"norm_in", ToJson(o.norm_in)}};
   for (int i = 0; i < lwpr.num_outputs(); ++i) {
     Json fields = Json::array();
@@ -382,6 +383,11 @@ std::unique_ptr<ForwardModel> ReadLwprModel(const JsonReader& r, const Json& j,
   o.meta = boolean("meta");
   o.meta_rate = number("meta_rate");
   o.cutoff = number("cutoff");
+  // Files written before the bound existed have none: the default.
+  if (const Json* max_fields = r.Optional(pj, "max_fields")) {
+    o.max_fields = static_cast<int>(
+        r.Integer(*max_fields, "parameters.max_fields", 1, std::numeric_limits<int>::max()));
+  }
   o.norm_in = r.Numbers(r.Field(pj, "parameters", "norm_in"), "parameters.norm_in", n);
   o.norm_out.resize(n_y);
 

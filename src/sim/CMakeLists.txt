@@ -26,6 +26,7 @@ add_library(cml_sim
   paper_plant.cc
   runner.cc
   study.cc
+  task_json.cc
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_model.cc
 )
 add_library(cml::sim ALIAS cml_sim)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
@@ -11,6 +12,7 @@
 #include "cml/criterion.h"
 #include "cml/error.h"
 #include "cml/io/model_json.h"
+#include "task_json.h"
 
 namespace cml::sim {
 namespace {
@@ -25,40 +27,15 @@ std::string Format(const char* format, double value) {
   return text;
 }
 
-// The transitions of an exploration log: consecutive rows of one episode, over the given
-// states and every action.
-TransitionSet TransitionsOf(const ExplorationLog& log, const std::vector<std::string>& state,
-                            const std::vector<std::string>& action) {
-  auto column = [&](const std::string& name) {
-    const auto it = std::find(log.columns.begin(), log.columns.end(), name);
-    if (it == log.columns.end()) throw Error("compare: the log has no column '" + name + "'");
-    return static_cast<std::size_t>(it - log.columns.begin());
-  };
-  std::vector<std::size_t> inputs;
-  inputs.reserve(state.size() + action.size());
-  for (const auto& name : state) inputs.push_back(column(name));
-  for (const auto& name : action) inputs.push_back(column(name));
-  const std::size_t episode = column("episode");
-  std::vector<std::size_t> rows;
-  for (std::size_t r = 0; r + 1 < log.rows(); ++r) {
-    if (log.at(r, episode) == log.at(r + 1, episode)) rows.push_back(r);
-  }
-  Eigen::MatrixXd Z(rows.size(), inputs.size()), Y(rows.size(), state.size());
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    for (std::size_t j = 0; j < inputs.size(); ++j) {
-      Z(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = log.at(rows[i], inputs[j]);
-    }
-    for (std::size_t j = 0; j < state.size(); ++j) {
-      Y(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) =
-          log.at(rows[i] + 1, inputs[j]);
-    }
-  }
-  return MakeTransitionSet(state, action, std::move(Z), std::move(Y));
-}
+// What every fitted model drives: nothing (no plant), the ramp, or the study's tasks.
+struct Control {
+  const Plant* plant = nullptr;
+  const StudySpec* study = nullptr;
+};
 
-// One seed: split, fit every class, measure; with a plant, drive the ramp with every model.
+// One seed: split, fit every class, measure; with a plant, drive it with every model.
 void CompareSeed(const TransitionSet& set, const CompareOptions& options, std::uint64_t seed,
-                 const Plant* plant, CompareResult& result, const CompareProgress& progress,
+                 const Control& control, CompareResult& result, const CompareProgress& progress,
                  const CompareModelCallback& on_model) {
   SeedInfo info;
   info.seed = seed;
@@ -68,6 +45,9 @@ void CompareSeed(const TransitionSet& set, const CompareOptions& options, std::u
                                                     FitOptions{}.constant_tolerance, &info.dropped);
   const TransitionSet test =
       WithoutConstantInputs(split.test, split.train, FitOptions{}.constant_tolerance, nullptr);
+  const TransitionSet all =
+      control.plant ? WithoutConstantInputs(set, set, FitOptions{}.constant_tolerance, nullptr)
+                    : TransitionSet{};
   info.train_rows = train.rows();
   info.test_rows = test.rows();
   if (RolloutStarts(test, options.horizon, options.rollout_stride).empty()) {
@@ -96,8 +76,18 @@ void CompareSeed(const TransitionSet& set, const CompareOptions& options, std::u
     run.rollout_nmse = NormalizedMse(rollouts.predicted, rollouts.target);
     run.times = MeasureCallTimes(model, test, options.timing_calls);
     run.model_bytes = io::ModelToJson(model).size();
-    if (plant) {
-      const RampResult ramp = RunRampExperiment(*plant, model, options.ramp);
+    // The plant is driven by the class fitted on every transition of the seed, as cml
+    // reproduce and cml study fit theirs (lasso-bic's is then their model).
+    std::unique_ptr<ForwardModel> controller_model;
+    if (control.plant) controller_model = FitModelClass(model_class, all, seed).model;
+    if (control.study) {
+      for (const StudyTask& task : control.study->tasks) {
+        TaskResult r = RunTask(*control.plant, task, *controller_model, control.study->controller);
+        r.episode.record = {};
+        run.tasks.push_back(std::move(r));
+      }
+    } else if (control.plant) {
+      const RampResult ramp = RunRampExperiment(*control.plant, *controller_model, options.ramp);
       run.ramp_run = true;
       run.ramp = ramp.run(RampCondition::kLearnedArms).metrics;
       if (!info.ramp_run) {
@@ -108,13 +98,21 @@ void CompareSeed(const TransitionSet& set, const CompareOptions& options, std::u
     }
     if (on_model) on_model(model_class, seed, model);
     if (progress) {
+      const auto mean = [](const Eigen::VectorXd& v) {
+        return std::isfinite(v.mean()) ? Format("%.3g", v.mean()) : std::string("diverged");
+      };
       std::string line = "seed " + std::to_string(seed) + ": " + model_class.name + " fitted in " +
                          Format("%.3g", run.fit_seconds) + " s, one-step nMSE (mean) " +
-                         Format("%.3g", run.one_step_nmse.mean()) + ", rollout " +
-                         Format("%.3g", run.rollout_nmse.mean());
+                         mean(run.one_step_nmse) + ", rollout " + mean(run.rollout_nmse);
       if (run.ramp_run) {
         line += ", ramp rolled " + Format("%.3f", run.ramp.rolled_m) + " m" +
                 (run.ramp.fell ? ", fell" : "");
+      }
+      if (!run.tasks.empty()) {
+        const auto succeeded = std::count_if(run.tasks.begin(), run.tasks.end(),
+                                             [](const TaskResult& r) { return r.success; });
+        line += ", tasks succeeded " + std::to_string(succeeded) + " / " +
+                std::to_string(run.tasks.size());
       }
       progress(line);
     }
@@ -142,6 +140,21 @@ Json MetricsJson(const RampMetrics& m) {
           {"final_shoulder_rad",
            {Number(m.final_shoulder_left_rad), Number(m.final_shoulder_right_rad)}},
           {"controller_status_steps", counts}};
+}
+
+Json TasksJson(const std::vector<TaskResult>& tasks) {
+  Json out = Json::object();
+  for (const TaskResult& r : tasks) out[r.task] = TaskRunJson(r);
+  return out;
+}
+
+Json ControllerJson(const ControllerOptions& c) {
+  return {{"scheme", ToString(c.scheme)},
+          {"evaluate_at", ToString(c.evaluate_at)},
+          {"gain", c.gain},
+          {"horizon", c.horizon},
+          {"check_domain", c.check_domain},
+          {"domain_margin", c.domain_margin}};
 }
 
 Json PerOutput(const std::vector<std::string>& outputs, const Eigen::VectorXd& values) {
@@ -221,8 +234,9 @@ void CompareOptions::Validate() const {
           "rollout_stride: expected >= 1, got " + std::to_string(rollout_stride));
   require(timing_calls >= 1, "timing_calls: expected >= 1, got " + std::to_string(timing_calls));
   require(seeds >= 1, "seeds: expected >= 1, got " + std::to_string(seeds));
+  require(!study || state.empty(), "state: expected none with a study (the study names them)");
   exploration.Validate();
-  if (control) ramp.Validate();
+  if (control && !study) ramp.Validate();
 }
 
 CompareResult CompareOnTransitions(const TransitionSet& set, const std::string& source,
@@ -233,7 +247,7 @@ CompareResult CompareOnTransitions(const TransitionSet& set, const std::string& 
   set.Validate();
   CompareResult result = EmptyResult(source, options);
   result.control_skipped = "a log has no plant to drive";
-  CompareSeed(set, options, seed, nullptr, result, progress, on_model);
+  CompareSeed(set, options, seed, Control{}, result, progress, on_model);
   return result;
 }
 
@@ -241,7 +255,15 @@ CompareResult CompareOnPlant(const Plant& plant, const CompareOptions& options,
                              const CompareProgress& progress,
                              const CompareModelCallback& on_model) {
   options.Validate();
-  std::vector<std::string> state = options.state.empty() ? plant.state_names() : options.state;
+  const StudySpec* study = options.study ? &*options.study : nullptr;
+  std::vector<std::string> state = plant.state_names(), action = plant.action_names();
+  if (study) {
+    CheckStudy(plant, *study);
+    state = study->state;
+    if (!study->action.empty()) action = study->action;
+  } else if (!options.state.empty()) {
+    state = options.state;
+  }
   for (const auto& name : state) {
     if (std::find(plant.state_names().begin(), plant.state_names().end(), name) ==
         plant.state_names().end()) {
@@ -251,13 +273,15 @@ CompareResult CompareOnPlant(const Plant& plant, const CompareOptions& options,
   }
   CompareResult result = EmptyResult(plant.source(), options);
   result.explored = true;
-  const Plant* ramp_plant = nullptr;
+  Control control;
   if (!options.control) {
     result.control_skipped = "control turned off";
+  } else if (study) {
+    control = {&plant, study};
   } else {
     try {
       CheckRampPlant(plant, options.ramp);
-      ramp_plant = &plant;
+      control.plant = &plant;
     } catch (const Error& e) {
       result.control_skipped = std::string("the plant does not suit the ramp: ") + e.what();
     }
@@ -271,8 +295,8 @@ CompareResult CompareOnPlant(const Plant& plant, const CompareOptions& options,
     }
     PlantRun run(plant);
     const ExplorationLog log = ExplorePlant(run, exploration);
-    CompareSeed(TransitionsOf(log, state, plant.action_names()), options, exploration.seed,
-                ramp_plant, result, progress, on_model);
+    CompareSeed(LogTransitions(log, plant, state, action), options, exploration.seed, control,
+                result, progress, on_model);
     result.seeds.back().episodes = log.episodes;
     result.seeds.back().falls = log.falls;
   }
@@ -313,6 +337,7 @@ std::string FormatCompareJson(const CompareResult& result, const CompareOptions&
                   {"parameters", r.parameters},
                   {"model_bytes", r.model_bytes},
                   {"control", r.ramp_run ? MetricsJson(r.ramp) : Json(nullptr)}};
+      if (!r.tasks.empty()) run["control"] = TasksJson(r.tasks);
       runs.push_back(run);
     }
     Json entry = ClassJson(c.model_class);
@@ -326,21 +351,22 @@ std::string FormatCompareJson(const CompareResult& result, const CompareOptions&
     source["seeds"] = options.seeds;
   }
   Json control = nullptr;
-  if (result.control_skipped.empty()) {
-    const ControllerOptions& c = options.ramp.controller;
+  if (result.control_skipped.empty() && options.study) {
+    const StudySpec& study = *options.study;
+    Json tasks = Json::array();
+    for (const StudyTask& task : study.tasks) tasks.push_back(task.name);
+    control = {{"experiment", "study tasks"},
+               {"study", study.name},
+               {"study_file", study.source},
+               {"tasks", tasks},
+               {"controller", ControllerJson(study.controller)}};
+  } else if (result.control_skipped.empty()) {
     control = {{"experiment", "ramp, learned_arms condition"},
                {"slope_deg", options.ramp.slope_deg},
                {"seconds", options.ramp.seconds},
                {"objective", ToString(options.ramp.objective)},
-               {"controller",
-                {{"scheme", ToString(c.scheme)},
-                 {"evaluate_at", ToString(c.evaluate_at)},
-                 {"gain", c.gain},
-                 {"horizon", c.horizon},
-                 {"check_domain", c.check_domain},
-                 {"domain_margin", c.domain_margin}}},
-               {"settle_speed_mps", options.ramp.settle_speed_mps},
-               {"whole_body_tasks", "not on main yet"}};
+               {"controller", ControllerJson(options.ramp.controller)},
+               {"settle_speed_mps", options.ramp.settle_speed_mps}};
   }
   const Json json = {
       {"format", kCompareFormat},

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <random>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "cml/error.h"
 #include "draws.h"
@@ -194,6 +196,42 @@ std::string FormatCsv(const ExplorationLog& log) {
     out += '\n';
   }
   return out;
+}
+
+TransitionSet LogTransitions(const ExplorationLog& log, const Plant& plant,
+                             const std::vector<std::string>& state,
+                             const std::vector<std::string>& action) {
+  auto column = [&](const std::string& name) {
+    const auto it = std::find(log.columns.begin(), log.columns.end(), name);
+    if (it == log.columns.end()) throw Error("the exploration log has no column '" + name + "'");
+    return static_cast<std::size_t>(it - log.columns.begin());
+  };
+  std::vector<std::size_t> inputs;
+  inputs.reserve(state.size() + action.size());
+  for (const auto& name : state) inputs.push_back(column(name));
+  for (const auto& name : action) inputs.push_back(column(name));
+  const std::size_t episode = column("episode");
+  std::vector<std::size_t> rows;
+  for (std::size_t r = 0; r + 1 < log.rows(); ++r) {
+    if (log.at(r, episode) == log.at(r + 1, episode)) rows.push_back(r);
+  }
+  Eigen::MatrixXd Z(static_cast<Eigen::Index>(rows.size()),
+                    static_cast<Eigen::Index>(inputs.size()));
+  Eigen::MatrixXd Y(Z.rows(), static_cast<Eigen::Index>(state.size()));
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto r = static_cast<Eigen::Index>(i);
+    for (std::size_t j = 0; j < inputs.size(); ++j) {
+      Z(r, static_cast<Eigen::Index>(j)) = log.at(rows[i], inputs[j]);
+    }
+    for (std::size_t j = 0; j < state.size(); ++j) {
+      Y(r, static_cast<Eigen::Index>(j)) = log.at(rows[i] + 1, inputs[j]);
+    }
+  }
+  TransitionSet set = MakeTransitionSet(state, action, std::move(Z), std::move(Y));
+  for (const auto& name : action) {
+    set.action_kinds.push_back(plant.action_kinds()[plant.action_index(name)]);
+  }
+  return set;
 }
 
 }  // namespace cml::sim

@@ -370,40 +370,13 @@ StudyModel ExploreAndFit(const Plant& plant, const StudySpec& spec, std::uint64_
   // Transitions (s_t, a_t) -> s_{t+1} between consecutive rows of one episode.
   start = std::chrono::steady_clock::now();
   const std::vector<std::string> action = spec.action.empty() ? plant.action_names() : spec.action;
-  const ExplorationLog& log = result.log;
-  const auto column = [&](const std::string& name) {
-    const auto it = std::find(log.columns.begin(), log.columns.end(), name);
-    if (it == log.columns.end()) throw Error("the exploration log has no column " + Quoted(name));
-    return static_cast<std::size_t>(it - log.columns.begin());
-  };
-  std::vector<std::size_t> inputs;
-  for (const std::string& name : spec.state) inputs.push_back(column(name));
-  for (const std::string& name : action) inputs.push_back(column(name));
-  const std::size_t episode = column("episode");
-  std::vector<std::size_t> rows;
-  for (std::size_t row = 0; row + 1 < log.rows(); ++row) {
-    if (log.at(row, episode) == log.at(row + 1, episode)) rows.push_back(row);
-  }
-  Eigen::MatrixXd Z(static_cast<Eigen::Index>(rows.size()),
-                    static_cast<Eigen::Index>(inputs.size()));
-  Eigen::MatrixXd Y(Z.rows(), static_cast<Eigen::Index>(spec.state.size()));
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    const auto r = static_cast<Eigen::Index>(i);
-    for (std::size_t c = 0; c < inputs.size(); ++c) {
-      Z(r, static_cast<Eigen::Index>(c)) = log.at(rows[i], inputs[c]);
-    }
-    for (std::size_t c = 0; c < spec.state.size(); ++c) {
-      Y(r, static_cast<Eigen::Index>(c)) = log.at(rows[i] + 1, inputs[c]);
-    }
-  }
+  const TransitionSet set = LogTransitions(result.log, plant, spec.state, action);
   FitOptions options;
   options.degree = spec.degree;
   options.criterion = Criterion::kBic;
-  for (const std::string& name : action) {
-    options.action_kinds.push_back(plant.action_kinds()[plant.action_index(name)]);
-  }
+  options.action_kinds = set.action_kinds;
   ModelBuilder builder(spec.state, action, spec.state, options);
-  builder.AddRows(Z, Y);
+  builder.AddRows(set.Z, set.Y);
   result.model = std::make_unique<FeatureModel>(builder.Fit(&result.fit));
   result.fit_s = Seconds(start);
   return result;

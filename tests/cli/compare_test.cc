@@ -1,6 +1,8 @@
 // cml compare end to end, shortened: on the uBot (30 s exploration, 1 seed, one LWPR class of
-// one epoch, an 8 s ramp) the layout of compare.json; on a log of a known linear system the
-// exact model's nMSE and the saved models; bad input refused before any work, nothing written.
+// one epoch, an 8 s ramp) the layout of compare.json; with a tiny study every class on every
+// task, the study's own class exactly as cml study drives it; on a log of a known linear system
+// the exact model's nMSE and the saved models; bad input refused before any work, nothing
+// written.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,7 +13,9 @@
 #include <string>
 #include <vector>
 
+#include "io_test_util.h"
 #include "run_cml.h"
+#include "tiny_study.h"
 
 namespace cml::testing {
 namespace {
@@ -65,6 +69,49 @@ TEST(CompareCli, OnThePlantWritesEveryClassWithItsMeasuresAndTheRamp) {
   EXPECT_GT(j["classes"][4]["runs"][0]["updates"].get<long>(), 0);
 }
 
+// The tiny study's model is degree 1, lasso + BIC: compare's "linear" class, refitted on every
+// transition for control, is then cml study's learned model, and its task results are the
+// study's to the last digit.
+TEST(CompareCli, WithAStudyEveryClassDrivesEveryTaskAsTheStudyDoes) {
+  ScratchDir dir;
+  WriteFile(dir.File("tiny.json"), kTinyStudy);
+  const std::string out = dir.File("cmp"), study = dir.File("study");
+  const RunResult r =
+      RunCml(dir, {"compare", "--study", dir.File("tiny.json"), "--out", out, "--seeds", "1",
+                   "--lwpr-init-d", "1", "--python", dir.File("no-python"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const RunResult s = RunCml(dir, {"study", dir.File("tiny.json"), "--out", study, "--seeds", "1",
+                                   "--python", dir.File("no-python"), "-q"});
+  ASSERT_EQ(s.exit_code, 0) << s.err;
+  const nlohmann::json j = ReadJson(out + "/compare.json");
+  const nlohmann::json summary = ReadJson(study + "/summary.json");
+  EXPECT_EQ(j["source"]["explore_seconds"], 30.0);
+  EXPECT_EQ(j["control"]["experiment"], "study tasks");
+  EXPECT_EQ(j["control"]["study"], "tiny");
+  EXPECT_EQ(j["control"]["tasks"], nlohmann::json::array({"hold", "stack"}));
+  EXPECT_EQ(j["control"]["controller"]["horizon"], 5);
+  EXPECT_EQ(j["state"].size(), 11u);
+  EXPECT_EQ(j["classes"].size(), 5u);
+  for (const auto& c : j["classes"]) {
+    const auto& control = c["runs"][0]["control"];
+    for (const char* task : {"hold", "stack"}) {
+      ASSERT_TRUE(control.contains(task)) << c["name"] << " " << task;
+      for (const char* key : {"success", "final_error", "settle_time_s", "fell", "metrics"}) {
+        EXPECT_TRUE(control[task].contains(key)) << c["name"] << " " << task << " " << key;
+      }
+    }
+    if (c["name"] != "linear") continue;
+    for (const char* task : {"hold", "stack"}) {
+      const auto& learned = summary["tasks"][task]["learned"]["runs"][0];
+      EXPECT_EQ(control[task]["final_error"], learned["final_error"]) << task;
+      EXPECT_EQ(control[task]["success"], learned["success"]) << task;
+      EXPECT_EQ(control[task]["metrics"], learned["metrics"]) << task;
+    }
+  }
+  EXPECT_NE(ReadFile(out + "/compare.md").find("## Control: the tasks of study tiny"),
+            std::string::npos);
+}
+
 TEST(CompareCli, OnALogOfALinearSystemTheLinearModelIsExact) {
   ScratchDir dir;
   // x_{t+1} = 0.5 x_t + u_t, two episodes.
@@ -112,6 +159,9 @@ TEST(CompareCli, BadInputIsRefusedBeforeAnyWork) {
       {{"--horizon", "0"}, "--horizon"},
       {{"--seeds", "0"}, "--seeds"},
       {{"--state", "pitch,no_such_state"}, "no_such_state"},
+      {{"--study", "no_such_study"}, "no_such_study"},
+      {{"--study", "wholebody", "--plant", "b.json"}, "--study"},
+      {{"--study", "wholebody", "--state", "pitch"}, "--state"},
   };
   for (const auto& [args, expected] : cases) {
     std::vector<std::string> command = {"compare", "--out", out};

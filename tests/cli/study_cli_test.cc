@@ -10,37 +10,14 @@
 
 #include "io_test_util.h"
 #include "run_cml.h"
+#include "tiny_study.h"
 
 namespace cml::testing {
 namespace {
 
-const std::string kPlantFile = std::string(CML_SOURCE_DIR) + "/plants/ubot5_wholebody.json";
-
-const std::string kStudy = R"({
-  "format": "cml-study-spec", "version": 1, "name": "tiny",
-  "plant": ")" + kPlantFile +
-                           R"(",
-  "exploration": {"seconds": 30},
-  "model": {"degree": 1,
-            "state": ["pitch", "pitch_rate", "wheel_left_vel", "wheel_right_vel", "forward_speed",
-                      "yaw_rate", "shoulder_pitch_left_pos", "shoulder_pitch_left_vel",
-                      "hand_left_hz", "reach_left_x", "reach_left_y"],
-            "action": ["shoulder_pitch_left_vel_ref", "forward_speed_ref"]},
-  "controller": {"horizon": 5},
-  "tasks": [
-    {"name": "hold", "seconds": 1, "objective": "forward_speed=0",
-     "metrics": [{"name": "speed", "error": "forward_speed=0", "tolerance": 0.05}]},
-    {"name": "stack", "seconds": 1, "targets": {"reach": [0.9, 0.2, 0.55]},
-     "objective": "forward_speed=0;reach_left_x=0,reach_left_y=0",
-     "pushes": [{"body": "trunk", "force_n": [10, 0, 0], "start_s": 0.2, "duration_s": 0.1}],
-     "metrics": [{"name": "position", "error": "base_x=0,base_y=0", "tolerance": 0.05, "require": "always"},
-                 {"name": "hand", "error": "reach_left_x=0,reach_left_y=0", "tolerance": 1.0}]}
-  ]
-})";
-
 TEST(StudyCommand, WritesTheSummaryLayoutAndRunRefusesBadInput) {
   ScratchDir dir;
-  WriteFile(dir.File("tiny.json"), kStudy);
+  WriteFile(dir.File("tiny.json"), kTinyStudy);
   const std::string out = dir.File("out");
   const RunResult r = RunCml(dir, {"study", dir.File("tiny.json"), "--out", out, "--seeds", "1",
                                    "--python", dir.File("no-python"), "-q"});
@@ -87,8 +64,8 @@ TEST(StudyCommand, WritesTheSummaryLayoutAndRunRefusesBadInput) {
   const auto refused = [&](const std::string& objective, const std::string& target,
                            const std::string& expected) {
     const std::string run_out = dir.File("run");
-    std::vector<std::string> args = {"run", "--plant",     kPlantFile, "--model",
-                                     model, "--objective", objective,  "--seconds",
+    std::vector<std::string> args = {"run", "--plant",     kWholeBodyPlant, "--model",
+                                     model, "--objective", objective,       "--seconds",
                                      "0.2", "--out",       run_out};
     if (!target.empty()) args.insert(args.end(), {"--target", target});
     const RunResult bad = RunCml(dir, args);
@@ -105,7 +82,7 @@ TEST(StudyCommand, WritesTheSummaryLayoutAndRunRefusesBadInput) {
 
   // Two levels and a target far away: a warning first, then the run with its levels.
   const RunResult ok =
-      RunCml(dir, {"run", "--plant", kPlantFile, "--model", model, "--objective",
+      RunCml(dir, {"run", "--plant", kWholeBodyPlant, "--model", model, "--objective",
                    "forward_speed=0;reach_left_x=0,reach_left_y=0", "--target", "reach=40,0,0",
                    "--seconds", "0.4", "--out", dir.File("run"), "-q"});
   ASSERT_EQ(ok.exit_code, 0) << ok.err;

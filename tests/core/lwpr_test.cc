@@ -280,6 +280,32 @@ TEST(Lwpr, PruningRemovesTheSmallerOfTwoOverlappingFields) {
   }
 }
 
+// max_fields bounds the fields of all outputs together: at the bound, a sample that would
+// make one is counted instead; a bound that is not reached changes nothing.
+TEST(Lwpr, MaxFieldsBoundsTheFieldsOfAllOutputs) {
+  MatrixXd X, Y;
+  CrossData(3, X, Y);
+  const MatrixXd Y2 = (MatrixXd(500, 2) << Y, -Y).finished();
+  Lwpr free(2, 2, CrossOptions());
+  const LwprFitSummary unbounded = free.Fit(X, Y2, 1, 3);
+  ASSERT_GT(free.num_fields(), 20);
+  EXPECT_EQ(unbounded.refused, std::vector<long>({0, 0}));
+
+  LwprOptions o = CrossOptions();
+  o.max_fields = 20;
+  Lwpr bounded(2, 2, o);
+  const LwprFitSummary summary = bounded.Fit(X, Y2, 1, 3);
+  EXPECT_EQ(bounded.num_fields(), 20);
+  EXPECT_GT(summary.refused[0] + summary.refused[1], 0);
+  EXPECT_EQ(summary.refused[0], bounded.refused(0));
+  EXPECT_EQ(summary.fields[0] + summary.fields[1], 20);
+
+  o.max_fields = free.num_fields();
+  Lwpr at_bound(2, 2, o);
+  at_bound.Fit(X, Y2, 1, 3);
+  EXPECT_TRUE(SameState(at_bound, free));
+}
+
 // Bad samples and bad parameters: a clear error, the learner unchanged.
 TEST(Lwpr, BadInputIsAClearErrorAndChangesNothing) {
   MatrixXd X, Y;
@@ -335,6 +361,8 @@ TEST(Lwpr, BadInputIsAClearErrorAndChangesNothing) {
             "cutoff: expected a number in [0, 1), got 1");
   EXPECT_EQ(error([](LwprOptions& o) { o.init_lambda = 1.2; }),
             "init_lambda: expected a number in (0, 1], got 1.2");
+  EXPECT_EQ(error([](LwprOptions& o) { o.max_fields = 0; }),
+            "max_fields: expected at least 1, got 0");
   EXPECT_EQ(error([](LwprOptions&) {}, 0),
             "lwpr: expected at least one input and one output, got 0 and 1");
 }

@@ -1,12 +1,15 @@
 // The comparison of model classes (comparison.h) on one log or on a plant, for `cml compare`
 // (docs/comparison.md). Per seed and class: fit on the first train_fraction of the transitions
 // (in time order), held-out one-step and rollout nMSE on the rest, fit time, call times and
-// model size; on a plant, each seed explores first (its own log) and, when the plant is the
-// uBot's, every fitted model drives the paper's ramp (RunRampExperiment, learned arms).
+// model size; on a plant, each seed explores first (its own log) and each class, fitted again on
+// all of the seed's transitions (as cml reproduce and cml study fit theirs), drives the plant:
+// the paper's ramp (RunRampExperiment, learned arms) when the plant is the uBot's, or every task
+// of a study (study.h) on the study's plant.
 #pragma once
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,6 +17,7 @@
 #include "cml/sim/plant.h"
 #include "cml/sim/plant_exploration.h"
 #include "cml/sim/ramp.h"
+#include "cml/sim/study.h"
 
 namespace cml::sim {
 
@@ -42,6 +46,10 @@ struct CompareOptions {
   std::vector<std::string> state;
   bool control = true;
   RampOptions ramp;
+  // A study in place of the ramp: the models take its inputs (state above must then be empty),
+  // and with control each drives every task under the study's controller. The exploration's
+  // seconds stay the caller's (the study's explore_seconds is what `cml compare --study` sets).
+  std::optional<StudySpec> study;
 
   // Throws cml::Error naming the first bad field.
   void Validate() const;
@@ -61,6 +69,8 @@ struct ClassRun {
   CallTimes times;
   bool ramp_run = false;  // whether the model drove the ramp
   RampMetrics ramp;       // the learned-arms condition
+  // A study's tasks, in its order (their episodes' rows not kept); empty without control.
+  std::vector<TaskResult> tasks;
 };
 
 struct ClassResult {
@@ -89,7 +99,8 @@ struct CompareResult {
 
 // Progress lines ("seed 1: lasso-bic fitted in 0.12 s").
 using CompareProgress = std::function<void(const std::string& line)>;
-// Called with every fitted model once it is measured (to save it), before the next is fitted.
+// Called with every model fitted on a seed's training rows once it is measured (to save it),
+// before the next is fitted.
 using CompareModelCallback = std::function<void(const ModelClass& model_class, std::uint64_t seed,
                                                 const ForwardModel& model)>;
 
@@ -101,10 +112,10 @@ CompareResult CompareOnTransitions(const TransitionSet& set, const std::string& 
                                    const CompareProgress& progress = {},
                                    const CompareModelCallback& on_model = {});
 
-// The comparison on a plant: per seed, explore, then compare; with control, the ramp too.
-// Control runs when options.control and the plant suits the ramp (CheckRampPlant), else
-// control_skipped says why. Throws cml::Error for bad options or state names, before
-// simulating.
+// The comparison on a plant: per seed, explore, then compare; with control, the ramp or the
+// study's tasks too. Without a study, control runs when options.control and the plant suits
+// the ramp (CheckRampPlant), else control_skipped says why. Throws cml::Error for bad options,
+// state names or a study that does not fit the plant (CheckStudy), before simulating.
 CompareResult CompareOnPlant(const Plant& plant, const CompareOptions& options,
                              const CompareProgress& progress = {},
                              const CompareModelCallback& on_model = {});

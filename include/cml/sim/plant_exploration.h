@@ -42,6 +42,7 @@
 #include <string>
 #include <vector>
 
+#include "cml/comparison.h"
 #include "cml/sim/plant.h"
 
 namespace cml::sim {
@@ -114,5 +115,12 @@ ExplorationLog ExplorePlant(PlantRun& run, const PlantExplorationOptions& option
 // The log as CSV: a header line of column names, then one line per row; numbers in the
 // shortest form that reads back to the same double (negative zero as 0), episode as an integer.
 std::string FormatCsv(const ExplorationLog& log);
+
+// The transitions of a plant's log, (s_t, a_t) -> s_{t+1} between consecutive rows of one
+// episode, over the given state and action columns, with the plant's action kinds. Throws
+// cml::Error naming a column the log does not have.
+TransitionSet LogTransitions(const ExplorationLog& log, const Plant& plant,
+                             const std::vector<std::string>& state,
+                             const std::vector<std::string>& action);
 
 }  // namespace cml::sim
