@@ -14,13 +14,7 @@ import json
 import os
 import sys
 
-
-def save(fig, folder, name):
-    """Writes the figure atomically (temporary file, then rename)."""
-    path = os.path.join(folder, name)
-    tmp = os.path.join(folder, "." + name + ".tmp.png")
-    fig.savefig(tmp, dpi=90)
-    os.replace(tmp, path)
+from plot_common import pyplot, save
 
 
 def mean_nmse(runs, key, output):
@@ -96,13 +90,8 @@ def main(argv):
         print(__doc__, file=sys.stderr)
         return 2
     folder = argv[1]
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as error:
-        print(f"plot_compare.py: {error}", file=sys.stderr)
+    plt = pyplot("plot_compare.py")
+    if plt is None:
         return 3
     try:
         with open(os.path.join(folder, "compare.json")) as f:

@@ -13,6 +13,8 @@ import json
 import os
 import sys
 
+from plot_common import pyplot, save
+
 CONDITIONS = [
     ("default_lqr", "default LQR", "tab:red"),
     ("learned_arms", "default LQR + learned arm controller", "tab:blue"),
@@ -29,26 +31,13 @@ def read_series(path):
     return {k: [float(r[k]) for r in rows] for k in rows[0] if k != "controller_status"}
 
 
-def save(fig, folder, name):
-    """Writes the figure atomically (temporary file, then rename)."""
-    path = os.path.join(folder, name)
-    tmp = os.path.join(folder, "." + name + ".tmp.png")
-    fig.savefig(tmp, dpi=90)
-    os.replace(tmp, path)
-
-
 def main(argv):
     if len(argv) != 2:
         print(__doc__, file=sys.stderr)
         return 2
     folder = argv[1]
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as error:
-        print(f"plot_results.py: {error}", file=sys.stderr)
+    plt = pyplot("plot_results.py")
+    if plt is None:
         return 3
     try:
         with open(os.path.join(folder, "ramp.json")) as f:

@@ -13,6 +13,8 @@ import json
 import os
 import sys
 
+from plot_common import pyplot, save
+
 COLORS = {"learned": "tab:blue", "oracle": "tab:orange"}
 
 
@@ -25,26 +27,13 @@ def read_series(path, columns):
     return {k: [float(r[k]) for r in rows] for k in columns}
 
 
-def save(fig, folder, name):
-    """Writes the figure atomically (temporary file, then rename)."""
-    path = os.path.join(folder, name)
-    tmp = os.path.join(folder, "." + name + ".tmp.png")
-    fig.savefig(tmp, dpi=90)
-    os.replace(tmp, path)
-
-
 def main(argv):
     if len(argv) != 2:
         print(__doc__, file=sys.stderr)
         return 2
     folder = argv[1]
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as error:
-        print(f"plot_study.py: {error}", file=sys.stderr)
+    plt = pyplot("plot_study.py")
+    if plt is None:
         return 3
     try:
         with open(os.path.join(folder, "summary.json")) as f:
