@@ -103,10 +103,7 @@ const std::vector<LwprParameter>& LwprParameters() {
       {"meta", [](LwprSettings& s, double v) { s.options.meta = v != 0.0; }, true},
       {"meta_rate", [](LwprSettings& s, double v) { s.options.meta_rate = v; }},
       {"cutoff", [](LwprSettings& s, double v) { s.options.cutoff = v; }},
-      {"max_fields",
-       [](LwprSettings& s, double v) {
-         s.options.max_fields = v >= 1 && v <= 1e9 ? static_cast<int>(v) : 0;  // 0: refused
-       }},
+      {"max_fields", [](LwprSettings& s, double v) { s.options.max_fields = static_cast<int>(v); }},
       {"norm_in",
        [](LwprSettings& s, double v) {
          s.norm_in_range = false;
@@ -125,7 +122,8 @@ std::vector<std::string> LwprParameterNames() {
 
 // The settings of name=value items. Throws cml::Error for an item that is not name=value,
 // an unknown name (listing the known ones), a value that is not a number, a boolean other
-// than 0 or 1, epochs that are not a whole number >= 1; the learner checks the ranges.
+// than 0 or 1, epochs or max_fields that are not a whole number >= 1; the learner checks the
+// ranges.
 LwprSettings ParseLwprSettings(const std::vector<std::string>& items) {
   LwprSettings settings;
   for (const std::string& item : items) {
@@ -153,8 +151,9 @@ LwprSettings ParseLwprSettings(const std::vector<std::string>& items) {
     if (it->boolean && value != 0.0 && value != 1.0) {
       throw Error("--lwpr: " + name + ": expected 0 or 1, got " + Quoted(text));
     }
-    if (name == "epochs" && !(value >= 1.0 && value == std::floor(value) && value <= 1e6)) {
-      throw Error("--lwpr: epochs: expected a whole number >= 1, got " + Quoted(text));
+    const bool whole = name == "epochs" || name == "max_fields";
+    if (whole && !(value >= 1.0 && value == std::floor(value) && value <= 1e9)) {
+      throw Error("--lwpr: " + name + ": expected a whole number >= 1, got " + Quoted(text));
     }
     if (name == "norm_in" && !(value > 0.0)) {
       throw Error("--lwpr: norm_in: expected range or a number > 0, got " + Quoted(text));

@@ -160,7 +160,7 @@ TEST(FitMethods, FlagsOfAnotherMethodAndBadParametersAreErrorsThatWriteNothing) 
       {{"--method", "lwpr", "--lwpr", "init_d=25"},
        "cml: error: --lwpr: unknown parameter 'init_d'; known: init_D, init_alpha, penalty, "
        "w_gen, w_prune, prune_wider, init_lambda, final_lambda, tau_lambda, init_S2, "
-       "add_threshold, update_D, diag_only, meta, meta_rate, cutoff, norm_in, epochs"},
+       "add_threshold, update_D, diag_only, meta, meta_rate, cutoff, max_fields, norm_in, epochs"},
       {{"--method", "lwpr", "--lwpr", "w_gen=1.5"},
        "cml: error: --lwpr: w_gen: expected a number in (0, 1), got 1.5"},
       {{"--method", "lwpr", "--lwpr", "init_D=-25"},
@@ -169,6 +169,8 @@ TEST(FitMethods, FlagsOfAnotherMethodAndBadParametersAreErrorsThatWriteNothing) 
        "cml: error: --lwpr: meta: expected 0 or 1, got '2'"},
       {{"--method", "lwpr", "--lwpr", "epochs=0.5"},
        "cml: error: --lwpr: epochs: expected a whole number >= 1, got '0.5'"},
+      {{"--method", "lwpr", "--lwpr", "max_fields=0"},
+       "cml: error: --lwpr: max_fields: expected a whole number >= 1, got '0'"},
       {{"--method", "lwpr", "--lwpr", "w_gen"},
        "cml: error: --lwpr: expected name=value, got 'w_gen'"},
       {{"--method", "lwpr", "--lwpr", "w_gen=abc"},
