@@ -30,7 +30,10 @@ FitMethod ParseFitMethod(std::string_view s);  // throws cml::Error naming the m
 std::vector<std::string> FitMethodNames();     // every method's name, in the order above
 
 struct FitOptions {
+  // The feature library (basis.h): its specification, such as "poly:2 + trig(pitch):1";
+  // empty: the polynomial library of `degree` ("poly:<degree>", the paper's at 2).
   int degree = 2;
+  std::string basis;
   FitMethod method = FitMethod::kLasso;
   Criterion criterion = Criterion::kBic;  // the lasso's; ridge chooses by GCV
   bool standardize = true;                // standardize feature columns (as R lars, glmnet)
@@ -50,7 +53,9 @@ struct FitOptions {
   LarsOptions lars;
   RidgeOptions ridge;
 
-  void Validate() const;  // throws cml::Error
+  void Validate() const;  // throws cml::Error (BasisError for the library's syntax)
+  // The library's specification: basis, or "poly:<degree>" when it is empty.
+  std::string BasisSpec() const;
 };
 
 // An input set aside before fitting, and why ("constant").
@@ -151,7 +156,7 @@ class ModelBuilder {
 
   std::vector<std::string> state_, action_, targets_;
   FitOptions options_;
-  PolynomialBasis basis_;                  // over all inputs
+  Basis basis_;                            // over all inputs
   SufficientStatistics stats_;             // of psi(z) and y over all rows
   Eigen::VectorXd input_min_, input_max_;  // (n_z)
   std::vector<int> delta_index_;           // per target: its state input in delta mode, else -1

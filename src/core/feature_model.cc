@@ -9,13 +9,6 @@
 namespace cml {
 namespace {
 
-// z^p for a small non-negative integer p, as the basis computes it.
-double IntPow(double z, int p) {
-  double r = 1.0;
-  for (int i = 0; i < p; ++i) r *= z;
-  return r;
-}
-
 std::vector<std::string> Concat(const std::vector<std::string>& a,
                                 const std::vector<std::string>& b) {
   std::vector<std::string> c = a;
@@ -41,10 +34,12 @@ struct FeatureModel::Workspace final : ModelWorkspace {
       : ModelWorkspace(model),
         z(model.num_inputs()),
         psi(model.num_features()),
-        dpsi_dz(model.num_features(), model.num_inputs()) {}
+        dpsi_dz(model.num_features(), model.num_inputs()),
+        scratch(model.basis().scratch_size()) {}
   Eigen::VectorXd z;        // (n_z)
   Eigen::VectorXd psi;      // (k)
   Eigen::MatrixXd dpsi_dz;  // (k x n_z)
+  Eigen::VectorXd scratch;  // the basis's trigonometric factors
 };
 
 ModelDescription FeatureModel::Describe(const FeatureModelData& data) {
@@ -57,7 +52,10 @@ ModelDescription FeatureModel::Describe(const FeatureModelData& data) {
 FeatureModel::FeatureModel(FeatureModelData data)
     : ForwardModel(Describe(data)),
       data_(std::move(data)),
-      basis_(Concat(data_.state, data_.action), data_.degree) {
+      basis_(data_.basis.empty() ? Basis(Concat(data_.state, data_.action), data_.degree)
+                                 : Basis(Concat(data_.state, data_.action), data_.basis)) {
+  data_.basis = basis_.ToString();
+  data_.degree = basis_.degree();
   // The defaults the description filled in, kept in the data too.
   data_.action_kinds = action_kinds();
   data_.noise_covariance = noise_covariance();
@@ -112,19 +110,20 @@ void FeatureModel::IndexSelectedFeatures() {
   }
 
   // Per action, the features with that action that some output selects, in feature order
-  const Eigen::MatrixXi& powers = basis_.powers();
   const int n_s = num_state();
   std::vector<std::vector<ActionTerm>> per_action(num_action());
   for (int m = 0; m < basis_.num_features(); ++m) {
     if ((W_.col(m).array() == 0.0).all()) continue;
-    for (int j = 0; j < num_action(); ++j) {
-      const int p = powers(m, n_s + j);
-      if (p == 0) continue;
-      ActionTerm term{p, static_cast<int>(factors_.size()), 0, static_cast<int>(weights_.size()),
+    const int begin = basis_.factor_begin(m), end = basis_.factor_begin(m + 1);
+    for (int t = begin; t < end; ++t) {
+      const int j = basis_.factor(t).input - n_s;
+      if (j < 0) continue;
+      ActionTerm term{t, static_cast<int>(factors_.size()), 0, static_cast<int>(weights_.size()),
                       0};
-      // d psi_m / d a_j = p a_j^(p-1) prod_{u != j} z_u^P_mu, the factors by input
-      for (int u = 0; u < num_inputs(); ++u) {
-        if (u != n_s + j && powers(m, u) > 0) factors_.emplace_back(u, powers(m, u));
+      // d psi_m / d a_j by this factor: g'(a_j) times the other factors, in input order
+      // (for a monomial p a_j^(p-1) prod_{u != j} z_u^P_mu)
+      for (int u = begin; u < end; ++u) {
+        if (u != t) factors_.push_back(u);
       }
       for (int i = 0; i < num_outputs(); ++i) {
         if (W_(i, m) != 0.0) weights_.emplace_back(i, W_(i, m));
@@ -152,7 +151,7 @@ void FeatureModel::DoPredict(const Eigen::Ref<const Eigen::VectorXd>& s,
   assert(ws.z.size() == num_inputs() && ws.psi.size() == num_features());
   ws.z.head(num_state()) = s;
   ws.z.tail(num_action()) = a;
-  basis_.Evaluate(ws.z, ws.psi);
+  basis_.Evaluate(ws.z, ws.psi, ws.scratch);
   // W psi over the selected features, in feature order (as the dense product sums them)
   for (int i = 0; i < num_outputs(); ++i) {
     double sum = 0.0;
@@ -175,7 +174,7 @@ const Eigen::MatrixXd& FeatureModel::FeatureJacobian(const Eigen::Ref<const Eige
          ws.dpsi_dz.cols() == num_inputs());
   ws.z.head(num_state()) = s;
   ws.z.tail(num_action()) = a;
-  basis_.Jacobian(ws.z, ws.dpsi_dz);
+  basis_.Jacobian(ws.z, ws.dpsi_dz, ws.scratch);
   return ws.dpsi_dz;
 }
 
@@ -186,16 +185,16 @@ void FeatureModel::DoJacobianAction(const Eigen::Ref<const Eigen::VectorXd>& s,
   assert(ws.z.size() == num_inputs());
   ws.z.head(num_state()) = s;
   ws.z.tail(num_action()) = a;
+  if (ws.scratch.size() > 0) basis_.FillScratch(ws.z, ws.scratch);
   // J(i, j) = sum over the selected features m with a_j of W(i, m) d psi_m / d a_j, the
   // derivative computed as the basis computes it, summed in feature order
   J.setZero();
   for (int j = 0; j < num_action(); ++j) {
-    const double aj = ws.z[num_state() + j];
     for (int t = action_begin_[j]; t < action_begin_[j + 1]; ++t) {
       const ActionTerm& term = action_terms_[t];
-      double d = term.action_power * IntPow(aj, term.action_power - 1);
+      double d = Basis::FactorDerivative(basis_.factor(term.factor), ws.z, ws.scratch);
       for (int f = term.factor_begin; f < term.factor_end; ++f) {
-        d *= IntPow(ws.z[factors_[f].first], factors_[f].second);
+        d *= Basis::FactorValue(basis_.factor(factors_[f]), ws.z, ws.scratch);
       }
       for (int w = term.weight_begin; w < term.weight_end; ++w) {
         J(weights_[w].first, j) += weights_[w].second * d;

@@ -59,9 +59,12 @@ void FitOptions::Validate() const {
     throw Error("fit: expected 0 <= constant tolerance < 1, got " +
                 std::to_string(constant_tolerance));
   }
+  if (!basis.empty()) CheckBasisSyntax(basis);
   lars.Validate();
   ridge.Validate();
 }
+
+std::string FitOptions::BasisSpec() const { return basis.empty() ? PolynomialSpec(degree) : basis; }
 
 ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::string> action,
                            std::vector<std::string> targets, const FitOptions& options)
@@ -69,7 +72,7 @@ ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::stri
       action_(std::move(action)),
       targets_(std::move(targets)),
       options_((options.Validate(), options)),
-      basis_(Concat(state_, action_), options.degree),
+      basis_(Concat(state_, action_), options_.BasisSpec()),
       stats_(basis_.num_features(), static_cast<int>(targets_.size())),
       input_min_(
           Eigen::VectorXd::Constant(basis_.num_inputs(), std::numeric_limits<double>::infinity())),
@@ -152,7 +155,7 @@ struct ModelBuilder::Problem {
   std::vector<int> kept_inputs;  // indices into z
   std::vector<std::string> state, action;
   std::vector<ActionKind> action_kinds;  // of the kept actions
-  std::optional<PolynomialBasis> basis;  // over the kept inputs
+  std::optional<Basis> basis;            // over the kept inputs
   std::vector<int> kept_targets;         // indices into the builder's targets
   long n = 0;
   Eigen::VectorXd mean_x, scale;  // (k) feature means and column scales
@@ -175,11 +178,12 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   if (p.n == 0) throw Error("fit: no data rows");
   // One row makes every input look constant; say what is really missing.
   const bool lasso = options_.method == FitMethod::kLasso;
+  const char* smaller = basis_.degree() > 0 ? "a lower degree" : "a smaller library";
   if (p.n == 1) {
     const int k = basis_.num_features();
     throw Error(lasso
                     ? "fit: 1 sample is too few for " + std::to_string(k) + " features: at least " +
-                          std::to_string(k + 1) + " are needed (a longer log, or a lower degree)"
+                          std::to_string(k + 1) + " are needed (a longer log, or " + smaller + ")"
                     : std::string("fit: 1 sample is too few for a ridge fit: at least 2 are "
                                   "needed (one goes to the intercept)"));
   }
@@ -216,23 +220,31 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   }
   if (p.kept_targets.empty()) throw Error("fit: every target is a constant state variable");
 
-  // The kept features are those over kept inputs: a subsequence of the full basis.
-  p.basis.emplace(Concat(p.state, p.action), options_.degree);
-  const int k = p.basis->num_features();
-  std::vector<int> full_index(k);
-  Eigen::VectorXi exponents = Eigen::VectorXi::Zero(num_inputs());
-  for (int m = 0; m < k; ++m) {
-    exponents.setZero();
-    for (int j = 0; j < p.basis->num_inputs(); ++j)
-      exponents[p.kept_inputs[j]] = p.basis->powers()(m, j);
-    full_index[m] = basis_.FindFeature(exponents);
+  // The kept features are those over kept inputs: a subsequence of the full library, the
+  // library its specification makes over the kept inputs.
+  std::vector<int> full_index;
+  if (p.dropped.empty()) {
+    p.basis.emplace(basis_);
+    full_index.resize(basis_.num_features());
+    for (int m = 0; m < basis_.num_features(); ++m) full_index[m] = m;
+  } else {
+    try {
+      p.basis.emplace(basis_.Restrict(p.kept_inputs, &full_index));
+    } catch (const BasisError& e) {
+      std::vector<std::string> dropped;
+      for (const auto& d : p.dropped) dropped.push_back(d.name);
+      throw Error("fit: the library " + Quoted(basis_.ToString()) +
+                  " has no feature over the inputs that are not constant (set aside: " +
+                  JoinNames(dropped) + ")");
+    }
   }
+  const int k = p.basis->num_features();
   // Features of a kept constant input stay out of the path; the others need k + 1 samples
   // for the lasso's criteria (ridge is defined on any number of samples).
   std::vector<char> of_constant_input(k, false);
   for (int m = 0; m < k; ++m) {
     for (int j = 0; j < p.basis->num_inputs(); ++j) {
-      if (constant_input[p.kept_inputs[j]] && p.basis->powers()(m, j) > 0) of_constant_input[m] = 1;
+      if (constant_input[p.kept_inputs[j]] && p.basis->UsesInput(m, j)) of_constant_input[m] = 1;
     }
   }
   const int free =
@@ -240,7 +252,7 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   if (lasso && p.n < free + 1) {
     throw Error("fit: " + std::to_string(p.n) + " samples are too few for " + std::to_string(free) +
                 " features: at least " + std::to_string(free + 1) +
-                " are needed (a longer log, or a lower degree)");
+                " are needed (a longer log, or " + smaller + ")");
   }
 
   // Moments of the kept features and targets.
@@ -306,7 +318,7 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
   data.action = p.action;
   data.action_kinds = p.action_kinds;
   data.target_mode = options_.target_mode;
-  data.degree = options_.degree;
+  data.basis = p.basis->ToString();
   FitSummary fit;
   fit.method = options_.method;
   fit.criterion = options_.criterion;

@@ -157,23 +157,35 @@ FitSummary ReadFit(const JsonReader& r, const Json& top, const std::string& at, 
   return f;
 }
 
+// The feature library kinds of a model file: the polynomial library (degree, features,
+// powers: every file before other libraries) and any other library (spec, features).
+constexpr const char* kPolynomialBasis = "polynomial";
+constexpr const char* kLibraryBasis = "library";
+
 // Kind "linear-features": target_mode and basis at the top level, and per output its
 // intercept, coefficients and selected features.
 void WriteFeatureModel(const ForwardModel& base, Json& j, Json& outputs) {
   const auto& model = static_cast<const FeatureModel&>(base);
-  const PolynomialBasis& basis = model.basis();
+  const Basis& basis = model.basis();
   j["target_mode"] = ToString(model.data().target_mode);
-  // Basis: names and exponents (one row of n_z integers per feature).
-  Json powers = Json::array();
-  for (Eigen::Index m = 0; m < basis.powers().rows(); ++m) {
-    Json row = Json::array();
-    for (Eigen::Index c = 0; c < basis.powers().cols(); ++c) row.push_back(basis.powers()(m, c));
-    powers.push_back(row);
+  if (basis.degree() > 0) {
+    // The polynomial library as every file has held it: names and exponents (one row of
+    // n_z integers per feature).
+    Json powers = Json::array();
+    for (Eigen::Index m = 0; m < basis.powers().rows(); ++m) {
+      Json row = Json::array();
+      for (Eigen::Index c = 0; c < basis.powers().cols(); ++c) row.push_back(basis.powers()(m, c));
+      powers.push_back(row);
+    }
+    j["basis"] = {{"kind", kPolynomialBasis},
+                  {"degree", basis.degree()},
+                  {"features", basis.feature_names()},
+                  {"powers", powers}};
+  } else {
+    // Any other library: its specification, and the names it makes to check it by.
+    j["basis"] = {
+        {"kind", kLibraryBasis}, {"spec", basis.ToString()}, {"features", basis.feature_names()}};
   }
-  j["basis"] = {{"kind", "polynomial"},
-                {"degree", basis.degree()},
-                {"features", basis.feature_names()},
-                {"powers", powers}};
   for (int i = 0; i < model.num_outputs(); ++i) {
     const OutputModel& o = model.data().outputs[i];
     outputs[i]["intercept"] = o.intercept;
@@ -198,19 +210,38 @@ std::unique_ptr<ForwardModel> ReadFeatureModel(const JsonReader& r, const Json& 
     r.Fail("target_mode", e.what());
   }
 
-  // Basis: rebuild it from the inputs and the degree, and check the stored description.
+  // Basis: rebuild it from the inputs and the degree or specification, and check the stored
+  // description.
   const Json& basis_json = r.Field(j, "", "basis");
   const std::string kind = r.String(r.Field(basis_json, "basis", "kind"), "basis.kind");
-  if (kind != "polynomial")
-    r.Fail("basis.kind", "expected \"polynomial\", got " + JsonQuoted(kind));
-  d.degree = static_cast<int>(r.Integer(r.Field(basis_json, "basis", "degree"), "basis.degree", 1));
+  const bool polynomial = kind == kPolynomialBasis;
+  if (!polynomial && kind != kLibraryBasis) {
+    r.Fail("basis.kind", "unknown feature library kind " + JsonQuoted(kind) +
+                             "; this cml reads \"" + kPolynomialBasis + "\" and \"" +
+                             kLibraryBasis + "\"");
+  }
   std::vector<std::string> inputs = d.state;
   inputs.insert(inputs.end(), d.action.begin(), d.action.end());
-  std::optional<PolynomialBasis> basis;
-  try {
-    basis.emplace(inputs, d.degree);
-  } catch (const Error& e) {
-    r.Fail("state", std::string("inputs do not form a basis: ") + e.what());
+  std::optional<Basis> basis;
+  if (polynomial) {
+    d.degree =
+        static_cast<int>(r.Integer(r.Field(basis_json, "basis", "degree"), "basis.degree", 1));
+    try {
+      basis.emplace(inputs, d.degree);
+    } catch (const BasisError& e) {
+      r.Fail("basis.degree", e.what());
+    } catch (const Error& e) {
+      r.Fail("state", std::string("inputs do not form a basis: ") + e.what());
+    }
+  } else {
+    d.basis = r.String(r.Field(basis_json, "basis", "spec"), "basis.spec");
+    try {
+      basis.emplace(inputs, d.basis);
+    } catch (const BasisError& e) {
+      r.Fail("basis.spec", e.what());
+    } catch (const Error& e) {
+      r.Fail("state", std::string("inputs do not form a basis: ") + e.what());
+    }
   }
   const long k = basis->num_features();
   const long n_z = basis->num_inputs();
@@ -223,17 +254,19 @@ std::unique_ptr<ForwardModel> ReadFeatureModel(const JsonReader& r, const Json& 
              "expected \"" + expected_names[m] + "\", got " + JsonQuoted(names[m]));
     }
   }
-  const Json& powers = r.Array(r.Field(basis_json, "basis", "powers"), "basis.powers", k);
-  for (long m = 0; m < k; ++m) {
-    const std::string p = JsonReader::Item("basis.powers", m);
-    r.Array(powers[m], p, n_z);
-    for (long c = 0; c < n_z; ++c) {
-      const long e = r.Integer(powers[m][c], JsonReader::Item(p, c), 0);
-      if (e != basis->powers()(m, c)) {
-        r.Fail(JsonReader::Item(p, c),
-               "exponent " + std::to_string(e) + " does not match the degree-" +
-                   std::to_string(d.degree) + " basis over state and action (expected " +
-                   std::to_string(basis->powers()(m, c)) + ")");
+  if (polynomial) {
+    const Json& powers = r.Array(r.Field(basis_json, "basis", "powers"), "basis.powers", k);
+    for (long m = 0; m < k; ++m) {
+      const std::string p = JsonReader::Item("basis.powers", m);
+      r.Array(powers[m], p, n_z);
+      for (long c = 0; c < n_z; ++c) {
+        const long e = r.Integer(powers[m][c], JsonReader::Item(p, c), 0);
+        if (e != basis->powers()(m, c)) {
+          r.Fail(JsonReader::Item(p, c),
+                 "exponent " + std::to_string(e) + " does not match the degree-" +
+                     std::to_string(d.degree) + " basis over state and action (expected " +
+                     std::to_string(basis->powers()(m, c)) + ")");
+        }
       }
     }
   }
