@@ -97,5 +97,39 @@ TEST(FeatureModelSparse, WholeBodySizedModelIsTheDenseProductToRounding) {
   EXPECT_TRUE(testing::MatrixNear(J, J_dense, 1e-12));
 }
 
+TEST(FeatureModelSparse, AnyLibraryIsTheDenseProductToRounding) {
+  // Features with trigonometric factors, and with two factors of one action (u*sin(u): two
+  // sparse terms where the dense derivative has their sum).
+  std::mt19937 rng(23);
+  std::normal_distribution<double> normal;
+  std::bernoulli_distribution keep(0.3);
+  FeatureModelData data;
+  data.state = {"p", "q", "r"};
+  data.action = {"u", "v"};
+  data.basis = "poly:2 + trig(p,u,v):2 * poly:1 + u*sin(u)*cos(v) + sin(2*u)^2";
+  const int k = Basis({"p", "q", "r", "u", "v"}, data.basis).num_features();
+  for (const char* target : {"p", "q", "r"}) {
+    OutputModel out;
+    out.target = target;
+    out.intercept = normal(rng);
+    out.coefficients = VectorXd::NullaryExpr(k, [&] { return keep(rng) ? normal(rng) : 0.0; });
+    data.outputs.push_back(out);
+  }
+  const FeatureModel model(std::move(data));
+  const auto ws = model.MakeWorkspace();
+  for (int trial = 0; trial < 5; ++trial) {
+    const VectorXd s = VectorXd::NullaryExpr(3, [&] { return normal(rng); });
+    const VectorXd a = VectorXd::NullaryExpr(2, [&] { return normal(rng); });
+    VectorXd y(3), y_dense;
+    MatrixXd J(3, 2), J_dense;
+    model.Predict(s, a, y, *ws);
+    model.JacobianAction(s, a, J, *ws);
+    Dense(model, s, a, y_dense, J_dense);
+    // Sums of about 50 terms of order 10: a few ulps of 1e2.
+    EXPECT_TRUE(testing::MatrixNear(y, y_dense, 1e-12));
+    EXPECT_TRUE(testing::MatrixNear(J, J_dense, 1e-12));
+  }
+}
+
 }  // namespace
 }  // namespace cml

@@ -43,6 +43,7 @@ struct ModelMaker;
 
 template <>
 struct ModelMaker<FeatureModel> {
+  using Model = FeatureModel;
   static FeatureModel Make() {
     FeatureModelData d;
     d.state = {"p", "q", "r"};
@@ -67,11 +68,42 @@ struct ModelMaker<FeatureModel> {
   }
 };
 
+// A feature model over a library of every kind (basis.h): polynomials, sin and cos of
+// several frequencies, tensor products, two factors of one input (an action's among them).
+struct TrigFeatureModel {};
+template <>
+struct ModelMaker<TrigFeatureModel> {
+  using Model = FeatureModel;
+  static FeatureModel Make() {
+    FeatureModelData d;
+    d.state = {"p", "q", "r"};
+    d.action = {"u", "v"};
+    d.action_kinds = {ActionKind::kVelocity, ActionKind::kTorque};
+    d.basis = "poly:2 + trig(p,q,u):2 * poly(r,v):1 + u*sin(u) + cos(p)*sin(2*v)^2 + trig(v):1";
+    d.target_mode = TargetMode::kNext;
+    std::mt19937 rng(9);
+    std::normal_distribution<double> normal;
+    const int k = Basis({"p", "q", "r", "u", "v"}, d.basis).num_features();
+    for (const char* target : {"q", "p"}) {
+      OutputModel out;
+      out.target = target;
+      out.coefficients = VectorXd::NullaryExpr(k, [&] { return normal(rng); });
+      out.intercept = normal(rng);
+      d.outputs.push_back(out);
+    }
+    d.noise_covariance = (MatrixXd(2, 2) << 0.04, 0.01, 0.01, 0.09).finished();
+    d.input_min = BoxMin();
+    d.input_max = BoxMax();
+    return FeatureModel(std::move(d));
+  }
+};
+
 // An LWPR learned from a smooth function of every input, on samples from the box widened by
 // 20 % on each side (so that the box and its 10 % margin are covered by trustworthy fields),
 // with a fixed full distance metric (correlated inputs: every off-diagonal term counts).
 template <>
 struct ModelMaker<LwprModel> {
+  using Model = LwprModel;
   static LwprModel Make() {
     const VectorXd range = BoxMax() - BoxMin();
     LwprOptions o;
@@ -105,12 +137,12 @@ struct ModelMaker<LwprModel> {
 template <class M>
 class ModelConformance : public ::testing::Test {
  protected:
-  const M model_ = ModelMaker<M>::Make();
+  const typename ModelMaker<M>::Model model_ = ModelMaker<M>::Make();
   const VectorXd s_ = (VectorXd(kStates) << 0.3, -0.7, 0.2).finished();
   const VectorXd a_ = (VectorXd(kActions) << -0.4, 1.1).finished();
 };
 
-using Implementations = ::testing::Types<FeatureModel, LwprModel>;
+using Implementations = ::testing::Types<FeatureModel, TrigFeatureModel, LwprModel>;
 TYPED_TEST_SUITE(ModelConformance, Implementations);
 
 TYPED_TEST(ModelConformance, DescribesItsInterface) {
@@ -194,7 +226,7 @@ TYPED_TEST(ModelConformance, TrustsTheTrainingBox) {
 
 TYPED_TEST(ModelConformance, EveryCallChecksSizesAndTheWorkspace) {
   const ForwardModel& model = this->model_;
-  const TypeParam other = ModelMaker<TypeParam>::Make();
+  const auto other = ModelMaker<TypeParam>::Make();
   const auto ws = model.MakeWorkspace();
   const auto foreign = other.MakeWorkspace();
   const int n_y = model.num_outputs();
@@ -225,7 +257,7 @@ TYPED_TEST(ModelConformance, FileRoundTripPredictsBitForBit) {
   const ForwardModel& model = this->model_;
   const std::string text = io::ModelToJson(model);
   const std::unique_ptr<ForwardModel> loaded = io::ModelFromJson(text, "model.json");
-  ASSERT_NE(dynamic_cast<const TypeParam*>(loaded.get()), nullptr);
+  ASSERT_NE(dynamic_cast<const typename ModelMaker<TypeParam>::Model*>(loaded.get()), nullptr);
   EXPECT_STREQ(loaded->kind(), model.kind());
   EXPECT_EQ(loaded->state_names(), model.state_names());
   EXPECT_EQ(loaded->action_names(), model.action_names());

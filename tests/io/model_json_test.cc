@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -441,6 +442,103 @@ TEST(ModelJsonTest, PowersMustMatchTheBasis) {
   j = SavedJson();
   j["basis"]["degree"] = 3;
   EXPECT_TRUE(Contains(LoadError(j.dump()), "basis.features: expected 34 entries"));
+}
+
+// A model of another library (a pendulum-like system in sin and cos, the brake constant and
+// set aside): the file holds the library's specification over the kept inputs and its
+// feature names, no powers, and reads back bit for bit.
+Fitted LibraryFit() {
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> normal;
+  constexpr int kRows = 400;
+  Eigen::MatrixXd Z(kRows, 5), Y(kRows, 3);
+  for (int r = 0; r < kRows; ++r) {
+    for (int c = 0; c < 4; ++c) Z(r, c) = 1.5 * normal(rng);
+    Z(r, 4) = 1.0;
+    Y(r, 0) = 0.9 * Z(r, 0) + 0.5 * std::sin(Z(r, 0)) * Z(r, 3) + 0.01 * normal(rng);
+    Y(r, 1) = 0.8 * Z(r, 1) - 0.3 * std::cos(Z(r, 1)) + 0.01 * normal(rng);
+    Y(r, 2) = 0.7 * Z(r, 2) + 0.2 * Z(r, 1) * Z(r, 3) + 0.01 * normal(rng);
+  }
+  FitOptions options;
+  options.basis = "poly:2 + trig(x,y,brake):1 * poly(u, brake):1 + trig(y):1";
+  ModelBuilder builder({"x", "y", "w"}, {"u", "brake"}, {"x", "y", "w"}, options);
+  builder.AddRows(Z, Y);
+  FitSummary fit;
+  FeatureModel model = builder.Fit(&fit);
+  return {std::move(model), std::move(fit)};
+}
+
+TEST(ModelJsonTest, LibraryFileRoundTripsBitForBit) {
+  const Fitted fitted = LibraryFit();
+  const FeatureModel& model = fitted.model;
+  // The brake is set aside, and with it its variables in the specification.
+  EXPECT_EQ(model.data().basis, "poly:2 + trig(x,y):1*poly(u):1 + trig(y):1");
+  EXPECT_EQ(model.data().degree, 0);
+  const std::string text = ModelToJson(model, &fitted.fit);
+  const nlohmann::json j = nlohmann::json::parse(text);
+  EXPECT_EQ(j["basis"]["kind"], "library");
+  EXPECT_EQ(j["basis"]["spec"], model.data().basis);
+  EXPECT_EQ(j["basis"]["features"].size(), static_cast<std::size_t>(model.num_features()));
+  EXPECT_EQ(j["basis"]["features"][14], "sin(x)*u");
+  EXPECT_FALSE(j["basis"].contains("powers"));
+  EXPECT_FALSE(j["basis"].contains("degree"));
+  const std::unique_ptr<ForwardModel> loaded = ModelFromJson(text, "model.json");
+  const auto& back = dynamic_cast<const FeatureModel&>(*loaded);
+  EXPECT_EQ(back.basis().feature_names(), model.basis().feature_names());
+  EXPECT_TRUE((back.W().array() == model.W().array()).all());
+  EXPECT_EQ(ModelToJson(back, &fitted.fit), text);
+  // The true terms are found (among others of noise size).
+  const auto coefficient = [&](int output, const char* name) {
+    return model.W()(output, model.basis().FindFeature(std::string_view(name)));
+  };
+  EXPECT_NEAR(coefficient(0, "sin(x)*u"), 0.5, 0.01);
+  EXPECT_NEAR(coefficient(1, "cos(y)"), -0.3, 0.01);
+  auto ws_a = model.MakeWorkspace();
+  auto ws_b = back.MakeWorkspace();
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> uniform(-3.0, 3.0);
+  Eigen::VectorXd s(3), u(1), ya(3), yb(3);
+  Eigen::MatrixXd ja(3, 1), jb(3, 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    for (int i = 0; i < 3; ++i) s[i] = uniform(rng);
+    u[0] = uniform(rng);
+    model.Predict(s, u, ya, *ws_a);
+    back.Predict(s, u, yb, *ws_b);
+    EXPECT_TRUE((ya.array() == yb.array()).all());
+    model.JacobianAction(s, u, ja, *ws_a);
+    back.JacobianAction(s, u, jb, *ws_b);
+    EXPECT_TRUE((ja.array() == jb.array()).all());
+  }
+}
+
+TEST(ModelJsonTest, LibraryFieldsAreChecked) {
+  const Fitted fitted = LibraryFit();
+  const nlohmann::json saved = nlohmann::json::parse(ModelToJson(fitted.model, &fitted.fit));
+  nlohmann::json j = saved;
+  j["basis"]["kind"] = "spline";
+  std::string e = LoadError(j.dump());
+  EXPECT_TRUE(Contains(e,
+                       "basis.kind: unknown feature library kind \"spline\"; this cml reads "
+                       "\"polynomial\" and \"library\""))
+      << e;
+  j = saved;
+  j["basis"]["spec"] = "poly:2 + trig(zz):1";
+  e = LoadError(j.dump());
+  EXPECT_TRUE(Contains(e,
+                       "basis.spec: basis 'poly:2 + trig(zz):1', column 15: unknown variable "
+                       "'zz' (the inputs are x, y, w, u)"))
+      << e;
+  j = saved;
+  j["basis"]["spec"] = "poly:2 + trig(x,y):1*poly(u):1";  // one part fewer
+  e = LoadError(j.dump());
+  EXPECT_TRUE(Contains(e, "basis.features: expected 18 entries, got 20")) << e;
+  j = saved;
+  j["basis"]["features"][14] = "u*sin(x)";
+  e = LoadError(j.dump());
+  EXPECT_TRUE(Contains(e, "basis.features[14]: expected \"sin(x)*u\", got \"u*sin(x)\"")) << e;
+  j = saved;
+  j["basis"].erase("spec");
+  EXPECT_TRUE(Contains(LoadError(j.dump()), "basis.spec")) << LoadError(j.dump());
 }
 
 TEST(ModelJsonTest, NonFiniteNumber) {
