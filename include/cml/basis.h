@@ -54,6 +54,10 @@ void CheckBasisSyntax(std::string_view spec);
 
 // The specification of the polynomial library of degree d: "poly:d".
 std::string PolynomialSpec(int degree);
+// A variable's name as a specification writes it: in double quotes when it holds a
+// character of the syntax (space, + * ( ) ^ : , "), is a keyword (poly, trig, sin, cos) or
+// is made of digits only; as it is otherwise.
+std::string SpecVariable(const std::string& name);
 
 enum class FactorKind { kPower, kSin, kCos };
 

@@ -85,6 +85,18 @@ struct OutputFit {
   int knots = 0;     // number of knots on the path (lasso)
 };
 
+// One round of growing the library (basis_growth.h): the library it fitted and the sum over
+// outputs of the chosen knots' criterion values.
+struct GrowthRound {
+  int features = 0;    // the library's size in this round (over every input given)
+  int candidates = 0;  // products proposed (0 in round 0, the starting library)
+  int added = 0;       // of them added to the library
+  double criterion = 0.0;
+  bool accepted = true;  // false: the criterion did not improve, the round before is kept
+  double seconds = 0.0;  // the round's proposals and fit
+  std::vector<std::string> added_features;  // their names
+};
+
 // What a fit chose and measured: the provenance a model file keeps beside the model.
 struct FitSummary {
   FitMethod method = FitMethod::kLasso;
@@ -94,6 +106,9 @@ struct FitSummary {
   long samples = 0;                   // transitions used
   std::vector<OutputFit> outputs;     // per model output, in its order
   FitTiming timing;
+  // A grown library's rounds (empty for a fit of a given library) and why growing stopped.
+  std::vector<GrowthRound> growth;
+  std::string growth_stop;
 };
 
 // The path of one output in original units, for `cml path` and the Python module.

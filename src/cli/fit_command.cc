@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "cli_util.h"
+#include "cml/basis_growth.h"
 #include "cml/error.h"
 #include "cml/fit.h"
 #include "cml/io/atomic_file.h"
@@ -30,6 +31,9 @@ struct FitCommandOptions {
   io::TransitionSpec spec;
   std::string method = "lasso";
   int degree = 2;
+  std::string basis;  // the library's specification; empty: poly:<degree>
+  bool grow = false;
+  GrowthOptions growth;
   std::string criterion = "bic";
   std::vector<std::string> lwpr;  // name=value items
   std::uint64_t seed = 1;
@@ -54,13 +58,28 @@ std::vector<std::string> MethodNames() {
 // names both.
 void CheckFlagsOfMethod(const FitCommandOptions& o) {
   const bool lwpr = o.method == kLwprMethod;
+  const auto given = [&](const char* name) {
+    for (const auto& [flag, option] : o.given) {
+      if (flag == name && option->count() > 0) return true;
+    }
+    return false;
+  };
+  if (given("--basis") && given("--degree")) {
+    throw Error("--basis and --degree: give one of them (--degree D is --basis poly:D)");
+  }
   for (const auto& [flag, option] : o.given) {
     if (option->count() == 0) continue;
     const char* applies_to = nullptr;
-    if (flag == "--criterion" && o.method != "lasso") applies_to = "--method lasso";
+    if ((flag == "--criterion" || flag == "--grow") && o.method != "lasso") {
+      applies_to = "--method lasso";
+    }
+    if ((flag == "--grow-rounds" || flag == "--grow-per-round" || flag == "--grow-max-features") &&
+        !o.grow) {
+      applies_to = "--grow";
+    }
     if ((flag == "--lwpr" || flag == "--seed") && !lwpr) applies_to = "--method lwpr";
-    if ((flag == "--degree" || flag == "--no-standardize" || flag == "--keep-constant-inputs" ||
-         flag == "--target-mode") &&
+    if ((flag == "--degree" || flag == "--basis" || flag == "--no-standardize" ||
+         flag == "--keep-constant-inputs" || flag == "--target-mode") &&
         lwpr) {
       applies_to = "--method lasso and ridge";
     }
@@ -200,10 +219,11 @@ void PrintSummary(const FitCommandOptions& o, const io::TransitionStats& stats,
   const bool ridge = fit.method == FitMethod::kRidge;
   const std::string chosen_by = ridge ? std::string("ridge, penalty by GCV")
                                       : std::string("criterion ") + ToString(fit.criterion);
-  std::printf("inputs: %d state, %d action; degree %d: %d features; %s%s; target %s\n",
-              model.num_state(), model.num_action(), d.degree, model.num_features(),
-              chosen_by.c_str(), fit.standardize ? "" : " (not standardized)",
-              ToString(d.target_mode));
+  const std::string library =
+      d.degree > 0 ? "degree " + std::to_string(d.degree) : "basis " + Quoted(d.basis);
+  std::printf("inputs: %d state, %d action; %s: %d features; %s%s; target %s\n", model.num_state(),
+              model.num_action(), library.c_str(), model.num_features(), chosen_by.c_str(),
+              fit.standardize ? "" : " (not standardized)", ToString(d.target_mode));
   std::vector<std::string> dropped;
   for (const auto& in : fit.dropped) dropped.push_back(in.name + " (" + in.reason + ")");
   std::printf("dropped inputs: %s\n", JoinNames(dropped).c_str());
@@ -227,6 +247,17 @@ void PrintSummary(const FitCommandOptions& o, const io::TransitionStats& stats,
                 out.criterion_value, out.r2);
   }
   const FitTiming& t = fit.timing;
+  if (!fit.growth.empty()) {
+    std::printf("grown in %zu rounds (stopped: %s):\n", fit.growth.size() - 1,
+                fit.growth_stop.c_str());
+    std::printf("%6s %9s %11s %6s %18s %5s %9s\n", "round", "features", "candidates", "added",
+                "criterion", "kept", "time (s)");
+    for (std::size_t r = 0; r < fit.growth.size(); ++r) {
+      const GrowthRound& g = fit.growth[r];
+      std::printf("%6zu %9d %11d %6d %18.6g %5s %9.4f\n", r, g.features, g.candidates, g.added,
+                  g.criterion, g.accepted ? "yes" : "no", g.seconds);
+    }
+  }
   std::printf("timing (s): read %.4f, features %.4f, gram %.4f, paths %.4f, total %.4f\n", t.read,
               t.features, t.gram, t.paths, t.total);
   std::printf("wrote %s\n", o.out.c_str());
@@ -296,6 +327,42 @@ void RunLwprFit(const FitCommandOptions& o, std::chrono::steady_clock::time_poin
   std::printf("wrote %s\n", o.out.c_str());
 }
 
+// Growing the library (basis_growth.h) on the log's transitions, kept in memory: each round
+// reads the rows again.
+void RunGrowFit(const FitCommandOptions& o, const FitOptions& options,
+                std::chrono::steady_clock::time_point start) {
+  const std::vector<std::string> targets = o.spec.TargetNames();
+  const int n_z = static_cast<int>(o.spec.state.size() + o.spec.action.size());
+  Eigen::MatrixXd Z(0, n_z), Y(0, static_cast<Eigen::Index>(targets.size()));
+  ReadProgress progress(o.data, !o.quiet);
+  const io::TransitionStats stats = io::ReadTransitions(
+      o.data, o.spec,
+      [&](const Eigen::Ref<const Eigen::MatrixXd>& z, const Eigen::Ref<const Eigen::MatrixXd>& y) {
+        const Eigen::Index rows = Z.rows();
+        Z.conservativeResize(rows + z.rows(), Eigen::NoChange);
+        Y.conservativeResize(rows + y.rows(), Eigen::NoChange);
+        Z.bottomRows(z.rows()) = z;
+        Y.bottomRows(y.rows()) = y;
+      },
+      [&](std::uint64_t bytes, std::uint64_t total) { progress.Update(bytes, total); });
+  progress.Finish();
+  const double read = SecondsSince(start);
+  GrowthResult grown = [&] {
+    try {
+      return GrowBasis(o.spec.state, o.spec.action, targets, Z, Y, options, o.growth);
+    } catch (const BasisError&) {
+      throw;
+    } catch (const Error& e) {
+      throw Error(Where(o.data) + ": " + e.what());
+    }
+  }();
+  FitSummary& fit = grown.summary;
+  fit.timing.read = read;
+  fit.timing.total = SecondsSince(start);
+  io::SaveModel(grown.model, o.out, &fit);
+  if (!o.quiet) PrintSummary(o, stats, grown.model, fit);
+}
+
 void RunFit(const FitCommandOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   CheckFlagsOfMethod(o);
@@ -308,12 +375,18 @@ void RunFit(const FitCommandOptions& o) {
   FitOptions options;
   options.method = ParseFitMethod(o.method);
   options.degree = o.degree;
+  options.basis = o.basis;
   options.criterion = ParseCriterion(o.criterion);
   options.standardize = !o.no_standardize;
   options.keep_constant_inputs = o.keep_constant_inputs;
   options.target_mode = ParseTargetMode(o.target_mode);
   options.action_kinds = ActionKinds(o);
   options.Validate();
+  if (o.grow) {
+    o.growth.Validate();
+    RunGrowFit(o, options, start);
+    return;
+  }
 
   // Stream the log into the builder's sufficient statistics.
   ModelBuilder builder(o.spec.state, o.spec.action, o.spec.TargetNames(), options);
@@ -371,6 +444,12 @@ void AddFitCommand(CLI::App& app) {
       cmd->add_option("--degree", o->degree, "Polynomial degree of the features (lasso, ridge)")
           ->capture_default_str()
           ->check(CLI::PositiveNumber);
+  const CLI::Option* basis =
+      cmd->add_option("--basis", o->basis,
+                      "Feature library (lasso, ridge), e.g. \"poly:2 + trig(pitch):1 * poly:1\": "
+                      "poly:D, poly(v1,v2):D, trig(v1,v2):K (sin, cos of k v, k = 1..K), "
+                      "a variable, sin(v), cos(2*v), A + B (union), A * B (products), "
+                      "parentheses (docs/cli.md); default poly:D with D from --degree");
   const CLI::Option* criterion =
       cmd->add_option("--criterion", o->criterion, "Model selection criterion (lasso)")
           ->capture_default_str()
@@ -411,7 +490,26 @@ void AddFitCommand(CLI::App& app) {
                       "next: predict s_{t+1}; delta: predict s_{t+1} - s_t (lasso, ridge)")
           ->capture_default_str()
           ->check(CLI::IsMember(TargetModeNames()));
+  const CLI::Option* grow = cmd->add_flag(
+      "--grow", o->grow,
+      "Grow the library from --basis (or poly:D) by products of the selected features, round "
+      "by round, while the criterion improves (lasso; docs/learning.md)");
+  const CLI::Option* grow_rounds =
+      cmd->add_option("--grow-rounds", o->growth.max_rounds, "Rounds of growing at most")
+          ->capture_default_str();
+  const CLI::Option* grow_per_round =
+      cmd->add_option("--grow-per-round", o->growth.features_per_round,
+                      "Features added per round at most (0: 4 per output, at least 8)")
+          ->capture_default_str();
+  const CLI::Option* grow_max = cmd->add_option("--grow-max-features", o->growth.max_features,
+                                                "The grown library's size at most")
+                                    ->capture_default_str();
   o->given = {{"--degree", degree},
+              {"--basis", basis},
+              {"--grow", grow},
+              {"--grow-rounds", grow_rounds},
+              {"--grow-per-round", grow_per_round},
+              {"--grow-max-features", grow_max},
               {"--criterion", criterion},
               {"--lwpr", lwpr},
               {"--seed", seed},

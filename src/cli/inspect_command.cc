@@ -62,9 +62,11 @@ void RunInspect(const std::string& file, bool quiet) {
   }
   const auto* features = dynamic_cast<const FeatureModel*>(&model);
   if (features != nullptr) {
-    std::printf("basis: polynomial of degree %d, %d features; target mode %s\n",
-                features->data().degree, features->num_features(),
-                ToString(features->data().target_mode));
+    const FeatureModelData& d = features->data();
+    const std::string library = d.degree > 0 ? "polynomial of degree " + std::to_string(d.degree)
+                                             : "library " + Quoted(d.basis);
+    std::printf("basis: %s, %d features; target mode %s\n", library.c_str(),
+                features->num_features(), ToString(d.target_mode));
   }
   const auto* lwpr = dynamic_cast<const LwprModel*>(&model);
   if (lwpr != nullptr) {

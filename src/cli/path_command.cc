@@ -22,6 +22,7 @@ struct PathCommandOptions {
   std::vector<std::string> features;
   std::string target;
   int degree = 2;
+  std::string basis;  // the library's specification; empty: poly:<degree>
   bool no_standardize = false;
   bool quiet = false;
 };
@@ -31,6 +32,7 @@ void RunPath(const PathCommandOptions& o) {
   io::CheckOutputPath(o.out, {o.data});
   FitOptions options;
   options.degree = o.degree;
+  options.basis = o.basis;
   options.standardize = !o.no_standardize;
   options.Validate();
 
@@ -57,8 +59,10 @@ void RunPath(const PathCommandOptions& o) {
   if (o.quiet) return;
 
   // Summary: size of the path, how it ended, the set-aside inputs and features.
-  std::printf("cml path: %s: %s; target %s; degree %d: %s\n", o.data.c_str(),
-              Plural(stats.rows, "row").c_str(), o.target.c_str(), o.degree,
+  const std::string library =
+      o.basis.empty() ? "degree " + std::to_string(o.degree) : "basis " + Quoted(o.basis);
+  std::printf("cml path: %s: %s; target %s; %s: %s\n", o.data.c_str(),
+              Plural(stats.rows, "row").c_str(), o.target.c_str(), library.c_str(),
               Plural(static_cast<long>(path.features.size()), "feature").c_str());
   std::vector<std::string> names;
   for (const auto& in : path.dropped) names.push_back(in.name + " (" + in.reason + ")");
@@ -81,15 +85,21 @@ void AddPathCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "path", "Write the whole LARS-lasso path of one target column regressed on features");
   cmd->add_option("--data", o->data, "CSV file (header of column names)")->required();
-  cmd->add_option("--features", o->features,
-                  "Input columns, comma separated; expanded by the polynomial basis of --degree")
+  cmd->add_option(
+         "--features", o->features,
+         "Input columns, comma separated; expanded by the polynomial basis of --degree or the "
+         "library of --basis")
       ->required()
       ->delimiter(',')
       ->transform(TrimmedItems());
   cmd->add_option("--target", o->target, "Target column (same row)")->required();
-  cmd->add_option("--degree", o->degree, "Polynomial degree (1: the columns themselves)")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+  CLI::Option* degree =
+      cmd->add_option("--degree", o->degree, "Polynomial degree (1: the columns themselves)")
+          ->capture_default_str()
+          ->check(CLI::PositiveNumber);
+  cmd->add_option("--basis", o->basis,
+                  "Feature library, as cml fit --basis (default poly:D with D from --degree)")
+      ->excludes(degree);
   cmd->add_flag("--no-standardize", o->no_standardize,
                 "Do not standardize the feature columns before LARS");
   cmd->add_option("--out", o->out, "Path JSON file to write")->required();

@@ -1,6 +1,7 @@
 # cml::cml, the learning and control core. Depends on Eigen only.
 add_library(cml
   basis.cc
+  basis_growth.cc
   error.cc
   statistics.cc
   lars.cc

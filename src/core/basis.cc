@@ -551,6 +551,8 @@ void CheckBasisSyntax(std::string_view spec) { Parser(spec).Parse(); }
 
 std::string PolynomialSpec(int degree) { return "poly:" + std::to_string(degree); }
 
+std::string SpecVariable(const std::string& name) { return SpecName(name); }
+
 Basis::Basis(std::vector<std::string> input_names, int degree)
     : Basis([&] {
         if (degree < 1) {

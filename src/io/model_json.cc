@@ -90,6 +90,20 @@ Json FitToJson(const FitSummary& fit) {
                    {"gram", t.gram},
                    {"paths", t.paths},
                    {"total", t.total}};
+  // A grown library's rounds, only then (other fits' files are as before).
+  if (!fit.growth.empty()) {
+    Json rounds = Json::array();
+    for (const GrowthRound& g : fit.growth) {
+      rounds.push_back({{"features", g.features},
+                        {"candidates", g.candidates},
+                        {"added", g.added},
+                        {"criterion", g.criterion},
+                        {"accepted", g.accepted},
+                        {"seconds", g.seconds},
+                        {"added_features", g.added_features}});
+    }
+    j["growth"] = {{"stop", fit.growth_stop}, {"rounds", rounds}};
+  }
   return j;
 }
 
@@ -154,6 +168,26 @@ FitSummary ReadFit(const JsonReader& r, const Json& top, const std::string& at, 
   f.timing.gram = r.Number(r.Field(timing, tp, "gram"), tp + ".gram");
   f.timing.paths = r.Number(r.Field(timing, tp, "paths"), tp + ".paths");
   f.timing.total = r.Number(r.Field(timing, tp, "total"), tp + ".total");
+  // Optional: only a grown library's fit has it.
+  if (top.contains("growth")) {
+    const std::string gp = child("growth");
+    const Json& growth = top["growth"];
+    f.growth_stop = r.String(r.Field(growth, gp, "stop"), gp + ".stop");
+    const Json& rounds = r.Array(r.Field(growth, gp, "rounds"), gp + ".rounds");
+    for (std::size_t i = 0; i < rounds.size(); ++i) {
+      const std::string p = JsonReader::Item(gp + ".rounds", i);
+      const auto field = [&](const char* key) -> const Json& { return r.Field(rounds[i], p, key); };
+      GrowthRound g;
+      g.features = static_cast<int>(r.Integer(field("features"), p + ".features", 1));
+      g.candidates = static_cast<int>(r.Integer(field("candidates"), p + ".candidates", 0));
+      g.added = static_cast<int>(r.Integer(field("added"), p + ".added", 0));
+      g.criterion = r.Number(field("criterion"), p + ".criterion");
+      g.accepted = r.Boolean(field("accepted"), p + ".accepted");
+      g.seconds = r.Number(field("seconds"), p + ".seconds");
+      g.added_features = r.Strings(field("added_features"), p + ".added_features");
+      f.growth.push_back(std::move(g));
+    }
+  }
   return f;
 }
 

@@ -2,6 +2,7 @@
 cml_add_test(error_test SOURCES error_test.cc LIBS cml::cml)
 cml_add_test(basis_test SOURCES basis_test.cc LIBS cml::cml)
 cml_add_test(basis_fit_test SOURCES basis_fit_test.cc LIBS cml::cml)
+cml_add_test(basis_growth_test SOURCES basis_growth_test.cc LIBS cml::cml cml::io)
 cml_add_test(statistics_test SOURCES statistics_test.cc LIBS cml::cml)
 cml_add_test(feature_model_test SOURCES feature_model_test.cc LIBS cml::cml)
 cml_add_test(lwpr_test SOURCES lwpr_test.cc LIBS cml::cml)

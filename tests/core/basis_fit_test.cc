@@ -124,11 +124,11 @@ TEST(BasisFit, GearedArmNeedsTheTensorProductOfItsAngles) {
 }
 
 TEST(BasisFit, DoublePendulumPredictsBetterWithSinAndCos) {
-  // Its map is in no finite library; sin and cos of the angles, 9 features, still beat the
-  // 20 of degree 2 (0.0012 against 0.0023 when written).
+  // Its map is in no finite library; sin and cos of the angles times the inputs, 25
+  // features, beat the 20 of degree 2 (0.0011 against 0.0017 when written).
   const SystemData train = testing::DoublePendulum(1500, 4), test = testing::DoublePendulum(500, 5);
   const FeatureModel poly = FitSystem(train, "poly:2");
-  const FeatureModel trig = FitSystem(train, "poly:1 + trig(q1,q2):1");
+  const FeatureModel trig = FitSystem(train, "poly:1 + trig(q1,q2):1 * poly:1");
   const double nmse_poly = testing::Nmse(PredictRows(poly, test), test.Y);
   const double nmse_trig = testing::Nmse(PredictRows(trig, test), test.Y);
   EXPECT_LT(nmse_trig, nmse_poly) << nmse_trig << " " << nmse_poly;

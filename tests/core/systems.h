@@ -14,8 +14,9 @@
 //                   at dt / 4 sampled every dt: M(q)^-1 makes the map rational in cos(q1 - q2),
 //                   in no finite library.
 //
-// Each run starts from a random state, takes a random torque held for hold steps, and
-// restarts where a state leaves its box; targets carry N(0, noise^2) measurement noise.
+// Episodes of kEpisode steps start from a random state in the start box, take a random torque
+// held for hold steps, and end early where a state leaves its keep box, so that every data
+// set covers the same region; targets carry N(0, noise^2) measurement noise.
 #pragma once
 
 #include <Eigen/Dense>
@@ -26,6 +27,8 @@
 #include <vector>
 
 namespace cml::testing {
+
+inline constexpr int kEpisode = 50;  // steps: 1 s at dt
 
 struct SystemData {
   std::vector<std::string> state, action;
@@ -58,7 +61,8 @@ inline SystemData Simulate(std::vector<std::string> state, std::vector<std::stri
     d.S.row(t) = s.transpose();
     d.A.row(t) = a.transpose();
     for (int i = 0; i < n_s; ++i) d.Y(t, i) = next[i] + noise * normal(rng);
-    s = (next.cwiseAbs().array() > keep_box.array()).any() ? random_start() : next;
+    const bool leaves = (next.cwiseAbs().array() > keep_box.array()).any();
+    s = leaves || (t + 1) % kEpisode == 0 ? random_start() : next;
   }
   return d;
 }
