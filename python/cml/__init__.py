@@ -2,6 +2,7 @@
 
     import cml
     model = cml.ForwardModel(degree=2, criterion="bic").fit(S, A, S_next)
+    cml.fit(S, A, S_next, basis="poly:2 + trig(q1):1 * poly:1"); cml.fit(..., grow=True)
     model.predict(S, A); model.jacobian_action(s, a); model.save("model.json")
     cml.fit(S, A, S_next, method="ridge"); cml.fit(S, A, S_next, method="lwpr", init_D=25)
     cml.load("model.json"); cml.lars_path(X, y)
@@ -14,13 +15,13 @@ file raises FileNotFoundError.
 from . import _cml
 from ._cml import (ACTION_KINDS, ACTION_SCHEMES, CONTROL_STATUSES, CRITERIA, FIT_METHODS,
                    JACOBIAN_ROWS, LEVEL_STATUSES, LIMIT_SCHEMES, OBJECTIVE_POINTS, TARGET_MODES,
-                   ControllerOptions, ControlOutput, DampedLeastSquares, FeatureModel, FitOptions,
-                   FitSummary, LarsPath, LevelOutput, LevelResult, Lwpr, LwprModel, LwprOptions,
+                   Basis, ControllerOptions, ControlOutput, DampedLeastSquares, FeatureModel,
+                   FitOptions, FitSummary, GrowthOptions, GrowthRound, LarsPath, LevelOutput, LevelResult, Lwpr, LwprModel, LwprOptions,
                    Model, NullSpaceProjector, Objective, ObjectiveSpec, ObjectiveTerm, OutputFit,
                    OutputModel, OutputPath, PolynomialBasis, TaskStack, make_lwpr_model,
                    parse_objective_spec)
 from ._control import Controller
-from ._estimator import ForwardModel, NotFittedError, from_json, load
+from ._estimator import GROW_OPTIONS, ForwardModel, NotFittedError, from_json, load
 from ._fit import LWPR_PARAMETERS, fit
 from ._paths import lars_path, lars_path_gram
 
@@ -41,7 +42,8 @@ if HAVE_SIM:
 __version__ = "0.1.0"
 
 __all__ = [
-    "ACTION_KINDS", "ACTION_SCHEMES", "CONTROL_STATUSES", "CRITERIA", "FIT_METHODS",
+    "ACTION_KINDS", "ACTION_SCHEMES", "Basis", "CONTROL_STATUSES", "CRITERIA", "FIT_METHODS",
+    "GROW_OPTIONS", "GrowthOptions", "GrowthRound",
     "JACOBIAN_ROWS", "LEVEL_STATUSES", "LIMIT_SCHEMES", "LWPR_PARAMETERS", "OBJECTIVE_POINTS",
     "TARGET_MODES", "HAVE_SIM", "Controller", "ControllerOptions", "ControlOutput",
     "DampedLeastSquares", "FeatureModel", "FitOptions", "FitSummary", "ForwardModel", "LarsPath",

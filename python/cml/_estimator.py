@@ -13,8 +13,12 @@ import numpy as np
 
 from . import _cml
 
-_PARAMS = ("method", "degree", "criterion", "standardize", "target_mode", "max_steps",
-           "compute_paths", "keep_constant_inputs")
+_PARAMS = ("method", "degree", "basis", "grow", "criterion", "standardize", "target_mode",
+           "max_steps", "compute_paths", "keep_constant_inputs")
+
+# cml.GrowthOptions' fields, the keys of ForwardModel's grow when it is a mapping.
+GROW_OPTIONS = ("max_rounds", "features_per_round", "max_features", "max_candidates",
+                "min_improvement")
 
 
 class NotFittedError(ValueError, AttributeError):
@@ -94,7 +98,14 @@ class ForwardModel:
     Parameters
     ----------
     method : "lasso" (the paper's) or "ridge".
-    degree : int, polynomial degree of the features psi (all monomials of degree 1..d).
+    degree : int, polynomial degree of the features psi (all monomials of degree 1..d), the
+        library when basis is None.
+    basis : the feature library's specification (docs/learning.md, "Feature libraries"), as
+        `cml fit --basis`: "poly:2 + trig(q1,q2):1 * poly:1", say; None: "poly:<degree>".
+    grow : False; True (or a mapping of cml.GrowthOptions fields: max_rounds,
+        features_per_round, max_features, max_candidates, min_improvement) grows the library
+        from basis by products of the selected features while the criterion improves, as
+        `cml fit --grow` (lasso only); the rounds are in growth_ and fit_summary_.growth.
     criterion : the lasso's: "bic" (the paper's), "bic-fixed-variance" (scikit-learn's
         LassoLarsIC), "aic", "aic-fixed-variance", or "ols" (no selection). Only the
         default "bic" with ridge.
@@ -111,10 +122,13 @@ class ForwardModel:
         them aside (dropped_), as the paper ignores state variables that remain constant.
     """
 
-    def __init__(self, method="lasso", degree=2, criterion="bic", standardize=True,
-                 target_mode="next", max_steps=0, compute_paths=True, keep_constant_inputs=False):
+    def __init__(self, method="lasso", degree=2, basis=None, grow=False, criterion="bic",
+                 standardize=True, target_mode="next", max_steps=0, compute_paths=True,
+                 keep_constant_inputs=False):
         self.method = method
         self.degree = degree
+        self.basis = basis
+        self.grow = grow
         self.criterion = criterion
         self.standardize = standardize
         self.target_mode = target_mode
@@ -150,6 +164,7 @@ class ForwardModel:
         options = _cml.FitOptions()
         options.method = str(self.method)
         options.degree = int(self.degree)
+        options.basis = "" if self.basis is None else str(self.basis)
         options.criterion = str(self.criterion)
         options.standardize = bool(self.standardize)
         options.target_mode = str(self.target_mode)
@@ -158,6 +173,26 @@ class ForwardModel:
         options.action_kinds = _kinds(action_kinds, count)
         options.validate()
         return options
+
+    def _growth(self):
+        """cml.GrowthOptions of grow, or None when the library is not grown."""
+        if self.grow is False or self.grow is None:
+            return None
+        if str(self.method) != "lasso":
+            raise ValueError(f"grow applies to method lasso only, not to method {self.method}")
+        growth = _cml.GrowthOptions()
+        if isinstance(self.grow, Mapping):
+            unknown = sorted(set(self.grow) - set(GROW_OPTIONS))
+            if unknown:
+                raise ValueError(f"grow: unknown option {unknown[0]!r}; known: "
+                                 f"{', '.join(GROW_OPTIONS)}")
+            for name, value in self.grow.items():
+                setattr(growth, name, value)
+        elif self.grow is not True:
+            raise ValueError(f"grow: expected False, True or a mapping of "
+                             f"{', '.join(GROW_OPTIONS)}, got {self.grow!r}")
+        growth.validate()
+        return growth
 
     def fit(self, S, A, S_next, *, state_names=None, action_names=None, target_names=None,
             action_kinds="velocity"):
@@ -174,9 +209,14 @@ class ForwardModel:
         state = _names(state_names, S.shape[1], "s", "state")
         action = _names(action_names, A.shape[1], "a", "action")
         targets = state if target_names is None else [str(n) for n in target_names]
-        model, summary, paths = _cml.fit(S, A, Y, state, action, targets,
-                                         self._options(action_kinds, len(action)),
-                                         with_paths=self._with_paths())
+        options = self._options(action_kinds, len(action))
+        growth = self._growth()
+        if growth is not None:
+            model, summary = _cml.grow_basis(S, A, Y, state, action, targets, options, growth)
+            paths = None
+        else:
+            model, summary, paths = _cml.fit(S, A, Y, state, action, targets, options,
+                                             with_paths=self._with_paths())
         self._set_fitted(model, summary, paths, state, action)
         return self
 
@@ -193,18 +233,25 @@ class ForwardModel:
         state = [str(n) for n in state]
         action = [str(n) for n in action]
         targets = [] if targets is None else [str(n) for n in targets]
-        options = dict(options=self._options(action_kinds, len(action)), gap_ratio=gap_ratio,
-                       with_paths=self._with_paths())
+        options = dict(options=self._options(action_kinds, len(action)), gap_ratio=gap_ratio)
+        growth = self._growth()
+
+        def run(path):
+            if growth is None:
+                return _cml.fit_log(path, state, action, targets, with_paths=self._with_paths(),
+                                    **options)
+            model, summary, info = _cml.grow_basis_log(path, state, action, targets,
+                                                       growth=growth, **options)
+            return model, summary, None, info
+
         if isinstance(log, (str, os.PathLike)):
-            model, summary, paths, info = _cml.fit_log(os.fspath(log), state, action, targets,
-                                                       **options)
+            model, summary, paths, info = run(os.fspath(log))
         else:
             with tempfile.TemporaryDirectory(prefix="cml-") as folder:
                 path = os.path.join(folder, "log.csv")
                 _table_to_csv(log, path)
                 try:
-                    model, summary, paths, info = _cml.fit_log(path, state, action, targets,
-                                                               **options)
+                    model, summary, paths, info = run(path)
                 except ValueError as error:
                     # Name the table, not the temporary CSV it was written to.
                     raise ValueError(str(error).replace(path, "<table>")) from None
@@ -233,7 +280,9 @@ class ForwardModel:
         self.output_names_ = model.output_names
         self.dropped_ = summary.dropped if summary else []
         self.feature_names_ = model.feature_names
+        self.basis_ = model.basis
         self.powers_ = model.powers
+        self.growth_ = list(summary.growth) if summary and summary.growth else None
         self.coef_ = model.W
         self.intercept_ = model.b
         self.noise_covariance_ = model.noise_covariance
@@ -354,7 +403,11 @@ def _from_model(model, summary):
     it is."""
     if not isinstance(model, _cml.FeatureModel):
         return model
-    params = dict(degree=model.degree, target_mode=model.target_mode)
+    params = dict(target_mode=model.target_mode)
+    if model.degree is not None:
+        params.update(degree=model.degree)
+    else:
+        params.update(basis=model.basis)
     if summary is not None:
         params.update(method=summary.method, standardize=summary.standardize)
         if summary.method == "lasso":

@@ -39,8 +39,10 @@ def fit(S, A, S_next, method="lasso", *, state_names=None, action_names=None,
         target_names=None, action_kinds="velocity", **params):
     """Fits a forward model of S_next (n x n_y) from S (n x n_s) and A (n x n_a, or None).
 
-    method "lasso" (the paper's) or "ridge": params are cml.ForwardModel's (degree,
-    criterion (lasso only), standardize, ...); returns the fitted cml.ForwardModel.
+    method "lasso" (the paper's) or "ridge": params are cml.ForwardModel's (degree, basis
+    (the feature library, as `cml fit --basis`: "poly:2 + trig(q1):1 * poly:1"), grow (lasso
+    only: True or a mapping of cml.GrowthOptions fields), criterion (lasso only),
+    standardize, ...); returns the fitted cml.ForwardModel.
     method "lwpr": params are LWPR's (cml.LwprOptions: init_D, init_alpha, w_gen, w_prune,
     update_D, diag_only, meta, ...; norm_in "range" (default: each input's range in the
     data) or a number or one per input), epochs (passes over the rows, default 1) and seed

@@ -16,6 +16,7 @@
 #include "arrays.h"
 #include "bindings.h"
 #include "cml/basis.h"
+#include "cml/basis_growth.h"
 #include "cml/criterion.h"
 #include "cml/error.h"
 #include "cml/feature_model.h"
@@ -106,6 +107,58 @@ py::tuple FitLog(const std::string& path, const std::vector<std::string>& state,
                 "episodes"_a = stats.episodes, "next_columns"_a = stats.next_columns,
                 "time_steps"_a = time);
   return py::make_tuple(std::move(*model), std::move(summary), std::move(paths), info);
+}
+
+// Grows the library (basis_growth.h) on arrays S, A, Y, copied once into z = [s, a] rows.
+py::tuple GrowArrays(const DoubleArray& S, const DoubleArray& A, const DoubleArray& Y,
+                     const std::vector<std::string>& state, const std::vector<std::string>& action,
+                     const std::vector<std::string>& targets, const FitOptions& options,
+                     const GrowthOptions& growth) {
+  const StridedMatrix s = MatrixView(S, "fit: S");
+  const StridedMatrix a = MatrixView(A, "fit: A");
+  const StridedMatrix y = MatrixView(Y, "fit: Y");
+  RequireColumns(s, static_cast<Eigen::Index>(state.size()), "fit: S", "one per state name");
+  RequireColumns(a, static_cast<Eigen::Index>(action.size()), "fit: A", "one per action name");
+  RequireColumns(y, static_cast<Eigen::Index>(targets.size()), "fit: Y", "one per target name");
+  RequireSameRows(s, a, "fit: S and A");
+  RequireSameRows(s, y, "fit: S and Y");
+  std::optional<GrowthResult> result;
+  {
+    py::gil_scoped_release release;
+    Eigen::MatrixXd z(s.rows(), s.cols() + a.cols());
+    z << s, a;
+    const Eigen::MatrixXd yy = y;
+    result.emplace(GrowBasis(state, action, targets, z, yy, options, growth));
+  }
+  return py::make_tuple(std::move(result->model), std::move(result->summary));
+}
+
+// Grows the library on a CSV log's transitions (read into memory: each round reads them).
+py::tuple GrowLog(const std::string& path, const std::vector<std::string>& state,
+                  const std::vector<std::string>& action, const std::vector<std::string>& targets,
+                  const FitOptions& options, const GrowthOptions& growth, double gap_ratio) {
+  const io::TransitionSpec spec{state, action, targets, gap_ratio};
+  const std::vector<std::string> names = spec.TargetNames();
+  std::optional<GrowthResult> result;
+  io::TransitionStats stats;
+  {
+    py::gil_scoped_release release;
+    Eigen::MatrixXd Z(0, static_cast<Eigen::Index>(state.size() + action.size()));
+    Eigen::MatrixXd Yall(0, static_cast<Eigen::Index>(names.size()));
+    stats = io::ReadTransitions(path, spec,
+                                [&](const Eigen::Ref<const Eigen::MatrixXd>& z,
+                                    const Eigen::Ref<const Eigen::MatrixXd>& yb) {
+                                  const Eigen::Index rows = Z.rows();
+                                  Z.conservativeResize(rows + z.rows(), Eigen::NoChange);
+                                  Yall.conservativeResize(rows + yb.rows(), Eigen::NoChange);
+                                  Z.bottomRows(z.rows()) = z;
+                                  Yall.bottomRows(yb.rows()) = yb;
+                                });
+    result.emplace(GrowBasis(spec.state, spec.action, names, Z, Yall, options, growth));
+  }
+  py::dict info("rows"_a = stats.rows, "transitions"_a = stats.transitions,
+                "episodes"_a = stats.episodes, "next_columns"_a = stats.next_columns);
+  return py::make_tuple(std::move(result->model), std::move(result->summary), info);
 }
 
 // Row r of S and A into s and a; throws cml::Error when a value is not finite.
@@ -368,7 +421,34 @@ void BindForwardModel(py::module_& m) {
       .def_property_readonly("dropped", [](const FitSummary& f) { return DroppedList(f.dropped); })
       .def_readonly("samples", &FitSummary::samples)
       .def_readonly("outputs", &FitSummary::outputs)
-      .def_property_readonly("timing", [](const FitSummary& f) { return TimingDict(f.timing); });
+      .def_property_readonly("timing", [](const FitSummary& f) { return TimingDict(f.timing); })
+      .def_readonly("growth", &FitSummary::growth,
+                    "a grown library's rounds (basis_growth.h); empty for a given library")
+      .def_readonly("growth_stop", &FitSummary::growth_stop, "why growing stopped, or ''");
+
+  py::class_<GrowthRound>(m, "GrowthRound", "One round of growing the library")
+      .def_readonly("features", &GrowthRound::features)
+      .def_readonly("candidates", &GrowthRound::candidates)
+      .def_readonly("added", &GrowthRound::added)
+      .def_readonly("criterion", &GrowthRound::criterion, "summed over the outputs")
+      .def_readonly("accepted", &GrowthRound::accepted)
+      .def_readonly("seconds", &GrowthRound::seconds)
+      .def_readonly("added_features", &GrowthRound::added_features)
+      .def("__repr__", [](const GrowthRound& g) {
+        return "<cml.GrowthRound: " + std::to_string(g.features) + " features, " +
+               std::to_string(g.added) + " added, criterion " + std::to_string(g.criterion) +
+               (g.accepted ? "" : ", not kept") + ">";
+      });
+
+  py::class_<GrowthOptions>(m, "GrowthOptions", "Bounds of growing the library (basis_growth.h)")
+      .def(py::init<>())
+      .def_readwrite("max_rounds", &GrowthOptions::max_rounds)
+      .def_readwrite("features_per_round", &GrowthOptions::features_per_round,
+                     "0: 4 per output, at least 8")
+      .def_readwrite("max_features", &GrowthOptions::max_features)
+      .def_readwrite("max_candidates", &GrowthOptions::max_candidates)
+      .def_readwrite("min_improvement", &GrowthOptions::min_improvement)
+      .def("validate", &GrowthOptions::Validate);
 
   py::class_<ForwardModel>(m, "Model",
                            "A learned forward model y = f(s, a) + eps of any kind (constant)")
@@ -424,7 +504,19 @@ void BindForwardModel(py::module_& m) {
       .def_property_readonly(
           "target_mode",
           [](const FeatureModel& mo) { return std::string(ToString(mo.data().target_mode)); })
-      .def_property_readonly("degree", [](const FeatureModel& mo) { return mo.data().degree; })
+      .def_property_readonly(
+          "degree",
+          [](const FeatureModel& mo) -> py::object {
+            if (mo.data().degree == 0) return py::none();
+            return py::int_(mo.data().degree);
+          },
+          "the polynomial library's degree; None for another library")
+      .def_property_readonly(
+          "basis", [](const FeatureModel& mo) { return mo.basis().ToString(); },
+          "the feature library's specification (canonical: cml.Basis reads it back)")
+      .def_property_readonly(
+          "library", [](const FeatureModel& mo) { return mo.basis(); },
+          "the feature library (a cml.Basis, a copy)")
       .def_property_readonly("num_features", &FeatureModel::num_features)
       .def_property_readonly("feature_names",
                              [](const FeatureModel& mo) { return mo.basis().feature_names(); })
@@ -469,6 +561,8 @@ void BindForwardModel(py::module_& m) {
   py::class_<FitOptions>(m, "FitOptions", "Options of a fit (see fit.h)")
       .def(py::init<>())
       .def_readwrite("degree", &FitOptions::degree)
+      .def_readwrite("basis", &FitOptions::basis,
+                     "the feature library's specification; '': poly:<degree>")
       .def_property(
           "method", [](const FitOptions& o) { return std::string(ToString(o.method)); },
           [](FitOptions& o, const std::string& s) { o.method = ParseFitMethod(s); },
@@ -494,14 +588,23 @@ void BindForwardModel(py::module_& m) {
           "upper bound on LARS steps per output; 0: 8 k")
       .def("validate", &FitOptions::Validate, "Raises ValueError naming the first bad option")
       .def("__repr__", [](const FitOptions& o) {
-        return "<cml.FitOptions degree " + std::to_string(o.degree) + ", criterion " +
-               ToString(o.criterion) + ", target mode " + ToString(o.target_mode) + ">";
+        return "<cml.FitOptions basis " + o.BasisSpec() + ", criterion " + ToString(o.criterion) +
+               ", target mode " + ToString(o.target_mode) + ">";
       });
 
   m.def("fit", &FitArrays, "S"_a, "A"_a, "Y"_a, "state"_a, "action"_a, "targets"_a,
         "options"_a = FitOptions{}, "with_paths"_a = true,
         "Fits a model from arrays; returns (FeatureModel, FitSummary, [OutputPath]); paths "
         "are the lasso's (with_paths must be False for ridge)");
+  m.def("grow_basis", &GrowArrays, "S"_a, "A"_a, "Y"_a, "state"_a, "action"_a, "targets"_a,
+        "options"_a = FitOptions{}, "growth"_a = GrowthOptions{},
+        "Grows the library from options.basis on arrays; returns (FeatureModel, FitSummary) "
+        "with the rounds in FitSummary.growth");
+  m.def("grow_basis_log", &GrowLog, "path"_a, "state"_a, "action"_a,
+        "targets"_a = std::vector<std::string>{}, "options"_a = FitOptions{},
+        "growth"_a = GrowthOptions{}, "gap_ratio"_a = 1.5,
+        "Grows the library on a CSV log's transitions (as cml fit --grow); returns "
+        "(FeatureModel, FitSummary, read statistics)");
   m.def("fit_log", &FitLog, "path"_a, "state"_a, "action"_a,
         "targets"_a = std::vector<std::string>{}, "options"_a = FitOptions{}, "with_paths"_a = true,
         "gap_ratio"_a = 1.5,
@@ -510,41 +613,59 @@ void BindForwardModel(py::module_& m) {
 }
 
 void BindBasis(py::module_& m) {
-  py::class_<PolynomialBasis>(m, "PolynomialBasis", "All monomials of degree 1..d of the inputs")
-      .def(py::init<std::vector<std::string>, int>(), "input_names"_a, "degree"_a)
-      .def_property_readonly("num_inputs", &PolynomialBasis::num_inputs)
-      .def_property_readonly("num_features", &PolynomialBasis::num_features)
-      .def_property_readonly("degree", &PolynomialBasis::degree)
-      .def_property_readonly("input_names", &PolynomialBasis::input_names)
-      .def_property_readonly("powers", &PolynomialBasis::powers,
-                             py::return_value_policy::reference_internal)
-      .def_property_readonly("feature_names", &PolynomialBasis::feature_names)
+  py::class_<Basis> basis(
+      m, "Basis",
+      "A feature library over named inputs: Basis(names, 2) is poly:2, Basis(names, "
+      "\"poly:2 + trig(q1):1 * poly:1\") any library (docs/learning.md)");
+  basis.def(py::init<std::vector<std::string>, int>(), "input_names"_a, "degree"_a)
+      .def(py::init<std::vector<std::string>, std::string_view>(), "input_names"_a, "spec"_a)
+      .def_property_readonly("spec", &Basis::ToString,
+                             "canonical specification (reads back to the same features)")
+      .def_property_readonly(
+          "degree",
+          [](const Basis& b) -> py::object {
+            if (b.degree() == 0) return py::none();
+            return py::int_(b.degree());
+          },
+          "D for poly:D, None for another library")
+      .def_property_readonly("num_inputs", &Basis::num_inputs)
+      .def_property_readonly("num_features", &Basis::num_features)
+      .def_property_readonly("input_names", &Basis::input_names)
+      .def_property_readonly("powers", &Basis::powers, py::return_value_policy::reference_internal,
+                             "exponents of the power factors (k x n_z)")
+      .def_property_readonly("feature_names", &Basis::feature_names)
       .def(
           "evaluate",
-          [](const PolynomialBasis& basis, const DoubleArray& Z) {
+          [](const Basis& b, const DoubleArray& Z) {
             const StridedMatrix z = MatrixView(Z, "evaluate: Z");
-            RequireColumns(z, basis.num_inputs(), "evaluate: Z", "one per input");
+            RequireColumns(z, b.num_inputs(), "evaluate: Z", "one per input");
             // Written in place into a Fortran-ordered result.
             py::array_t<double, py::array::f_style> psi(
-                {z.rows(), static_cast<Eigen::Index>(basis.num_features())});
-            Eigen::Map<Eigen::MatrixXd> out(psi.mutable_data(), z.rows(), basis.num_features());
-            basis.EvaluateRows(z, out);
+                {z.rows(), static_cast<Eigen::Index>(b.num_features())});
+            Eigen::Map<Eigen::MatrixXd> out(psi.mutable_data(), z.rows(), b.num_features());
+            b.EvaluateRows(z, out);
             return psi;
           },
           "Z"_a, "Features psi (n x k, Fortran order) of the rows of Z")
       .def(
           "jacobian",
-          [](const PolynomialBasis& basis, const DoubleArray& z) {
+          [](const Basis& b, const DoubleArray& z) {
             const StridedVector zv = VectorView(z, "jacobian: z");
-            if (zv.size() != basis.num_inputs()) {
-              throw Error("jacobian: expected " + std::to_string(basis.num_inputs()) +
-                          " inputs, got " + std::to_string(zv.size()));
+            if (zv.size() != b.num_inputs()) {
+              throw Error("jacobian: expected " + std::to_string(b.num_inputs()) + " inputs, got " +
+                          std::to_string(zv.size()));
             }
-            Eigen::MatrixXd J(basis.num_features(), basis.num_inputs());
-            basis.Jacobian(Eigen::VectorXd(zv), J);
+            Eigen::MatrixXd J(b.num_features(), b.num_inputs());
+            b.Jacobian(Eigen::VectorXd(zv), J);
             return J;
           },
-          "z"_a, "d psi / d z (k x n_z) at z");
+          "z"_a, "d psi / d z (k x n_z) at z")
+      .def("__repr__", [](const Basis& b) {
+        return "<cml.Basis '" + b.ToString() + "': " + std::to_string(b.num_features()) +
+               " features over " + std::to_string(b.num_inputs()) + " inputs>";
+      });
+  // The name of the class when it held monomials only: the same class.
+  m.attr("PolynomialBasis") = basis;
 }
 
 }  // namespace

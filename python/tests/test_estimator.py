@@ -159,8 +159,8 @@ def test_fit_options_are_the_cores():
 
 def test_get_params_set_params_and_clone_protocol():
     model = cml.ForwardModel(degree=3, criterion="aic")
-    assert model.get_params() == {"method": "lasso", "degree": 3, "criterion": "aic",
-                                  "standardize": True,
+    assert model.get_params() == {"method": "lasso", "degree": 3, "basis": None, "grow": False,
+                                  "criterion": "aic", "standardize": True,
                                   "target_mode": "next", "max_steps": 0, "compute_paths": True,
                                   "keep_constant_inputs": False}
     assert model.set_params(degree=1, standardize=False) is model
