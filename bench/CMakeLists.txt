@@ -10,6 +10,7 @@ endfunction()
 
 cml_add_benchmark(bench_fit SOURCES fit_bench.cc LIBS cml::cml)
 cml_add_benchmark(bench_control SOURCES control_bench.cc LIBS cml::cml)
+cml_add_benchmark(bench_basis SOURCES basis_bench.cc LIBS cml::cml)
 
 if(TARGET cml_sim)
   cml_add_benchmark(bench_sim SOURCES sim_bench.cc LIBS cml::sim)

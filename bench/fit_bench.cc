@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <random>
 
+#include "cml/basis_growth.h"
 #include "cml/fit.h"
 #ifdef CML_WITH_SIM
 #include "cml/sim/paper_plant.h"
@@ -155,6 +156,53 @@ void BM_LassoPaths(benchmark::State& state) {
   state.counters["bic_knot_max"] = bic_knot_max;
 }
 
+#ifdef CML_WITH_SIM
+// Fits of other libraries on the paper-sized robot log (12 inputs, 10 outputs, 6000 rows),
+// against degree 2 (docs/benchmarks.md, docs/learning.md): the same pass, Gram and paths.
+const char* const kLibraries[] = {
+    "poly:2",                              // 90 features
+    "poly:2 + trig(s0,s6,s7):1 * poly:1",  // 162
+    "poly:3",                              // 454
+    "poly:4",                              // 1819
+};
+
+void BM_FitLibraryRobot(benchmark::State& state) {
+  const Data d = RobotData(6000);
+  std::vector<std::string> states, actions = {"u0", "u1"};
+  for (int i = 0; i < 10; ++i) states.push_back("s" + std::to_string(i));
+  cml::FitOptions options;
+  options.basis = kLibraries[state.range(0)];
+  int features = 0;
+  for (auto _ : state) {
+    cml::ModelBuilder builder(states, actions, states, options);
+    builder.AddRows(d.Z, d.Y);
+    const cml::FeatureModel model = builder.Fit();
+    features = model.num_features();
+    benchmark::DoNotOptimize(model.W().data());
+  }
+  state.counters["features"] = features;
+  state.SetLabel(options.basis);
+}
+
+// Growing the library from poly:1 on the same log, every round.
+void BM_GrowRobot(benchmark::State& state) {
+  const Data d = RobotData(6000);
+  std::vector<std::string> states, actions = {"u0", "u1"};
+  for (int i = 0; i < 10; ++i) states.push_back("s" + std::to_string(i));
+  cml::FitOptions options;
+  options.basis = "poly:1";
+  int features = 0, rounds = 0;
+  for (auto _ : state) {
+    const cml::GrowthResult grown = cml::GrowBasis(states, actions, states, d.Z, d.Y, options);
+    features = grown.model.num_features();
+    rounds = static_cast<int>(grown.summary.growth.size()) - 1;
+    benchmark::DoNotOptimize(grown.model.W().data());
+  }
+  state.counters["features"] = features;
+  state.counters["rounds"] = rounds;
+}
+#endif
+
 }  // namespace
 
 BENCHMARK(BM_FitLassoBic)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
@@ -165,5 +213,9 @@ BENCHMARK(BM_LassoPaths)->Arg(6000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FitLassoBicRobot)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FitOlsRobot)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FitRidgeGcvRobot)->Arg(6000)->Arg(60000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FitLibraryRobot)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+// About 90 s a fit on this machine: one iteration.
+BENCHMARK(BM_FitLibraryRobot)->Arg(3)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_GrowRobot)->Unit(benchmark::kMillisecond);
 #endif
 BENCHMARK_MAIN();

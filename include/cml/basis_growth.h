@@ -12,10 +12,11 @@
 //             than min_improvement, else stop with the round before.
 //
 // Deterministic (no random draw; ties go to the earlier proposal, in the order the products
-// are made). Bounded: max_rounds rounds, a library of at most max_features features, at most
-// max_candidates proposals scored per round. Each round costs one pass over the rows for the
-// proposals' correlations (in blocks, memory independent of N) and one fit; the library stays
-// small, which is what makes growing cheaper than fitting a whole higher-degree library.
+// are made; the scored rows are evenly spaced). Bounded: max_rounds rounds, a library of at
+// most max_features features, at most max_candidates proposals scored per round, on at most
+// score_rows rows. Each round costs one pass over those rows for the proposals' cross
+// products (in blocks) and one fit on every row; the library stays small, which is what makes
+// growing cheaper than fitting a whole higher-degree library of many inputs.
 #pragma once
 
 #include <Eigen/Dense>
@@ -32,6 +33,7 @@ struct GrowthOptions {
   int features_per_round = 0;    // added per round; 0: 4 per output, at least 8
   int max_features = 400;        // the library never grows beyond this
   int max_candidates = 20000;    // proposals scored per round (the first ones in their order)
+  int score_rows = 4096;         // rows the proposals are scored on, evenly spaced; 0: all
   double min_improvement = 0.0;  // >= 0, in the criterion's units (-2 log-likelihood)
 
   void Validate() const;  // throws cml::Error

@@ -129,13 +129,14 @@ Eigen::MatrixXd Centred(const Eigen::MatrixXd& cross, const Moments& a, const Mo
 
 // The estimated criterion gain of adding each candidate c to each output's model (candidates
 // x outputs): with r the output's residual and X the features some output selects, the
-// least-squares decrease of the residual by c's part orthogonal to X, c_perp:
+// least-squares decrease of the residual by c's part orthogonal to X, c_perp, over the rows
+// given, and the gain on all N samples:
 //   f = (c_perp^T r)^2 / (|c_perp|^2 |r|^2),   gain = -N log(1 - f) - log N,
 // the fall of N log(RSS) less the log N a feature costs under BIC (2 under AIC). 0 for a
 // candidate in the span of X or constant, or an output fitted exactly. One pass over the
 // rows in blocks (memory independent of N).
 Eigen::MatrixXd CandidateGains(const FeatureModel& model, const Basis& candidates,
-                               const Eigen::MatrixXd& Zm, const Eigen::MatrixXd& Ym,
+                               const Eigen::MatrixXd& Zm, const Eigen::MatrixXd& Ym, double samples,
                                double feature_cost) {
   const Eigen::Index n = Zm.rows();
   const double dn = static_cast<double>(n);
@@ -221,7 +222,7 @@ Eigen::MatrixXd CandidateGains(const FeatureModel& model, const Basis& candidate
     for (int i = 0; i < n_y; ++i) {
       if (!(r_ss[i] > 0.0)) continue;
       const double f = std::min(perp_r(m, i) * perp_r(m, i) / (perp_ss[m] * r_ss[i]), 1.0 - 1e-15);
-      const double g_i = -dn * std::log1p(-f) - feature_cost;
+      const double g_i = -samples * std::log1p(-f) - feature_cost;
       if (std::isfinite(g_i) && g_i > 0.0) gain(m, i) = g_i;
     }
   }
@@ -319,17 +320,25 @@ GrowthResult GrowBasis(const std::vector<std::string>& state,
       stop = kGrowthMaxFeatures;
       break;
     }
-    // The rows over the model's inputs (constant ones set aside), its outputs' targets.
+    // The scored rows (evenly spaced) over the model's inputs (constant ones set aside), its
+    // outputs' targets.
     const FeatureModel& model = best.model;
-    Eigen::MatrixXd Zm(Z.rows(), model.num_inputs()), Ym(Y.rows(), model.num_outputs());
+    const Eigen::Index n = Z.rows();
+    const Eigen::Index scored =
+        growth.score_rows > 0 ? std::min<Eigen::Index>(n, growth.score_rows) : n;
+    std::vector<Eigen::Index> rows(scored);
+    for (Eigen::Index i = 0; i < scored; ++i) rows[i] = i * n / scored;
+    Eigen::MatrixXd Zm(scored, model.num_inputs()), Ym(scored, model.num_outputs());
     for (int j = 0; j < model.num_inputs(); ++j) {
       const std::string& name = j < model.num_state() ? model.state_names()[j]
                                                       : model.action_names()[j - model.num_state()];
-      Zm.col(j) = Z.col(std::find(inputs.begin(), inputs.end(), name) - inputs.begin());
+      const Eigen::Index c = std::find(inputs.begin(), inputs.end(), name) - inputs.begin();
+      for (Eigen::Index i = 0; i < scored; ++i) Zm(i, j) = Z(rows[i], c);
     }
     for (int i = 0; i < model.num_outputs(); ++i) {
       const std::string& name = model.output_names()[i];
-      Ym.col(i) = Y.col(std::find(targets.begin(), targets.end(), name) - targets.begin());
+      const Eigen::Index c = std::find(targets.begin(), targets.end(), name) - targets.begin();
+      for (Eigen::Index t = 0; t < scored; ++t) Ym(t, i) = Y(rows[t], c);
     }
 
     // Proposals, scored against the residuals, the best added.
@@ -342,7 +351,8 @@ GrowthResult GrowBasis(const std::vector<std::string>& state,
         options.criterion == Criterion::kAic || options.criterion == Criterion::kAicFixedVariance
             ? 2.0
             : std::log(static_cast<double>(Z.rows()));
-    const Eigen::MatrixXd score = CandidateGains(model, *candidates, Zm, Ym, feature_cost);
+    const Eigen::MatrixXd score =
+        CandidateGains(model, *candidates, Zm, Ym, static_cast<double>(n), feature_cost);
     const std::vector<int> chosen = RoundRobin(score, budget);
     if (chosen.empty()) {
       stop = kGrowthNoCandidates;
