@@ -30,7 +30,10 @@ FitMethod ParseFitMethod(std::string_view s);  // throws cml::Error naming the m
 std::vector<std::string> FitMethodNames();     // every method's name, in the order above
 
 struct FitOptions {
+  // The feature library (basis.h): its specification, such as "poly:2 + trig(pitch):1";
+  // empty: the polynomial library of `degree` ("poly:<degree>", the paper's at 2).
   int degree = 2;
+  std::string basis;
   FitMethod method = FitMethod::kLasso;
   Criterion criterion = Criterion::kBic;  // the lasso's; ridge chooses by GCV
   bool standardize = true;                // standardize feature columns (as R lars, glmnet)
@@ -50,7 +53,9 @@ struct FitOptions {
   LarsOptions lars;
   RidgeOptions ridge;
 
-  void Validate() const;  // throws cml::Error
+  void Validate() const;  // throws cml::Error (BasisError for the library's syntax)
+  // The library's specification: basis, or "poly:<degree>" when it is empty.
+  std::string BasisSpec() const;
 };
 
 // An input set aside before fitting, and why ("constant").
@@ -80,6 +85,18 @@ struct OutputFit {
   int knots = 0;     // number of knots on the path (lasso)
 };
 
+// One round of growing the library (basis_growth.h): the library it fitted and the sum over
+// outputs of the chosen knots' criterion values.
+struct GrowthRound {
+  int features = 0;    // the library's size in this round (over every input given)
+  int candidates = 0;  // products proposed (0 in round 0, the starting library)
+  int added = 0;       // of them added to the library
+  double criterion = 0.0;
+  bool accepted = true;  // false: the criterion did not improve, the round before is kept
+  double seconds = 0.0;  // the round's proposals and fit
+  std::vector<std::string> added_features;  // their names
+};
+
 // What a fit chose and measured: the provenance a model file keeps beside the model.
 struct FitSummary {
   FitMethod method = FitMethod::kLasso;
@@ -89,6 +106,9 @@ struct FitSummary {
   long samples = 0;                   // transitions used
   std::vector<OutputFit> outputs;     // per model output, in its order
   FitTiming timing;
+  // A grown library's rounds (empty for a fit of a given library) and why growing stopped.
+  std::vector<GrowthRound> growth;
+  std::string growth_stop;
 };
 
 // The path of one output in original units, for `cml path` and the Python module.
@@ -151,7 +171,7 @@ class ModelBuilder {
 
   std::vector<std::string> state_, action_, targets_;
   FitOptions options_;
-  PolynomialBasis basis_;                  // over all inputs
+  Basis basis_;                            // over all inputs
   SufficientStatistics stats_;             // of psi(z) and y over all rows
   Eigen::VectorXd input_min_, input_max_;  // (n_z)
   std::vector<int> delta_index_;           // per target: its state input in delta mode, else -1
