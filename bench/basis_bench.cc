@@ -32,8 +32,8 @@ const std::vector<std::string>& PaperInputs() {
 const char* const kSpecs[] = {
     // 90 features each
     "poly:2",
-    "poly:1 + trig(pitch,shoulder_left_pos,shoulder_right_pos):1 + "
-    "trig(pitch,shoulder_left_pos,shoulder_right_pos):1 * poly:1",
+    ("poly:1 + trig(pitch,shoulder_left_pos,shoulder_right_pos):1 + "
+     "trig(pitch,shoulder_left_pos,shoulder_right_pos):1 * poly:1"),
     // 162 and 454 features
     "poly:2 + trig(pitch,shoulder_left_pos,shoulder_right_pos):1 * poly:1",
     "poly:3",

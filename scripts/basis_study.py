@@ -155,6 +155,15 @@ def true_terms_report(model, truth, Z, noise):
     return found, extra
 
 
+def kept_rounds(model):
+    """' (r of t rounds kept)' for a grown library: rounds after the starting one."""
+    if not model.growth_:
+        return ""
+    tried = len(model.growth_) - 1
+    kept = sum(1 for r in model.growth_[1:] if r.accepted)
+    return f" ({kept} of {tried} rounds kept, stopped: {model.fit_summary_.growth_stop})"
+
+
 def fmt(x):
     if x is None or (isinstance(x, float) and np.isnan(x)):
         return "n/a"
@@ -193,8 +202,7 @@ def study_system(name, rows, results):
         if truth is not None:
             found, extra = true_terms_report(model, truth, np.hstack([S, A]), 1e-4)
             report = ("all" if found else "not all") + f", {extra} others above the noise"
-        rounds = len(model.growth_) - 1 if model.growth_ else None
-        print(f"| {label}{f' ({rounds} rounds)' if rounds is not None else ''} | "
+        print(f"| {label}{kept_rounds(model)} | "
               f"{model.model_.num_features} | {selected} | {fmt(one)} | {fmt(many)} | "
               f"{seconds:.3f} | {report} |")
         results.setdefault(name, {})[label] = dict(
@@ -262,8 +270,7 @@ def study_ubot(cml_binary, folder, degree4, results):
         with open(os.path.join(ramp_folder, "ramp.json")) as f:
             arms = json.load(f)["conditions"]["learned_arms"]
         settle = arms["settle_time_s"]
-        rounds = len(model.growth_) - 1 if model.growth_ else None
-        print(f"| {label}{f' ({rounds} rounds)' if rounds is not None else ''} | "
+        print(f"| {label}{kept_rounds(model)} | "
               f"{model.model_.num_features} | {selected} | {fmt(one)} | {fmt(many)} | "
               f"{seconds:.2f} | {control.model_.num_features} | {arms['rolled_m']:.3f} | "
               f"{arms['max_rolled_m']:.3f} | {'never' if settle is None else f'{settle:.2f}'}"

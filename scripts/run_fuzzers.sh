@@ -14,7 +14,7 @@ seconds="${1:-60}"
 shift || true
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-  targets=(csv_fuzzer model_json_fuzzer spec_fuzzer fit_fuzzer)
+  targets=(csv_fuzzer model_json_fuzzer spec_fuzzer fit_fuzzer basis_fuzzer)
 fi
 build=build-fuzz
 

@@ -167,6 +167,13 @@ class Basis {
   struct Built;
   explicit Basis(Built built);
   std::string FeatureText(int m, bool quote) const;
+  // The evaluations on views the public ones pass on (scratch of scratch_size() doubles).
+  void FillSlots(const Eigen::Ref<const Eigen::VectorXd>& z, double* scratch) const;
+  void EvaluateInto(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eigen::VectorXd>& psi,
+                    Eigen::Ref<Eigen::VectorXd>& scratch) const;
+  void JacobianInto(const Eigen::Ref<const Eigen::VectorXd>& z,
+                    Eigen::Ref<Eigen::MatrixXd>& dpsi_dz,
+                    Eigen::Ref<Eigen::VectorXd>& scratch) const;
 
   std::vector<std::string> input_names_;
   std::string spec_;
@@ -203,9 +210,9 @@ inline double Basis::FactorValue(const BasisFactor& f, const Eigen::Ref<const Ei
     case FactorKind::kPower:
       return IntPow(z[f.input], f.power);
     case FactorKind::kSin:
-      return IntPow(scratch[2 * f.slot], f.power);
+      return IntPow(scratch[Eigen::Index{2} * f.slot], f.power);
     case FactorKind::kCos:
-      return IntPow(scratch[2 * f.slot + 1], f.power);
+      return IntPow(scratch[Eigen::Index{2} * f.slot + 1], f.power);
   }
   return 0.0;
 }
@@ -218,11 +225,11 @@ inline double Basis::FactorDerivative(const BasisFactor& f,
     case FactorKind::kPower:
       return f.power * IntPow(z[f.input], f.power - 1);
     case FactorKind::kSin:  // d sin(f z)^p = p sin(f z)^(p-1) f cos(f z)
-      return f.power * IntPow(scratch[2 * f.slot], f.power - 1) *
-             (f.frequency * scratch[2 * f.slot + 1]);
+      return f.power * IntPow(scratch[Eigen::Index{2} * f.slot], f.power - 1) *
+             (f.frequency * scratch[Eigen::Index{2} * f.slot + 1]);
     case FactorKind::kCos:  // d cos(f z)^p = -p cos(f z)^(p-1) f sin(f z)
-      return -(f.power * IntPow(scratch[2 * f.slot + 1], f.power - 1) *
-               (f.frequency * scratch[2 * f.slot]));
+      return -(f.power * IntPow(scratch[Eigen::Index{2} * f.slot + 1], f.power - 1) *
+               (f.frequency * scratch[Eigen::Index{2} * f.slot]));
   }
   return 0.0;
 }

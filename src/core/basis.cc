@@ -437,6 +437,7 @@ void AddMonomials(const std::vector<int>& vars, int d, Library& lib, std::string
   // Index multisets i1 <= ... <= id over positions in vars; a degree-d one is its
   // degree-(d-1) prefix and one more position.
   std::vector<std::vector<int>> combos;
+  combos.reserve(static_cast<std::size_t>(count));
   for (int v = 0; v < n; ++v) combos.push_back({v});
   std::size_t begin = 0;
   for (int degree = 2; degree <= d; ++degree) {
@@ -662,18 +663,28 @@ bool Basis::UsesInput(int m, int j) const {
 void Basis::FillScratch(const Eigen::Ref<const Eigen::VectorXd>& z,
                         Eigen::Ref<Eigen::VectorXd> scratch) const {
   assert(z.size() == num_inputs() && scratch.size() == scratch_size());
+  FillSlots(z, scratch.data());
+}
+
+void Basis::FillSlots(const Eigen::Ref<const Eigen::VectorXd>& z, double* scratch) const {
   for (int s = 0; s < num_slots_; ++s) {
     const double x = slot_frequency_[s] * z[slot_input_[s]];
-    scratch[2 * s] = std::sin(x);
-    scratch[2 * s + 1] = std::cos(x);
+    scratch[2 * static_cast<std::size_t>(s)] = std::sin(x);
+    scratch[2 * static_cast<std::size_t>(s) + 1] = std::cos(x);
   }
 }
 
 void Basis::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eigen::VectorXd> psi,
                      Eigen::Ref<Eigen::VectorXd> scratch) const {
+  EvaluateInto(z, psi, scratch);
+}
+
+void Basis::EvaluateInto(const Eigen::Ref<const Eigen::VectorXd>& z,
+                         Eigen::Ref<Eigen::VectorXd>& psi,
+                         Eigen::Ref<Eigen::VectorXd>& scratch) const {
   assert(z.size() == num_inputs() && psi.size() == num_features() &&
          scratch.size() == scratch_size());
-  if (num_slots_ > 0) FillScratch(z, scratch);
+  if (num_slots_ > 0) FillSlots(z, scratch.data());
   // Most features are an earlier one times one atom: one multiply each.
   for (int m = 0; m < num_features(); ++m) {
     const int a = atom_[m];
@@ -692,8 +703,9 @@ void Basis::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eige
 
 void Basis::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& z,
                      Eigen::Ref<Eigen::VectorXd> psi) const {
-  Eigen::VectorXd scratch(scratch_size());
-  Evaluate(z, psi, scratch);
+  Eigen::VectorXd values(scratch_size());
+  Eigen::Ref<Eigen::VectorXd> scratch(values);
+  EvaluateInto(z, psi, scratch);
 }
 
 void Basis::EvaluateRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
@@ -703,8 +715,9 @@ void Basis::EvaluateRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
   Eigen::MatrixXd S(Z.rows(), scratch_size());
   for (int s = 0; s < num_slots_; ++s) {
     const double f = slot_frequency_[s];
-    S.col(2 * s) = Z.col(slot_input_[s]).unaryExpr([f](double x) { return std::sin(f * x); });
-    S.col(2 * s + 1) = Z.col(slot_input_[s]).unaryExpr([f](double x) { return std::cos(f * x); });
+    const auto column = Z.col(slot_input_[s]);
+    S.col(Eigen::Index{2} * s) = column.unaryExpr([f](double x) { return std::sin(f * x); });
+    S.col(Eigen::Index{2} * s + 1) = column.unaryExpr([f](double x) { return std::cos(f * x); });
   }
   // An atom's column: an input's, or a trigonometric one.
   using Column = Eigen::Map<const Eigen::VectorXd>;
@@ -745,9 +758,15 @@ void Basis::EvaluateRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
 void Basis::Jacobian(const Eigen::Ref<const Eigen::VectorXd>& z,
                      Eigen::Ref<Eigen::MatrixXd> dpsi_dz,
                      Eigen::Ref<Eigen::VectorXd> scratch) const {
+  JacobianInto(z, dpsi_dz, scratch);
+}
+
+void Basis::JacobianInto(const Eigen::Ref<const Eigen::VectorXd>& z,
+                         Eigen::Ref<Eigen::MatrixXd>& dpsi_dz,
+                         Eigen::Ref<Eigen::VectorXd>& scratch) const {
   assert(z.size() == num_inputs() && dpsi_dz.rows() == num_features() &&
          dpsi_dz.cols() == num_inputs() && scratch.size() == scratch_size());
-  if (num_slots_ > 0) FillScratch(z, scratch);
+  if (num_slots_ > 0) FillSlots(z, scratch.data());
   dpsi_dz.setZero();
   for (int m = 0; m < num_features(); ++m) {
     const int begin = term_begin_[m], end = term_begin_[m + 1];
@@ -770,8 +789,9 @@ void Basis::Jacobian(const Eigen::Ref<const Eigen::VectorXd>& z,
 
 void Basis::Jacobian(const Eigen::Ref<const Eigen::VectorXd>& z,
                      Eigen::Ref<Eigen::MatrixXd> dpsi_dz) const {
-  Eigen::VectorXd scratch(scratch_size());
-  Jacobian(z, dpsi_dz, scratch);
+  Eigen::VectorXd values(scratch_size());
+  Eigen::Ref<Eigen::VectorXd> scratch(values);
+  JacobianInto(z, dpsi_dz, scratch);
 }
 
 int Basis::FindFeature(const Eigen::Ref<const Eigen::VectorXi>& exponents) const {

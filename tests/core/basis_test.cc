@@ -146,7 +146,8 @@ struct ReferencePolynomial {
   Eigen::VectorXd Evaluate(const Eigen::VectorXd& z) const {
     Eigen::VectorXd psi(static_cast<Eigen::Index>(combos.size()));
     for (std::size_t m = 0; m < combos.size(); ++m) {
-      psi[m] = parent[m] < 0 ? z[factor[m]] : psi[parent[m]] * z[factor[m]];
+      const auto i = static_cast<Eigen::Index>(m);
+      psi[i] = parent[m] < 0 ? z[factor[m]] : psi[parent[m]] * z[factor[m]];
     }
     return psi;
   }

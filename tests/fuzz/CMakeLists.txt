@@ -4,7 +4,7 @@
 #  - Otherwise (added by the tests): <target>_replay, the same entry point run once on each
 #    seed (replay_main.cc), as the ctest test fuzz_replay.<target>.
 find_package(nlohmann_json 3.10 REQUIRED)
-foreach(target csv_fuzzer model_json_fuzzer spec_fuzzer fit_fuzzer)
+foreach(target csv_fuzzer model_json_fuzzer spec_fuzzer fit_fuzzer basis_fuzzer)
   if(CML_BUILD_FUZZERS)
     set(exe ${target})
     add_executable(${exe} ${target}.cc)
