@@ -131,8 +131,8 @@ inline double Nmse(const Eigen::MatrixXd& predicted, const Eigen::MatrixXd& actu
   double sum = 0;
   for (Eigen::Index i = 0; i < actual.cols(); ++i) {
     const double var = (actual.col(i).array() - actual.col(i).mean()).square().mean();
-    sum += (predicted.col(i) - actual.col(i)).squaredNorm() / static_cast<double>(actual.rows()) /
-           var;
+    sum +=
+        (predicted.col(i) - actual.col(i)).squaredNorm() / static_cast<double>(actual.rows()) / var;
   }
   return sum / static_cast<double>(actual.cols());
 }
