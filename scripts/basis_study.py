@@ -289,16 +289,20 @@ def study_collinear(folder, results):
     degree-2 library fits exactly, with one such feature added."""
     log = os.path.join(folder, "reproduce", "log.csv")
     print("\n| library | features | RSS of pitch | RSS of shoulder_right_pos | "
-          "criterion summed over outputs |")
-    print("|---|---|---|---|---|")
+          "criterion summed over outputs | shoulder_right_pos path: knots, end, chosen knot, "
+          "RSS at the end, least RSS on the path |")
+    print("|---|---|---|---|---|---|")
     for basis in ("poly:2", "poly:2 + sin(pitch)", "poly:2 + cos(pitch)",
                   "poly:2 + trig(shoulder_left_pos):1"):
         model = cml.ForwardModel(basis=basis).fit_log(log, UBOT_STATE, UBOT_ACTION)
         pitch = model.output_names_.index("pitch")
         shoulder = model.output_names_.index("shoulder_right_pos")
         total = float(np.sum(model.criterion_value_))
+        path = model.paths_[shoulder]
         print(f"| `{basis}` | {model.model_.num_features} | {model.rss_[pitch]:.3g} | "
-              f"{model.rss_[shoulder]:.3g} | {total:.6g} |")
+              f"{model.rss_[shoulder]:.3g} | {total:.6g} | {len(path.alphas)}, "
+              f"{path.lars.termination}, {path.chosen}, {path.rss[-1]:.3g}, "
+              f"{min(path.rss):.3g} |")
         results.setdefault("collinear", {})[basis] = dict(
             rss_pitch=float(model.rss_[pitch]), rss_shoulder_right_pos=float(model.rss_[shoulder]),
             criterion=total)

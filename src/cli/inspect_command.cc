@@ -64,7 +64,7 @@ void RunInspect(const std::string& file, bool quiet) {
   if (features != nullptr) {
     const FeatureModelData& d = features->data();
     const std::string library = d.degree > 0 ? "polynomial of degree " + std::to_string(d.degree)
-                                             : "library " + Quoted(d.basis);
+                                             : "library '" + Printable(d.basis, 0) + "'";
     std::printf("basis: %s, %d features; target mode %s\n", library.c_str(),
                 features->num_features(), ToString(d.target_mode));
   }
