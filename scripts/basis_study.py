@@ -155,6 +155,15 @@ def true_terms_report(model, truth, Z, noise):
     return found, extra
 
 
+def kept_rounds(model):
+    """' (r of t rounds kept)' for a grown library: rounds after the starting one."""
+    if not model.growth_:
+        return ""
+    tried = len(model.growth_) - 1
+    kept = sum(1 for r in model.growth_[1:] if r.accepted)
+    return f" ({kept} of {tried} rounds kept, stopped: {model.fit_summary_.growth_stop})"
+
+
 def fmt(x):
     if x is None or (isinstance(x, float) and np.isnan(x)):
         return "n/a"
@@ -193,8 +202,7 @@ def study_system(name, rows, results):
         if truth is not None:
             found, extra = true_terms_report(model, truth, np.hstack([S, A]), 1e-4)
             report = ("all" if found else "not all") + f", {extra} others above the noise"
-        rounds = len(model.growth_) - 1 if model.growth_ else None
-        print(f"| {label}{f' ({rounds} rounds)' if rounds is not None else ''} | "
+        print(f"| {label}{kept_rounds(model)} | "
               f"{model.model_.num_features} | {selected} | {fmt(one)} | {fmt(many)} | "
               f"{seconds:.3f} | {report} |")
         results.setdefault(name, {})[label] = dict(
@@ -262,8 +270,7 @@ def study_ubot(cml_binary, folder, degree4, results):
         with open(os.path.join(ramp_folder, "ramp.json")) as f:
             arms = json.load(f)["conditions"]["learned_arms"]
         settle = arms["settle_time_s"]
-        rounds = len(model.growth_) - 1 if model.growth_ else None
-        print(f"| {label}{f' ({rounds} rounds)' if rounds is not None else ''} | "
+        print(f"| {label}{kept_rounds(model)} | "
               f"{model.model_.num_features} | {selected} | {fmt(one)} | {fmt(many)} | "
               f"{seconds:.2f} | {control.model_.num_features} | {arms['rolled_m']:.3f} | "
               f"{arms['max_rolled_m']:.3f} | {'never' if settle is None else f'{settle:.2f}'}"
@@ -282,16 +289,20 @@ def study_collinear(folder, results):
     degree-2 library fits exactly, with one such feature added."""
     log = os.path.join(folder, "reproduce", "log.csv")
     print("\n| library | features | RSS of pitch | RSS of shoulder_right_pos | "
-          "criterion summed over outputs |")
-    print("|---|---|---|---|---|")
+          "criterion summed over outputs | shoulder_right_pos path: knots, end, chosen knot, "
+          "RSS at the end, least RSS on the path |")
+    print("|---|---|---|---|---|---|")
     for basis in ("poly:2", "poly:2 + sin(pitch)", "poly:2 + cos(pitch)",
                   "poly:2 + trig(shoulder_left_pos):1"):
         model = cml.ForwardModel(basis=basis).fit_log(log, UBOT_STATE, UBOT_ACTION)
         pitch = model.output_names_.index("pitch")
         shoulder = model.output_names_.index("shoulder_right_pos")
         total = float(np.sum(model.criterion_value_))
+        path = model.paths_[shoulder]
         print(f"| `{basis}` | {model.model_.num_features} | {model.rss_[pitch]:.3g} | "
-              f"{model.rss_[shoulder]:.3g} | {total:.6g} |")
+              f"{model.rss_[shoulder]:.3g} | {total:.6g} | {len(path.alphas)}, "
+              f"{path.lars.termination}, {path.chosen}, {path.rss[-1]:.3g}, "
+              f"{min(path.rss):.3g} |")
         results.setdefault("collinear", {})[basis] = dict(
             rss_pitch=float(model.rss_[pitch]), rss_shoulder_right_pos=float(model.rss_[shoulder]),
             criterion=total)
