@@ -12,7 +12,9 @@ poly:1 + trig(angles):1, all by lasso + BIC, and prints Markdown tables: held-ou
 25-step nMSE, features selected, fit time, and for the first two systems whether the selected
 terms are the true ones. On the uBot each library's controller model (the state without the
 wheel angles, as `cml reproduce` fits it) runs the paper's ramp (`cml ramp --model`): distance
-rolled and settle time. Everything is seeded; results also go to DIR/basis_study.json.
+rolled and settle time, beside `cml reproduce`'s own run. A last table sets the RSS the fit
+computes from the moments beside that of its predictions, for degree 2 and one trigonometric
+feature added. Everything is seeded; results also go to DIR/basis_study.json.
 """
 
 import argparse
@@ -164,6 +166,23 @@ def kept_rounds(model):
     return f" ({kept} of {tried} rounds kept, stopped: {model.fit_summary_.growth_stop})"
 
 
+def rounds_of(model):
+    """The growth rounds as the results record them (None for a fixed library)."""
+    if not model.growth_:
+        return None
+    return [dict(features=r.features, added=r.added, criterion=r.criterion, accepted=r.accepted)
+            for r in model.growth_]
+
+
+def print_rounds(label, rounds):
+    """One line per grown fit: each round's library size, criterion summed over the outputs,
+    and whether it was kept."""
+    if rounds:
+        steps = ", ".join(f"{r['features']} features {r['criterion']:.7g}"
+                          f"{'' if r['accepted'] else ' (not kept)'}" for r in rounds)
+        print(f"\n{label}: rounds {steps}")
+
+
 def fmt(x):
     if x is None or (isinstance(x, float) and np.isnan(x)):
         return "n/a"
@@ -191,6 +210,7 @@ def study_system(name, rows, results):
     print("| library | features | selected (sum over outputs) | one-step nMSE | "
           f"{HORIZON}-step nMSE | fit (s) | true terms |")
     print("|---|---|---|---|---|---|---|")
+    grown_rounds = None
     for label, params in libraries(angles):
         start = time.perf_counter()
         model = cml.fit(S, A, Y, state_names=state, action_names=action, **params)
@@ -208,8 +228,9 @@ def study_system(name, rows, results):
         results.setdefault(name, {})[label] = dict(
             basis=model.basis_, features=model.model_.num_features, selected=selected,
             one_step_nmse=one, multi_step_nmse=many, fit_s=seconds, true_terms=report,
-            rounds=[dict(features=r.features, added=r.added, criterion=r.criterion,
-                         accepted=r.accepted) for r in model.growth_] if model.growth_ else None)
+            rounds=rounds_of(model))
+        grown_rounds = rounds_of(model) or grown_rounds
+    print_rounds(f"{name}, grown", grown_rounds)
 
 
 # ---- The uBot
@@ -249,16 +270,21 @@ def study_ubot(cml_binary, folder, degree4, results):
     print(f"\n### uBot (log of `cml reproduce`, seed 1; held out: `cml explore --seed 2`, "
           f"{len(St)} transitions)\n")
     print("| library | features | selected (sum over outputs) | one-step nMSE | "
+          "wheel velocities' one-step nMSE | "
           f"{HORIZON}-step nMSE | fit (s) | controller model features | rolled (m) | "
           "max rolled (m) | settle (s) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    wheels = [UBOT_STATE.index("wheel_left_vel"), UBOT_STATE.index("wheel_right_vel")]
+    grown_rounds, notes = {}, []
     for label, params in libraries(UBOT_ANGLES):
         if label == "degree 4" and not degree4:
             continue
         start = time.perf_counter()
         model = cml.ForwardModel(**params).fit_log(log, UBOT_STATE, UBOT_ACTION)
         seconds = time.perf_counter() - start
-        one = nmse(model.predict(St, At), Xt, scale)
+        predicted = model.predict(St, At)
+        one = nmse(predicted, Xt, scale)
+        one_wheels = nmse(predicted[:, wheels], Xt[:, wheels], scale[wheels])
         many = rollout_nmse(model, St, At, Xt, et, list(range(len(UBOT_STATE))), scale)
         selected = int(sum(len(s) for s in model.selected_))
         # The controller's model and the ramp.
@@ -271,24 +297,44 @@ def study_ubot(cml_binary, folder, degree4, results):
             arms = json.load(f)["conditions"]["learned_arms"]
         settle = arms["settle_time_s"]
         print(f"| {label}{kept_rounds(model)} | "
-              f"{model.model_.num_features} | {selected} | {fmt(one)} | {fmt(many)} | "
-              f"{seconds:.2f} | {control.model_.num_features} | {arms['rolled_m']:.3f} | "
+              f"{model.model_.num_features} | {selected} | {fmt(one)} | {fmt(one_wheels)} | "
+              f"{fmt(many)} | {seconds:.2f} | {control.model_.num_features} | "
+              f"{arms['rolled_m']:.3f} | "
               f"{arms['max_rolled_m']:.3f} | {'never' if settle is None else f'{settle:.2f}'}"
               f"{' (fell)' if arms['fell'] else ''} |")
         results.setdefault("ubot", {})[label] = dict(
             basis=model.basis_, features=model.model_.num_features, selected=selected,
-            one_step_nmse=one, multi_step_nmse=many, fit_s=seconds,
-            control_basis=control.basis_, control_features=control.model_.num_features,
+            one_step_nmse=one, one_step_nmse_wheel_velocities=one_wheels,
+            multi_step_nmse=many, fit_s=seconds, control_basis=control.basis_,
+            control_features=control.model_.num_features,
             rolled_m=arms["rolled_m"], max_rolled_m=arms["max_rolled_m"], settle_time_s=settle,
-            fell=arms["fell"])
+            fell=arms["fell"], controller_status_steps=arms["controller_status_steps"],
+            rounds=rounds_of(model), control_rounds=rounds_of(control))
+        if model.growth_:
+            grown_rounds = {"the model": rounds_of(model), "the controller's": rounds_of(control)}
+        if arms["controller_status_steps"].get("ok", 0) != arms["samples"]:
+            notes.append(f"{label}: the controller's statuses over the {arms['samples']} steps: "
+                         f"{arms['controller_status_steps']}")
+    for note in notes:
+        print(f"\n{note}")
+    for which, rounds in grown_rounds.items():
+        print_rounds(f"uBot, grown, {which}", rounds)
+    # The same ramp as `cml reproduce` ran it with its own control model (degree 2).
+    with open(os.path.join(folder, "reproduce", "ramp.json")) as f:
+        arms = json.load(f)["conditions"]["learned_arms"]
+    print(f"\n`cml reproduce`'s own control_model.json: rolled {arms['rolled_m']:.3f} m, "
+          f"settle {arms['settle_time_s']:.2f} s")
 
 
 def study_collinear(folder, results):
     """sin and cos of an angle that stays small are nearly its low powers (cos(pitch) is 1 -
-    pitch^2/2 to 1e-5 over +-0.13 rad): the residual sums of squares of two outputs the
-    degree-2 library fits exactly, with one such feature added."""
+    pitch^2/2 to 1e-5 over +-0.13 rad): the residual sums of squares of two outputs whose RSS
+    the degree-2 fit reports as 0, with one such feature added; beside each, the RSS of the
+    model's predictions on the same rows."""
     log = os.path.join(folder, "reproduce", "log.csv")
-    print("\n| library | features | RSS of pitch | RSS of shoulder_right_pos | "
+    S, A, Y, _ = read_log(log)
+    print("\n| library | features | RSS of pitch: the fit's (its predictions') | "
+          "RSS of shoulder_right_pos: the fit's (its predictions') | "
           "criterion summed over outputs | shoulder_right_pos path: knots, end, chosen knot, "
           "RSS at the end, least RSS on the path |")
     print("|---|---|---|---|---|---|")
@@ -299,13 +345,18 @@ def study_collinear(folder, results):
         shoulder = model.output_names_.index("shoulder_right_pos")
         total = float(np.sum(model.criterion_value_))
         path = model.paths_[shoulder]
-        print(f"| `{basis}` | {model.model_.num_features} | {model.rss_[pitch]:.3g} | "
-              f"{model.rss_[shoulder]:.3g} | {total:.6g} | {len(path.alphas)}, "
+        # The RSS of the model's own predictions on its training rows: the fit's is computed
+        # from the moments (yty - b^T (X^T y + c)) and can lose its digits.
+        realized = np.sum((model.predict(S, A) - Y) ** 2, axis=0)
+        print(f"| `{basis}` | {model.model_.num_features} | {model.rss_[pitch]:.3g} "
+              f"({realized[pitch]:.3g}) | {model.rss_[shoulder]:.3g} ({realized[shoulder]:.3g}) | "
+              f"{total:.6g} | {len(path.alphas)}, "
               f"{path.lars.termination}, {path.chosen}, {path.rss[-1]:.3g}, "
               f"{min(path.rss):.3g} |")
         results.setdefault("collinear", {})[basis] = dict(
             rss_pitch=float(model.rss_[pitch]), rss_shoulder_right_pos=float(model.rss_[shoulder]),
-            criterion=total)
+            realized_rss_pitch=float(realized[pitch]),
+            realized_rss_shoulder_right_pos=float(realized[shoulder]), criterion=total)
 
 
 def main():
@@ -318,12 +369,15 @@ def main():
                         help="leave out the uBot's degree-4 fit (1819 features, about 1.5 min)")
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
-    results = {}
+    results = {"load_average_start": os.getloadavg()}
+    print(f"load average at the start: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     for name in SYSTEMS:
         study_system(name, args.rows, results)
     if not args.no_ubot:
         study_ubot(args.cml, args.out, not args.no_degree4_ubot, results)
         study_collinear(args.out, results)
+    results["load_average_end"] = os.getloadavg()
+    print(f"\nload average at the end: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     with open(os.path.join(args.out, "basis_study.json"), "w") as f:
         json.dump(results, f, indent=1)
     return 0
