@@ -266,6 +266,7 @@ def study_ubot(cml_binary, folder, degree4, results):
     if not os.path.exists(test_log):
         run([cml_binary, "explore", "--seed", "2", "--out", test_log, "-q"])
     St, At, Xt, et = read_log(test_log)
+    S, A, Y, _ = read_log(log)
     scale = Xt.var(axis=0)
     print(f"\n### uBot (log of `cml reproduce`, seed 1; held out: `cml explore --seed 2`, "
           f"{len(St)} transitions)\n")
@@ -312,6 +313,15 @@ def study_ubot(cml_binary, folder, degree4, results):
             rounds=rounds_of(model), control_rounds=rounds_of(control))
         if model.growth_:
             grown_rounds = {"the model": rounds_of(model), "the controller's": rounds_of(control)}
+        # Outputs whose fit reports RSS 0 (from the moments) while the predictions on the
+        # training rows leave a residual.
+        realized = np.sum((model.predict(S, A) - Y) ** 2, axis=0)
+        zero = [f"{n} ({r:.3g})" for n, f, r in zip(model.output_names_, model.rss_, realized)
+                if f == 0 and r > 0]
+        if zero:
+            notes.append(f"{label}: the fit's RSS is 0 for {len(zero)} of "
+                         f"{len(model.output_names_)} outputs, whose predictions on the training "
+                         f"rows leave: {', '.join(zero)}")
         if arms["controller_status_steps"].get("ok", 0) != arms["samples"]:
             notes.append(f"{label}: the controller's statuses over the {arms['samples']} steps: "
                          f"{arms['controller_status_steps']}")
