@@ -3,13 +3,15 @@
 // options' basis):
 //
 //   round 0   fit it (lasso + the criterion), every output over the same library;
-//   round r   propose the products of the features some output selected, with each other
-//             and with each input; score each proposal by its largest absolute correlation
-//             with an output's residual (the quantity by which LARS lets a feature enter);
-//             add the best, taking each output's best in turn (round robin over outputs, so
-//             that no output starves), up to features_per_round; refit on the enlarged
-//             library; keep the round when the criterion summed over the outputs fell by more
-//             than min_improvement, else stop with the round before.
+//   round r   propose the products of the features some output selected, with each other,
+//             with each input and with each starting feature; score each proposal, for each
+//             output, by the criterion's estimated gain from adding its part orthogonal to the
+//             selected features to that output's model (-N log(1 - f) - log N under BIC, f
+//             the fraction of the residual's sum of squares it explains); add the best,
+//             taking each output's best in turn (round robin over outputs, so that no output
+//             starves), up to features_per_round; refit on the enlarged library; keep the
+//             round when the criterion summed over the outputs fell by more than
+//             min_improvement, else stop with the round before.
 //
 // Deterministic (no random draw; ties go to the earlier proposal, in the order the products
 // are made; the scored rows are evenly spaced). Bounded: max_rounds rounds, a library of at
