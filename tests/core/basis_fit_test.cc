@@ -123,6 +123,31 @@ TEST(BasisFit, GearedArmNeedsTheTensorProductOfItsAngles) {
   EXPECT_NEAR(Coefficient(model, 2, "cos(q1)"), -dt * 6.0 / 1.5, 2e-3);
 }
 
+TEST(BasisFit, TrueTermsAreFoundInsideALargerLibrary) {
+  // The library of docs/learning.md section 12 ("trig"): degree 2, sin and cos of the
+  // angles, their products with every input and with each other, so that q^2, q*sin(q),
+  // sin(q)*cos(q), cos(q1)*q2, ... compete with the true terms; lasso + BIC still selects
+  // every true term and leaves the others at the noise.
+  const SystemData pendulum = testing::Pendulum(1500, 1);
+  const FeatureModel p =
+      FitSystem(pendulum, "poly:2 + trig(q):1 + trig(q):1 * (poly:1 + trig(q):1)");
+  EXPECT_EQ(p.num_features(), 20);
+  EXPECT_TRUE(TrueTermsAndNoiseSizedOthers(p, 0, {"q", "w", "sin(q)", "u"}, pendulum));
+  EXPECT_TRUE(TrueTermsAndNoiseSizedOthers(p, 1, {"w", "sin(q)", "u"}, pendulum));
+  const SystemData arm = testing::GearedArm(2000, 3);
+  const FeatureModel a =
+      FitSystem(arm, "poly:2 + trig(q1,q2):1 + trig(q1,q2):1 * (poly:1 + trig(q1,q2):1)");
+  EXPECT_EQ(a.num_features(), 65);
+  EXPECT_TRUE(TrueTermsAndNoiseSizedOthers(
+      a, 0, {"q1", "w1", "u1", "cos(q1)", "cos(q1)*cos(q2)", "sin(q1)*sin(q2)"}, arm));
+  EXPECT_TRUE(TrueTermsAndNoiseSizedOthers(
+      a, 1, {"q2", "w2", "u2", "cos(q1)*cos(q2)", "sin(q1)*sin(q2)"}, arm));
+  EXPECT_TRUE(TrueTermsAndNoiseSizedOthers(
+      a, 2, {"w1", "u1", "cos(q1)", "cos(q1)*cos(q2)", "sin(q1)*sin(q2)"}, arm));
+  EXPECT_TRUE(
+      TrueTermsAndNoiseSizedOthers(a, 3, {"w2", "u2", "cos(q1)*cos(q2)", "sin(q1)*sin(q2)"}, arm));
+}
+
 TEST(BasisFit, DoublePendulumPredictsBetterWithSinAndCos) {
   // Its map is in no finite library; sin and cos of the angles times the inputs, 25
   // features, beat the 20 of degree 2 (0.0011 against 0.0017 when written).
