@@ -346,8 +346,8 @@ def study_collinear(folder, results):
     print("\n| library | features | RSS of pitch: the fit's (its predictions') | "
           "RSS of shoulder_right_pos: the fit's (its predictions') | "
           "criterion summed over outputs | shoulder_right_pos path: knots, end, chosen knot, "
-          "RSS at the end, least RSS on the path |")
-    print("|---|---|---|---|---|---|")
+          "RSS at the end, least RSS on the path | condition number of the standardized Gram |")
+    print("|---|---|---|---|---|---|---|")
     for basis in ("poly:2", "poly:2 + sin(pitch)", "poly:2 + cos(pitch)",
                   "poly:2 + trig(shoulder_left_pos):1"):
         model = cml.ForwardModel(basis=basis).fit_log(log, UBOT_STATE, UBOT_ACTION)
@@ -358,15 +358,21 @@ def study_collinear(folder, results):
         # The RSS of the model's own predictions on its training rows: the fit's is computed
         # from the moments (yty - b^T (X^T y + c)) and can lose its digits.
         realized = np.sum((model.predict(S, A) - Y) ** 2, axis=0)
+        # The Gram of the standardized features (what the paths see): its extreme eigenvalues.
+        psi = model.model_.library.evaluate(np.hstack([S, A]))
+        psi = (psi - psi.mean(axis=0)) / psi.std(axis=0)
+        eig = np.linalg.eigvalsh(psi.T @ psi / len(psi))
+        condition = eig[-1] / eig[0]
         print(f"| `{basis}` | {model.model_.num_features} | {model.rss_[pitch]:.3g} "
               f"({realized[pitch]:.3g}) | {model.rss_[shoulder]:.3g} ({realized[shoulder]:.3g}) | "
               f"{total:.6g} | {len(path.alphas)}, "
               f"{path.lars.termination}, {path.chosen}, {path.rss[-1]:.3g}, "
-              f"{min(path.rss):.3g} |")
+              f"{min(path.rss):.3g} | {condition:.2g} |")
         results.setdefault("collinear", {})[basis] = dict(
             rss_pitch=float(model.rss_[pitch]), rss_shoulder_right_pos=float(model.rss_[shoulder]),
             realized_rss_pitch=float(realized[pitch]),
-            realized_rss_shoulder_right_pos=float(realized[shoulder]), criterion=total)
+            realized_rss_shoulder_right_pos=float(realized[shoulder]), criterion=total,
+            gram_condition=float(condition))
 
 
 def main():
