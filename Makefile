@@ -3,6 +3,10 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 RESULTS ?= results
+# New build trees use Ninja (scripts/install-deps.sh installs it): unlike Make's per-target
+# order, it compiles a target's files while the libraries it links are still being built.
+# CMake reads this only when it creates a tree; an existing one keeps its generator.
+export CMAKE_GENERATOR ?= Ninja
 
 .PHONY: all deps deps-demo deps-lint build configure test demo bench lint lint-format lint-tidy clean
 

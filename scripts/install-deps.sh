@@ -7,7 +7,8 @@
 set -euo pipefail
 
 build_packages=(
-  cmake g++ make
+  # ninja: the generator of new build trees (Makefile, .ci/run)
+  cmake g++ make ninja-build
   libeigen3-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libmujoco-dev libqhull-dev libgl1-mesa-dev libglvnd-dev
