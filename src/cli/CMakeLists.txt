@@ -44,6 +44,8 @@ if(TARGET cml_sim)
   )
   target_link_libraries(cml_sim_cli PRIVATE cml::cml cml::io cml::sim CLI11::CLI11
                         nlohmann_json::nlohmann_json)
+  # study and compare write task runs with cml::sim's internal JSON of one (src/sim/task_json.h).
+  target_include_directories(cml_sim_cli PRIVATE ${PROJECT_SOURCE_DIR}/src/sim)
   target_compile_definitions(cml_sim_cli PRIVATE CML_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts"
                              CML_STUDIES_DIR="${PROJECT_SOURCE_DIR}/studies"
                              CML_DATA_FROM_PROGRAM="${data_from_sim_helper}")
@@ -53,6 +55,7 @@ if(TARGET cml_sim)
   # Building cml builds the program it runs.
   add_dependencies(cml_cli cml_sim_cli)
   install(TARGETS cml_sim_cli RUNTIME DESTINATION ${sim_helper_dir})
-  install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_results.py ${PROJECT_SOURCE_DIR}/scripts/plot_study.py
+  install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_common.py ${PROJECT_SOURCE_DIR}/scripts/plot_results.py
+                ${PROJECT_SOURCE_DIR}/scripts/plot_study.py
                 ${PROJECT_SOURCE_DIR}/scripts/plot_compare.py DESTINATION ${CMAKE_INSTALL_DATADIR}/cml)
 endif()

@@ -1,11 +1,13 @@
 #include "cml/fit.h"
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <optional>
 #include <set>
+#include <sstream>
 
 #include "cml/error.h"
 #include "cml/names.h"
@@ -59,9 +61,12 @@ void FitOptions::Validate() const {
     throw Error("fit: expected 0 <= constant tolerance < 1, got " +
                 std::to_string(constant_tolerance));
   }
+  if (!basis.empty()) CheckBasisSyntax(basis);
   lars.Validate();
   ridge.Validate();
 }
+
+std::string FitOptions::BasisSpec() const { return basis.empty() ? PolynomialSpec(degree) : basis; }
 
 ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::string> action,
                            std::vector<std::string> targets, const FitOptions& options)
@@ -69,7 +74,7 @@ ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::stri
       action_(std::move(action)),
       targets_(std::move(targets)),
       options_((options.Validate(), options)),
-      basis_(Concat(state_, action_), options.degree),
+      basis_(Concat(state_, action_), options_.BasisSpec()),
       stats_(basis_.num_features(), static_cast<int>(targets_.size())),
       input_min_(
           Eigen::VectorXd::Constant(basis_.num_inputs(), std::numeric_limits<double>::infinity())),
@@ -105,6 +110,25 @@ ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::stri
 
 void ModelBuilder::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
                            const Eigen::Ref<const Eigen::MatrixXd>& Y) {
+  AddBlocks(Z, Y, nullptr);
+}
+
+void ModelBuilder::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
+                           const Eigen::Ref<const Eigen::MatrixXd>& Y,
+                           const Eigen::Ref<const Eigen::VectorXd>& weights) {
+  if (weights.size() != Z.rows()) {
+    throw Error("fit: expected one weight per row (" + std::to_string(Z.rows()) + "), got " +
+                std::to_string(weights.size()));
+  }
+  if (!weights.allFinite() || (weights.array() < 0.0).any()) {
+    throw Error("fit: expected finite row weights >= 0");
+  }
+  AddBlocks(Z, Y, &weights);
+}
+
+void ModelBuilder::AddBlocks(const Eigen::Ref<const Eigen::MatrixXd>& Z,
+                             const Eigen::Ref<const Eigen::MatrixXd>& Y,
+                             const Eigen::Ref<const Eigen::VectorXd>* weights) {
   if (Z.cols() != num_inputs() || Y.cols() != num_targets()) {
     throw Error("fit: expected rows of " + std::to_string(num_inputs()) + " inputs and " +
                 std::to_string(num_targets()) + " targets, got " + std::to_string(Z.cols()) +
@@ -135,15 +159,59 @@ void ModelBuilder::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& Z,
     for (int i = 0; i < num_targets(); ++i) {
       if (delta_index_[i] >= 0) y_.col(i) -= z.col(delta_index_[i]);
     }
-    input_min_ = input_min_.cwiseMin(z.colwise().minCoeff().transpose());
-    input_max_ = input_max_.cwiseMax(z.colwise().maxCoeff().transpose());
+    if (weights == nullptr) {
+      input_min_ = input_min_.cwiseMin(z.colwise().minCoeff().transpose());
+      input_max_ = input_max_.cwiseMax(z.colwise().maxCoeff().transpose());
+    } else {
+      for (Eigen::Index r = 0; r < rows; ++r) {
+        if ((*weights)[begin + r] == 0.0) continue;
+        input_min_ = input_min_.cwiseMin(z.row(r).transpose());
+        input_max_ = input_max_.cwiseMax(z.row(r).transpose());
+      }
+    }
     const auto gram_start = Clock::now();
     timing_.features += std::chrono::duration<double>(gram_start - start).count();
 
     // The shared Gram, cross products and target moments.
-    stats_.AddRows(psi_, y_);
+    if (weights == nullptr) {
+      stats_.AddRows(psi_, y_);
+    } else {
+      stats_.AddRows(psi_, y_, weights->segment(begin, rows));
+    }
     timing_.gram += SecondsSince(gram_start);
   }
+}
+
+void ModelBuilder::Transform(
+    const Eigen::Ref<const Eigen::VectorXd>& z, const Eigen::Ref<const Eigen::VectorXd>& y,
+    Eigen::Ref<Eigen::VectorXd> psi,  // NOLINT(performance-unnecessary-value-param): a writable
+                                      // view, by value as Eigen's Ref is meant
+    Eigen::Ref<Eigen::VectorXd> y_fit) const {
+  assert(z.size() == num_inputs() && y.size() == num_targets());
+  assert(psi.size() == basis_.num_features() && y_fit.size() == num_targets());
+  basis_.Evaluate(z, psi);
+  y_fit = y;
+  for (int i = 0; i < num_targets(); ++i) {
+    if (delta_index_[i] >= 0) y_fit[i] -= z[delta_index_[i]];
+  }
+}
+
+void ModelBuilder::SetStatistics(const SufficientStatistics& stats,
+                                 const Eigen::VectorXd& input_min,
+                                 const Eigen::VectorXd& input_max) {
+  if (stats.num_features() != basis_.num_features() || stats.num_outputs() != num_targets() ||
+      input_min.size() != num_inputs() || input_max.size() != num_inputs()) {
+    throw Error("fit: expected statistics of " + std::to_string(basis_.num_features()) +
+                " features and " + std::to_string(num_targets()) + " targets and a box of " +
+                std::to_string(num_inputs()) + " inputs, got " +
+                std::to_string(stats.num_features()) + ", " + std::to_string(stats.num_outputs()) +
+                " and " + std::to_string(input_min.size()) + ", " +
+                std::to_string(input_max.size()));
+  }
+  stats_ = stats;
+  input_min_ = input_min;
+  input_max_ = input_max;
+  timing_ = FitTiming{};
 }
 
 // The regression over the kept inputs: features standardized (or not), centred moments.
@@ -152,9 +220,11 @@ struct ModelBuilder::Problem {
   std::vector<int> kept_inputs;  // indices into z
   std::vector<std::string> state, action;
   std::vector<ActionKind> action_kinds;  // of the kept actions
-  std::optional<PolynomialBasis> basis;  // over the kept inputs
+  std::optional<Basis> basis;            // over the kept inputs
   std::vector<int> kept_targets;         // indices into the builder's targets
+  // Rows (of weight > 0), LARS's sample limit, and N, the sum of their weights (n unweighted).
   long n = 0;
+  double weight = 0.0;
   Eigen::VectorXd mean_x, scale;  // (k) feature means and column scales
   Eigen::VectorXd mean_y;         // (n_y)
   Eigen::MatrixXd gram;           // (k x k) of the scaled centred features
@@ -172,14 +242,16 @@ struct ModelBuilder::Problem {
 ModelBuilder::Problem ModelBuilder::Prepare() const {
   Problem p;
   p.n = count();
+  p.weight = stats_.weight();
   if (p.n == 0) throw Error("fit: no data rows");
   // One row makes every input look constant; say what is really missing.
   const bool lasso = options_.method == FitMethod::kLasso;
+  const char* smaller = basis_.degree() > 0 ? "a lower degree" : "a smaller library";
   if (p.n == 1) {
     const int k = basis_.num_features();
     throw Error(lasso
                     ? "fit: 1 sample is too few for " + std::to_string(k) + " features: at least " +
-                          std::to_string(k + 1) + " are needed (a longer log, or a lower degree)"
+                          std::to_string(k + 1) + " are needed (a longer log, or " + smaller + ")"
                     : std::string("fit: 1 sample is too few for a ridge fit: at least 2 are "
                                   "needed (one goes to the intercept)"));
   }
@@ -216,23 +288,31 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   }
   if (p.kept_targets.empty()) throw Error("fit: every target is a constant state variable");
 
-  // The kept features are those over kept inputs: a subsequence of the full basis.
-  p.basis.emplace(Concat(p.state, p.action), options_.degree);
-  const int k = p.basis->num_features();
-  std::vector<int> full_index(k);
-  Eigen::VectorXi exponents = Eigen::VectorXi::Zero(num_inputs());
-  for (int m = 0; m < k; ++m) {
-    exponents.setZero();
-    for (int j = 0; j < p.basis->num_inputs(); ++j)
-      exponents[p.kept_inputs[j]] = p.basis->powers()(m, j);
-    full_index[m] = basis_.FindFeature(exponents);
+  // The kept features are those over kept inputs: a subsequence of the full library, the
+  // library its specification makes over the kept inputs.
+  std::vector<int> full_index;
+  if (p.dropped.empty()) {
+    p.basis.emplace(basis_);
+    full_index.resize(basis_.num_features());
+    for (int m = 0; m < basis_.num_features(); ++m) full_index[m] = m;
+  } else {
+    try {
+      p.basis.emplace(basis_.Restrict(p.kept_inputs, &full_index));
+    } catch (const BasisError& e) {
+      std::vector<std::string> dropped;
+      for (const auto& d : p.dropped) dropped.push_back(d.name);
+      throw Error("fit: the library " + Quoted(basis_.ToString()) +
+                  " has no feature over the inputs that are not constant (set aside: " +
+                  JoinNames(dropped) + ")");
+    }
   }
+  const int k = p.basis->num_features();
   // Features of a kept constant input stay out of the path; the others need k + 1 samples
   // for the lasso's criteria (ridge is defined on any number of samples).
   std::vector<char> of_constant_input(k, false);
   for (int m = 0; m < k; ++m) {
     for (int j = 0; j < p.basis->num_inputs(); ++j) {
-      if (constant_input[p.kept_inputs[j]] && p.basis->powers()(m, j) > 0) of_constant_input[m] = 1;
+      if (constant_input[p.kept_inputs[j]] && p.basis->UsesInput(m, j)) of_constant_input[m] = 1;
     }
   }
   const int free =
@@ -240,7 +320,14 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   if (lasso && p.n < free + 1) {
     throw Error("fit: " + std::to_string(p.n) + " samples are too few for " + std::to_string(free) +
                 " features: at least " + std::to_string(free + 1) +
-                " are needed (a longer log, or a lower degree)");
+                " are needed (a longer log, or " + smaller + ")");
+  }
+  if (lasso && p.weight < free + 1) {
+    std::ostringstream weight;
+    weight << p.weight;
+    throw Error("fit: the weights of the " + std::to_string(p.n) + " samples sum to " +
+                weight.str() + ", too few for " + std::to_string(free) + " features: at least " +
+                std::to_string(free + 1) + " are needed (a longer memory or window)");
   }
 
   // Moments of the kept features and targets.
@@ -265,7 +352,7 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   // units do not decide what enters.
   p.scale = Eigen::VectorXd::Ones(k);
   for (int a = 0; a < k; ++a) {
-    const double sd = std::sqrt(std::max(p.gram(a, a), 0.0) / static_cast<double>(p.n));
+    const double sd = std::sqrt(std::max(p.gram(a, a), 0.0) / p.weight);
     if (of_constant_input[a] || sd == 0.0 ||
         IsConstant(sd, std::abs(p.mean_x[a]), options_.constant_tolerance)) {
       p.gram.row(a).setZero();
@@ -291,12 +378,14 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
   const Problem p = Prepare();
   const int k = p.basis->num_features();
   const int n_y = static_cast<int>(p.kept_targets.size());
-  const double n = static_cast<double>(p.n);
+  const double n = p.weight;
+  // LARS's alpha is max |c_j| / rows; with weights, the lasso's is max |c_j| / N.
+  const double alpha_scale = static_cast<double>(p.n) / p.weight;
   // Ridge: one eigendecomposition of the Gram for every output; the lasso: least squares.
   std::optional<RidgeGcv> gcv;
   Eigen::MatrixXd beta_ols;
   if (ridge) {
-    gcv.emplace(p.gram, p.n, options_.ridge);
+    gcv.emplace(p.gram, p.weight, options_.ridge, p.n);
   } else {
     beta_ols = LeastSquares(p.gram, p.xty);
   }
@@ -306,7 +395,7 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
   data.action = p.action;
   data.action_kinds = p.action_kinds;
   data.target_mode = options_.target_mode;
-  data.degree = options_.degree;
+  data.basis = p.basis->ToString();
   FitSummary fit;
   fit.method = options_.method;
   fit.criterion = options_.criterion;
@@ -337,7 +426,7 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
     } else {
       // The criterion's knot, knot by knot as LARS reaches them unless the path is kept.
       const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
-      const KnotCriterion score(options_.criterion, p.n, yty, ols_rss, p.usable_features);
+      const KnotCriterion score(options_.criterion, p.weight, yty, ols_rss, p.usable_features);
       KnotChooser chooser(score);
       LarsKnot chosen;
       const auto consider = [&](const LarsKnot& knot) {
@@ -354,7 +443,7 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
       out.criterion_value = chooser.value();
       out.knots = chooser.count();
       out.rss = chosen.rss;
-      out.alpha = chosen.alpha;
+      out.alpha = chosen.alpha * alpha_scale;
     }
     OutputModel model;
     model.target = out.target;
@@ -424,11 +513,13 @@ OutputPath ModelBuilder::Describe(const Problem& p, LarsPath path, double ols_rs
   out.path = std::move(path);
   if (options_.criterion != Criterion::kOls) {
     Selection sel =
-        SelectKnot(out.path, options_.criterion, p.n, p.syy(i, i), ols_rss, p.usable_features);
+        SelectKnot(out.path, options_.criterion, p.weight, p.syy(i, i), ols_rss, p.usable_features);
     out.criterion = std::move(sel.values);
     out.chosen = sel.knot;
   }
+  const double alpha_scale = static_cast<double>(p.n) / p.weight;
   for (LarsKnot& knot : out.path.knots) {
+    knot.alpha *= alpha_scale;
     knot.coefficients = p.Unscale(knot.coefficients);
     out.intercepts.push_back(p.Intercept(i, knot.coefficients));
   }

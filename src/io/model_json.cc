@@ -90,6 +90,20 @@ Json FitToJson(const FitSummary& fit) {
                    {"gram", t.gram},
                    {"paths", t.paths},
                    {"total", t.total}};
+  // A grown library's rounds, only then (other fits' files are as before).
+  if (!fit.growth.empty()) {
+    Json rounds = Json::array();
+    for (const GrowthRound& g : fit.growth) {
+      rounds.push_back({{"features", g.features},
+                        {"candidates", g.candidates},
+                        {"added", g.added},
+                        {"criterion", g.criterion},
+                        {"accepted", g.accepted},
+                        {"seconds", g.seconds},
+                        {"added_features", g.added_features}});
+    }
+    j["growth"] = {{"stop", fit.growth_stop}, {"rounds", rounds}};
+  }
   return j;
 }
 
@@ -154,26 +168,58 @@ FitSummary ReadFit(const JsonReader& r, const Json& top, const std::string& at, 
   f.timing.gram = r.Number(r.Field(timing, tp, "gram"), tp + ".gram");
   f.timing.paths = r.Number(r.Field(timing, tp, "paths"), tp + ".paths");
   f.timing.total = r.Number(r.Field(timing, tp, "total"), tp + ".total");
+  // Optional: only a grown library's fit has it.
+  if (top.contains("growth")) {
+    const std::string gp = child("growth");
+    const Json& growth = top["growth"];
+    f.growth_stop = r.String(r.Field(growth, gp, "stop"), gp + ".stop");
+    const Json& rounds = r.Array(r.Field(growth, gp, "rounds"), gp + ".rounds");
+    for (std::size_t i = 0; i < rounds.size(); ++i) {
+      const std::string p = JsonReader::Item(gp + ".rounds", i);
+      const auto field = [&](const char* key) -> const Json& { return r.Field(rounds[i], p, key); };
+      GrowthRound g;
+      g.features = static_cast<int>(r.Integer(field("features"), p + ".features", 1));
+      g.candidates = static_cast<int>(r.Integer(field("candidates"), p + ".candidates", 0));
+      g.added = static_cast<int>(r.Integer(field("added"), p + ".added", 0));
+      g.criterion = r.Number(field("criterion"), p + ".criterion");
+      g.accepted = r.Boolean(field("accepted"), p + ".accepted");
+      g.seconds = r.Number(field("seconds"), p + ".seconds");
+      g.added_features = r.Strings(field("added_features"), p + ".added_features");
+      f.growth.push_back(std::move(g));
+    }
+  }
   return f;
 }
+
+// The feature library kinds of a model file: the polynomial library (degree, features,
+// powers: every file before other libraries) and any other library (spec, features).
+constexpr const char* kPolynomialBasis = "polynomial";
+constexpr const char* kLibraryBasis = "library";
 
 // Kind "linear-features": target_mode and basis at the top level, and per output its
 // intercept, coefficients and selected features.
 void WriteFeatureModel(const ForwardModel& base, Json& j, Json& outputs) {
   const auto& model = static_cast<const FeatureModel&>(base);
-  const PolynomialBasis& basis = model.basis();
+  const Basis& basis = model.basis();
   j["target_mode"] = ToString(model.data().target_mode);
-  // Basis: names and exponents (one row of n_z integers per feature).
-  Json powers = Json::array();
-  for (Eigen::Index m = 0; m < basis.powers().rows(); ++m) {
-    Json row = Json::array();
-    for (Eigen::Index c = 0; c < basis.powers().cols(); ++c) row.push_back(basis.powers()(m, c));
-    powers.push_back(row);
+  if (basis.degree() > 0) {
+    // The polynomial library as every file has held it: names and exponents (one row of
+    // n_z integers per feature).
+    Json powers = Json::array();
+    for (Eigen::Index m = 0; m < basis.powers().rows(); ++m) {
+      Json row = Json::array();
+      for (Eigen::Index c = 0; c < basis.powers().cols(); ++c) row.push_back(basis.powers()(m, c));
+      powers.push_back(row);
+    }
+    j["basis"] = {{"kind", kPolynomialBasis},
+                  {"degree", basis.degree()},
+                  {"features", basis.feature_names()},
+                  {"powers", powers}};
+  } else {
+    // Any other library: its specification, and the names it makes to check it by.
+    j["basis"] = {
+        {"kind", kLibraryBasis}, {"spec", basis.ToString()}, {"features", basis.feature_names()}};
   }
-  j["basis"] = {{"kind", "polynomial"},
-                {"degree", basis.degree()},
-                {"features", basis.feature_names()},
-                {"powers", powers}};
   for (int i = 0; i < model.num_outputs(); ++i) {
     const OutputModel& o = model.data().outputs[i];
     outputs[i]["intercept"] = o.intercept;
@@ -198,19 +244,38 @@ std::unique_ptr<ForwardModel> ReadFeatureModel(const JsonReader& r, const Json& 
     r.Fail("target_mode", e.what());
   }
 
-  // Basis: rebuild it from the inputs and the degree, and check the stored description.
+  // Basis: rebuild it from the inputs and the degree or specification, and check the stored
+  // description.
   const Json& basis_json = r.Field(j, "", "basis");
   const std::string kind = r.String(r.Field(basis_json, "basis", "kind"), "basis.kind");
-  if (kind != "polynomial")
-    r.Fail("basis.kind", "expected \"polynomial\", got " + JsonQuoted(kind));
-  d.degree = static_cast<int>(r.Integer(r.Field(basis_json, "basis", "degree"), "basis.degree", 1));
+  const bool polynomial = kind == kPolynomialBasis;
+  if (!polynomial && kind != kLibraryBasis) {
+    r.Fail("basis.kind", "unknown feature library kind " + JsonQuoted(kind) +
+                             "; this cml reads \"" + kPolynomialBasis + "\" and \"" +
+                             kLibraryBasis + "\"");
+  }
   std::vector<std::string> inputs = d.state;
   inputs.insert(inputs.end(), d.action.begin(), d.action.end());
-  std::optional<PolynomialBasis> basis;
-  try {
-    basis.emplace(inputs, d.degree);
-  } catch (const Error& e) {
-    r.Fail("state", std::string("inputs do not form a basis: ") + e.what());
+  std::optional<Basis> basis;
+  if (polynomial) {
+    d.degree =
+        static_cast<int>(r.Integer(r.Field(basis_json, "basis", "degree"), "basis.degree", 1));
+    try {
+      basis.emplace(inputs, d.degree);
+    } catch (const BasisError& e) {
+      r.Fail("basis.degree", e.what());
+    } catch (const Error& e) {
+      r.Fail("state", std::string("inputs do not form a basis: ") + e.what());
+    }
+  } else {
+    d.basis = r.String(r.Field(basis_json, "basis", "spec"), "basis.spec");
+    try {
+      basis.emplace(inputs, d.basis);
+    } catch (const BasisError& e) {
+      r.Fail("basis.spec", e.what());
+    } catch (const Error& e) {
+      r.Fail("state", std::string("inputs do not form a basis: ") + e.what());
+    }
   }
   const long k = basis->num_features();
   const long n_z = basis->num_inputs();
@@ -223,17 +288,19 @@ std::unique_ptr<ForwardModel> ReadFeatureModel(const JsonReader& r, const Json& 
              "expected \"" + expected_names[m] + "\", got " + JsonQuoted(names[m]));
     }
   }
-  const Json& powers = r.Array(r.Field(basis_json, "basis", "powers"), "basis.powers", k);
-  for (long m = 0; m < k; ++m) {
-    const std::string p = JsonReader::Item("basis.powers", m);
-    r.Array(powers[m], p, n_z);
-    for (long c = 0; c < n_z; ++c) {
-      const long e = r.Integer(powers[m][c], JsonReader::Item(p, c), 0);
-      if (e != basis->powers()(m, c)) {
-        r.Fail(JsonReader::Item(p, c),
-               "exponent " + std::to_string(e) + " does not match the degree-" +
-                   std::to_string(d.degree) + " basis over state and action (expected " +
-                   std::to_string(basis->powers()(m, c)) + ")");
+  if (polynomial) {
+    const Json& powers = r.Array(r.Field(basis_json, "basis", "powers"), "basis.powers", k);
+    for (long m = 0; m < k; ++m) {
+      const std::string p = JsonReader::Item("basis.powers", m);
+      r.Array(powers[m], p, n_z);
+      for (long c = 0; c < n_z; ++c) {
+        const long e = r.Integer(powers[m][c], JsonReader::Item(p, c), 0);
+        if (e != basis->powers()(m, c)) {
+          r.Fail(JsonReader::Item(p, c),
+                 "exponent " + std::to_string(e) + " does not match the degree-" +
+                     std::to_string(d.degree) + " basis over state and action (expected " +
+                     std::to_string(basis->powers()(m, c)) + ")");
+        }
       }
     }
   }
@@ -313,6 +380,7 @@ void WriteLwprModel(const ForwardModel& base, Json& j, Json& outputs) {
                      {"meta", o.meta},
                      {"meta_rate", o.meta_rate},
                      {"cutoff", o.cutoff},
+                     {"max_fields", o.max_fields},
                      {"norm_in", ToJson(o.norm_in)}};
   for (int i = 0; i < lwpr.num_outputs(); ++i) {
     Json fields = Json::array();
@@ -382,6 +450,11 @@ std::unique_ptr<ForwardModel> ReadLwprModel(const JsonReader& r, const Json& j,
   o.meta = boolean("meta");
   o.meta_rate = number("meta_rate");
   o.cutoff = number("cutoff");
+  // Files written before the bound existed have none: the default.
+  if (const Json* max_fields = r.Optional(pj, "max_fields")) {
+    o.max_fields = static_cast<int>(
+        r.Integer(*max_fields, "parameters.max_fields", 1, std::numeric_limits<int>::max()));
+  }
   o.norm_in = r.Numbers(r.Field(pj, "parameters", "norm_in"), "parameters.norm_in", n);
   o.norm_out.resize(n_y);
 

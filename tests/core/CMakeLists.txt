@@ -1,6 +1,8 @@
 # tests for src/core
 cml_add_test(error_test SOURCES error_test.cc LIBS cml::cml)
 cml_add_test(basis_test SOURCES basis_test.cc LIBS cml::cml)
+cml_add_test(basis_fit_test SOURCES basis_fit_test.cc LIBS cml::cml)
+cml_add_test(basis_growth_test SOURCES basis_growth_test.cc LIBS cml::cml cml::io)
 cml_add_test(statistics_test SOURCES statistics_test.cc LIBS cml::cml)
 cml_add_test(feature_model_test SOURCES feature_model_test.cc LIBS cml::cml)
 cml_add_test(lwpr_test SOURCES lwpr_test.cc LIBS cml::cml)
@@ -10,6 +12,10 @@ cml_add_test(controller_test SOURCES controller_test.cc LIBS cml::cml)
 cml_add_test(task_priority_test SOURCES task_priority_test.cc LIBS cml::cml)
 cml_add_test(feature_model_sparse_test SOURCES feature_model_sparse_test.cc LIBS cml::cml)
 cml_add_test(comparison_test SOURCES comparison_test.cc LIBS cml::cml)
+# Weighted and forgetting statistics, the online learner on one thread; its threads (the
+# tsan preset's tests).
+cml_add_test(online_test SOURCES online_test.cc LIBS cml::cml)
+cml_add_test(online_thread_test SOURCES online_thread_test.cc LIBS cml::cml)
 # LARS-lasso path, information criteria, parity with scikit-learn's reference files, and
 # exact-arithmetic paths of wide designs.
 cml_add_test(lars_test SOURCES lars_test.cc LIBS cml::cml)
