@@ -164,6 +164,17 @@ class ModelBuilder {
   void SetStatistics(const SufficientStatistics& stats, const Eigen::VectorXd& input_min,
                      const Eigen::VectorXd& input_max);
 
+  // What the builder holds (to save as a statistics file, io/statistics_file.h): the
+  // statistics of psi(z) and Transform's targets over every row so far, the training box of
+  // the inputs (+inf and -inf before any row), the names and the feature library.
+  const SufficientStatistics& statistics() const { return stats_; }
+  const Eigen::VectorXd& input_min() const { return input_min_; }
+  const Eigen::VectorXd& input_max() const { return input_max_; }
+  const std::vector<std::string>& state_names() const { return state_; }
+  const std::vector<std::string>& action_names() const { return action_; }
+  const std::vector<std::string>& target_names() const { return targets_; }
+  const Basis& basis() const { return basis_; }
+
   // Drop constant inputs (and the targets that are their next values) unless
   // keep_constant_inputs, then fit every output. Throws cml::Error when there are fewer rows
   // than needed (the message says how many: the lasso needs k + 1, ridge 2) or every input

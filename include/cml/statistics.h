@@ -41,6 +41,16 @@ class SufficientStatistics {
   // Back to no rows, keeping the sizes (allocates nothing).
   void Clear();
 
+  // Statistics from their moments, as another SufficientStatistics held them (a statistics
+  // file, io/statistics_file.h): count rows of total weight weight, the means (k, n_y) and the
+  // centred products (k x k, k x n_y, n_y x n_y). Throws cml::Error "expected X, got Y" naming
+  // the field: sizes, non-finite values, a count < 0, a weight < 0 or with count 0 not 0, or
+  // a negative diagonal of sxx or syy.
+  static SufficientStatistics FromMoments(std::int64_t count, double weight,
+                                          const Eigen::VectorXd& mean_x,
+                                          const Eigen::VectorXd& mean_y, const Eigen::MatrixXd& sxx,
+                                          const Eigen::MatrixXd& sxy, const Eigen::MatrixXd& syy);
+
   int num_features() const { return static_cast<int>(mean_x_.size()); }
   int num_outputs() const { return static_cast<int>(mean_y_.size()); }
   std::int64_t count() const { return count_; }  // rows (of weight > 0)

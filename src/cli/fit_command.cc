@@ -18,6 +18,7 @@
 #include "cml/fit.h"
 #include "cml/io/atomic_file.h"
 #include "cml/io/model_json.h"
+#include "cml/io/statistics_file.h"
 #include "cml/io/transitions.h"
 #include "cml/lwpr.h"
 #include "commands.h"
@@ -41,6 +42,7 @@ struct FitCommandOptions {
   bool keep_constant_inputs = false;
   std::string target_mode = "next";
   std::vector<std::string> action_kinds = {"velocity"};
+  std::string save_stats;  // the statistics file to write beside the model; empty: none
   bool quiet = false;
   // The options given on the command line, for the checks that depend on --method.
   std::vector<std::pair<std::string, const CLI::Option*>> given;
@@ -78,6 +80,9 @@ void CheckFlagsOfMethod(const FitCommandOptions& o) {
       applies_to = "--grow";
     }
     if ((flag == "--lwpr" || flag == "--seed") && !lwpr) applies_to = "--method lwpr";
+    if (flag == "--save-stats" && (lwpr || o.grow)) {
+      applies_to = "--method lasso and ridge without --grow";
+    }
     if ((flag == "--degree" || flag == "--basis" || flag == "--no-standardize" ||
          flag == "--keep-constant-inputs" || flag == "--target-mode") &&
         lwpr) {
@@ -371,6 +376,10 @@ void RunFit(const FitCommandOptions& o) {
   CheckFlagsOfMethod(o);
   // Fail on an unwritable output, or one that is the log, before reading anything.
   io::CheckOutputPath(o.out, {o.data});
+  if (!o.save_stats.empty()) {
+    if (o.save_stats == o.out) throw Error("--save-stats: expected a file other than --out");
+    io::CheckOutputPath(o.save_stats, {o.data});
+  }
   if (o.method == kLwprMethod) {
     RunLwprFit(o, start);
     return;
@@ -406,7 +415,11 @@ void RunFit(const FitCommandOptions& o) {
   fit.timing.read = std::max(0.0, read_and_stats - fit.timing.features - fit.timing.gram);
   fit.timing.total = SecondsSince(start);
   io::SaveModel(model, o.out, &fit);
-  if (!o.quiet) PrintSummary(o, stats, model, fit);
+  if (!o.save_stats.empty()) io::SaveStatistics(io::StatisticsOf(builder, o.data), o.save_stats);
+  if (!o.quiet) {
+    PrintSummary(o, stats, model, fit);
+    if (!o.save_stats.empty()) std::printf("wrote %s\n", o.save_stats.c_str());
+  }
 }
 
 }  // namespace
@@ -507,7 +520,12 @@ void AddFitCommand(CLI::App& app) {
   const CLI::Option* grow_max = cmd->add_option("--grow-max-features", o->growth.max_features,
                                                 "The grown library's size at most")
                                     ->capture_default_str();
+  const CLI::Option* save_stats = cmd->add_option(
+      "--save-stats", o->save_stats,
+      "Also write the fit's sufficient statistics (a statistics file, docs/file-formats.md) to "
+      "this file: the prior of a later online learner (cml run --adapt --prior)");
   o->given = {{"--degree", degree},
+              {"--save-stats", save_stats},
               {"--basis", basis},
               {"--grow", grow},
               {"--grow-rounds", grow_rounds},

@@ -134,6 +134,43 @@ void SufficientStatistics::Clear() {
   syy_.setZero();
 }
 
+SufficientStatistics SufficientStatistics::FromMoments(
+    std::int64_t count, double weight, const Eigen::VectorXd& mean_x, const Eigen::VectorXd& mean_y,
+    const Eigen::MatrixXd& sxx, const Eigen::MatrixXd& sxy, const Eigen::MatrixXd& syy) {
+  const auto k = mean_x.size(), n_y = mean_y.size();
+  const auto require = [](bool ok, const std::string& what) {
+    if (!ok) throw Error("sufficient statistics: " + what);
+  };
+  const auto shape = [](const Eigen::MatrixXd& m) {
+    return std::to_string(m.rows()) + "x" + std::to_string(m.cols());
+  };
+  require(sxx.rows() == k && sxx.cols() == k,
+          "sxx: expected " + std::to_string(k) + "x" + std::to_string(k) + ", got " + shape(sxx));
+  require(sxy.rows() == k && sxy.cols() == n_y, "sxy: expected " + std::to_string(k) + "x" +
+                                                    std::to_string(n_y) + ", got " + shape(sxy));
+  require(syy.rows() == n_y && syy.cols() == n_y, "syy: expected " + std::to_string(n_y) + "x" +
+                                                      std::to_string(n_y) + ", got " + shape(syy));
+  require(count >= 0, "count: expected an integer >= 0, got " + std::to_string(count));
+  require(std::isfinite(weight) && weight >= 0.0 && (count > 0 || weight == 0.0) &&
+              (count == 0 || weight > 0.0),
+          "weight: expected a finite weight > 0 for " + std::to_string(count) +
+              " rows (0 for none), got " + std::to_string(weight));
+  require(mean_x.allFinite() && mean_y.allFinite(), "means: expected finite values");
+  require(sxx.allFinite() && sxy.allFinite() && syy.allFinite(),
+          "centred products: expected finite values");
+  require((sxx.diagonal().array() >= 0.0).all() && (syy.diagonal().array() >= 0.0).all(),
+          "centred products: expected a diagonal >= 0 (sums of squares)");
+  SufficientStatistics s(static_cast<int>(k), static_cast<int>(n_y));
+  s.count_ = count;
+  s.weight_ = weight;
+  s.mean_x_ = mean_x;
+  s.mean_y_ = mean_y;
+  s.sxx_ = sxx;
+  s.sxy_ = sxy;
+  s.syy_ = syy;
+  return s;
+}
+
 void SufficientStatistics::MergeMoments(std::int64_t nb, double wb, const Eigen::VectorXd& mx,
                                         const Eigen::VectorXd& my, const Eigen::MatrixXd& bxx,
                                         const Eigen::MatrixXd& bxy, const Eigen::MatrixXd& byy) {

@@ -7,6 +7,7 @@ add_library(cml_io
   transitions.cc
   model_json.cc
   path_json.cc
+  statistics_file.cc
 )
 add_library(cml::io ALIAS cml_io)
 target_link_libraries(cml_io PUBLIC cml::cml PRIVATE nlohmann_json::nlohmann_json)

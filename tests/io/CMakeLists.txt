@@ -10,3 +10,4 @@ cml_add_test(model_conformance_test SOURCES model_conformance_test.cc LIBS cml::
 # The internal JSON field reader (src/io/json_reader.h) that model and plant files share.
 cml_add_test(json_reader_test SOURCES json_reader_test.cc LIBS cml::io nlohmann_json::nlohmann_json)
 target_include_directories(json_reader_test PRIVATE ${PROJECT_SOURCE_DIR}/src/io)
+cml_add_test(statistics_file_test SOURCES statistics_file_test.cc LIBS cml::io)

@@ -1,0 +1,160 @@
+// Statistics files (include/cml/io/statistics_file.h): a round trip that holds the statistics
+// bit for bit and refits the same model, and every check of a bad file or a mismatched prior.
+#include "cml/io/statistics_file.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <random>
+#include <string>
+
+#include "cml/fit.h"
+#include "cml/online_learner.h"
+#include "test_util.h"
+
+namespace cml::io {
+namespace {
+
+using cml::testing::ErrorOf;
+
+// A builder on a planted sparse model x0' = 0.5 x0 + u, x1' = x1 - 0.2 x0 u, with noise.
+ModelBuilder PlantedBuilder(int rows, std::uint64_t seed) {
+  ModelBuilder builder({"x0", "x1"}, {"u"}, {"x0", "x1"});
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd Z(rows, 3), Y(rows, 2);
+  for (int i = 0; i < rows; ++i) {
+    Z.row(i) << normal(rng), normal(rng), normal(rng);
+    Y(i, 0) = 0.5 * Z(i, 0) + Z(i, 2) + 0.01 * normal(rng);
+    Y(i, 1) = Z(i, 1) - 0.2 * Z(i, 0) * Z(i, 2) + 0.01 * normal(rng);
+  }
+  builder.AddRows(Z, Y);
+  return builder;
+}
+
+TEST(StatisticsFile, ARoundTripHoldsTheStatisticsBitForBitAndRefitsTheSameModel) {
+  const ModelBuilder builder = PlantedBuilder(200, 1);
+  const StatisticsFile file = StatisticsOf(builder, "log.csv");
+  const StatisticsFile back = StatisticsFromJson(StatisticsToJson(file), "s.json");
+  EXPECT_EQ(back.state, file.state);
+  EXPECT_EQ(back.action, file.action);
+  EXPECT_EQ(back.targets, file.targets);
+  EXPECT_EQ(back.basis, "poly:2");
+  EXPECT_EQ(back.features.size(), 9u);
+  EXPECT_EQ(back.data, "log.csv");
+  const SufficientStatistics& a = file.statistics;
+  const SufficientStatistics& b = back.statistics;
+  EXPECT_EQ(b.count(), 200);
+  EXPECT_EQ(b.weight(), a.weight());
+  // Exact equality: numbers are written in the shortest form that reads back the same.
+  EXPECT_EQ(b.mean_x(), a.mean_x());
+  EXPECT_EQ(b.mean_y(), a.mean_y());
+  EXPECT_EQ(b.sxx(), a.sxx());
+  EXPECT_EQ(b.sxy(), a.sxy());
+  EXPECT_EQ(b.syy(), a.syy());
+  EXPECT_EQ(back.input_min, file.input_min);
+  EXPECT_EQ(back.input_max, file.input_max);
+
+  ModelBuilder refit({"x0", "x1"}, {"u"}, {"x0", "x1"});
+  refit.SetStatistics(back.statistics, back.input_min, back.input_max);
+  const FeatureModel m1 = builder.Fit(), m2 = refit.Fit();
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(m2.data().outputs[i].selected, m1.data().outputs[i].selected);
+    EXPECT_EQ(m2.data().outputs[i].coefficients, m1.data().outputs[i].coefficients);
+  }
+}
+
+TEST(StatisticsFile, BadFilesAreClearErrorsNamingTheFileAndTheField) {
+  const std::string good = StatisticsToJson(StatisticsOf(PlantedBuilder(50, 2)));
+  const auto edited = [&](const std::string& from, const std::string& to) {
+    std::string text = good;
+    const auto at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return text.replace(at, from.size(), to);
+  };
+  const auto error = [](const std::string& text) {
+    return ErrorOf([&] { StatisticsFromJson(text, "p.json"); });
+  };
+  EXPECT_NE(error(edited("\"cml-statistics\"", "\"cml-forward-model\"")).find("p.json: format: expected 'cml-statistics', got 'cml-forward-model' (a model file holds no statistics: write them with cml fit --save-stats FILE)"), std::string::npos);
+  EXPECT_NE(error(edited("\"version\": 1", "\"version\": 2")).find("p.json: version: expected 1"), std::string::npos);
+  EXPECT_NE(error(edited("\"target_mode\": \"next\"", "\"target_mode\": \"sideways\"")).find("p.json: target_mode:"), std::string::npos);
+  EXPECT_NE(error(edited("\"spec\": \"poly:2\"", "\"spec\": \"poly:1\"")).find("p.json: basis.features: expected the 3 features of 'poly:1'"), std::string::npos);
+  EXPECT_NE(error(edited("\"count\": 50", "\"count\": 0")).find("p.json: count: expected an integer >= 1, got 0"), std::string::npos);
+  // A non-finite value is written by JSON writers as null.
+  const std::string nan_mean = [&] {
+    std::string text = good;
+    const auto at = text.find("\"mean_targets\": [") + std::string("\"mean_targets\": [").size();
+    const auto end = text.find(',', at);
+    return text.replace(at, end - at, "null");
+  }();
+  EXPECT_NE(error(nan_mean).find("p.json: mean_targets[0]: expected a number, got null"), std::string::npos) << error(nan_mean);
+  // sxy with a row too short.
+  const std::string short_sxy = [&] {
+    std::string text = good;
+    const auto at = text.find("\"sxy\": [") ;
+    const auto row = text.find('[', at + 8);
+    const auto comma = text.find(',', row);
+    return text.erase(row + 1, comma - row);
+  }();
+  EXPECT_NE(error(short_sxy).find("p.json: sxy[0]: expected"), std::string::npos) << error(short_sxy);
+  EXPECT_NE(error("{").find("p.json:1:"), std::string::npos);
+  EXPECT_NE(error(edited("\"data\"", "\"date\"")).find("p.json: date:"), std::string::npos) << error(edited("\"data\"", "\"date\""));
+}
+
+TEST(StatisticsFile, APriorOfOtherNamesOrAnotherLibraryIsRefused) {
+  const StatisticsFile file = StatisticsOf(PlantedBuilder(50, 3));
+  const FitOptions fit;
+  EXPECT_NO_THROW(PriorFromStatistics(file, "p.json", {"x0", "x1"}, {"u"}, {"x0", "x1"}, fit));
+  EXPECT_EQ(ErrorOf([&] {
+              PriorFromStatistics(file, "p.json", {"x1", "x0"}, {"u"}, {"x0", "x1"}, fit);
+            }),
+            "p.json: state: expected the learner's state inputs x1, x0 (in this order), got x0, x1");
+  EXPECT_NE(ErrorOf([&] {
+              PriorFromStatistics(file, "p.json", {"x0", "x1"}, {"v"}, {"x0", "x1"}, fit);
+            }).find("p.json: action: expected the learner's actions v"),
+            std::string::npos);
+  FitOptions cubic;
+  cubic.degree = 3;
+  EXPECT_NE(ErrorOf([&] {
+              PriorFromStatistics(file, "p.json", {"x0", "x1"}, {"u"}, {"x0", "x1"}, cubic);
+            }).find("p.json: basis.spec: expected the learner's library 'poly:3' (19 features), got 'poly:2' (9)"),
+            std::string::npos);
+  FitOptions delta;
+  delta.target_mode = TargetMode::kDelta;
+  EXPECT_NE(ErrorOf([&] {
+              PriorFromStatistics(file, "p.json", {"x0", "x1"}, {"u"}, {"x0", "x1"}, delta);
+            }).find("target_mode: expected 'delta'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] {
+              PriorFromStatistics(file, "p.json", {"x0", "x1"}, {"u"}, {"x0", "x1"}, fit, -1.0);
+            }).find("prior weight: expected a finite number of samples > 0"),
+            std::string::npos);
+}
+
+// The prior as an online learner's: its first refit, before any sample, is the batch fit.
+TEST(StatisticsFile, APriorFromAFileStartsALearnerAtTheBatchFit) {
+  const ModelBuilder builder = PlantedBuilder(200, 4);
+  const StatisticsFile file = StatisticsFromJson(StatisticsToJson(StatisticsOf(builder)), "p");
+  OnlineLearnerOptions options;
+  options.threaded = false;
+  options.memory = {MemoryKind::kForgetting, 0.04, 20.0};
+  const OnlinePrior prior =
+      PriorFromStatistics(file, "p", {"x0", "x1"}, {"u"}, {"x0", "x1"}, options.fit);
+  OnlineLearner learner({"x0", "x1"}, {"u"}, {"x0", "x1"}, options, &prior);
+  const RefitRecord record = learner.RefitNow();
+  ASSERT_TRUE(record.ok) << record.reason;
+  learner.Update();
+  FitOptions keep;
+  keep.keep_constant_inputs = true;
+  ModelBuilder batch({"x0", "x1"}, {"u"}, {"x0", "x1"}, keep);
+  batch.SetStatistics(builder.statistics(), builder.input_min(), builder.input_max());
+  const FeatureModel expected = batch.Fit();
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(learner.model()->data().outputs[i].selected, expected.data().outputs[i].selected);
+    EXPECT_TRUE(cml::testing::MatrixNear(learner.model()->data().outputs[i].coefficients,
+                                         expected.data().outputs[i].coefficients, 1e-12));
+  }
+}
+
+}  // namespace
+}  // namespace cml::io
