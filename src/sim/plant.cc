@@ -354,6 +354,8 @@ struct Knob {
   std::vector<int> ids;    // geoms, bodies or actuators
   std::vector<int> pairs;  // friction: explicit pairs with one of the geoms
   double value = 0.0;      // as loaded
+  bool has_at = false;     // payload: a point off the body's centre of mass, body frame
+  Eigen::Vector3d at = Eigen::Vector3d::Zero();
 };
 
 struct Perturbation {
@@ -726,6 +728,15 @@ void ResolveKnobs(PlantModel& pm, const Names& names) {
         break;
       case KnobType::kPayload:
         if (r.ids[0] == 0) names.Fail(k.path + ".bodies[0]", "the world body carries no payload");
+        // A point off the centre of mass moves the inertial frame; MuJoCo's diagonal-mass
+        // shortcut for simple bodies assumes it stays.
+        if (k.has_at && m->body_simple[r.ids[0]] != 0) {
+          names.Fail(k.path + ".at", "body " + Quoted(k.names[0]) +
+                                         " is simple to MuJoCo (a diagonal mass matrix): a payload "
+                                         "off its centre of mass is not supported; omit \"at\"");
+        }
+        r.has_at = k.has_at;
+        r.at = k.at;
         r.value = 0.0;
         break;
       case KnobType::kGravity:
@@ -1606,13 +1617,16 @@ struct PlantRun::Impl {
   }
 
   // Masses from the loaded ones: every mass scale (masses and inertias), then every payload
-  // (a point mass at the body's centre of mass); mj_setConst then updates the derived
-  // constants (subtree masses, inverse weights, ...).
+  // (a point mass at the body's centre of mass, or at its knob's point); mj_setConst then
+  // updates the derived constants (subtree masses, inverse weights, ...).
   void ApplyMasses() {
     const mjModel* base = pm->m;
     for (int b = 0; b < m->nbody; ++b) {
       m->body_mass[b] = base->body_mass[b];
+      m->body_sameframe[b] = base->body_sameframe[b];
       for (int c = 0; c < 3; ++c) m->body_inertia[3 * b + c] = base->body_inertia[3 * b + c];
+      for (int c = 0; c < 3; ++c) m->body_ipos[3 * b + c] = base->body_ipos[3 * b + c];
+      for (int c = 0; c < 4; ++c) m->body_iquat[4 * b + c] = base->body_iquat[4 * b + c];
     }
     for (std::size_t i = 0; i < pm->knobs.size(); ++i) {
       const detail::Knob& k = pm->knobs[i];
@@ -1623,9 +1637,49 @@ struct PlantRun::Impl {
       }
     }
     for (std::size_t i = 0; i < pm->knobs.size(); ++i) {
-      if (pm->knobs[i].type == KnobType::kPayload) m->body_mass[pm->knobs[i].ids[0]] += knobs[i];
+      const detail::Knob& k = pm->knobs[i];
+      if (k.type != KnobType::kPayload) continue;
+      if (k.has_at && knobs[i] > 0.0) {
+        AddPointMass(k.ids[0], knobs[i], k.at);
+      } else {
+        m->body_mass[k.ids[0]] += knobs[i];
+      }
     }
     CallMujoco(pm->where, "mj_setConst", [&] { mj_setConst(m, scratch); });
+  }
+
+  // A point mass `mass` at `at` (body frame) added to body b: the centre of mass moves to the
+  // weighted mean, the inertia about it gains both parts' parallel-axis terms, and the new
+  // principal axes and moments become the body's inertial frame.
+  void AddPointMass(int b, double mass, const Eigen::Vector3d& at) {
+    const double body = m->body_mass[b];
+    const Eigen::Vector3d c(m->body_ipos[3 * b], m->body_ipos[3 * b + 1], m->body_ipos[3 * b + 2]);
+    const Eigen::Quaterniond q(m->body_iquat[4 * b], m->body_iquat[4 * b + 1],
+                               m->body_iquat[4 * b + 2], m->body_iquat[4 * b + 3]);
+    const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
+    const Eigen::Vector3d moments(m->body_inertia[3 * b], m->body_inertia[3 * b + 1],
+                                  m->body_inertia[3 * b + 2]);
+    const double total = body + mass;
+    const Eigen::Vector3d com = (body * c + mass * at) / total;
+    const auto parallel = [](double w, const Eigen::Vector3d& offset) -> Eigen::Matrix3d {
+      return w * (offset.squaredNorm() * Eigen::Matrix3d::Identity() - offset * offset.transpose());
+    };
+    const Eigen::Matrix3d inertia = r * moments.asDiagonal() * r.transpose() +
+                                    parallel(body, c - com) + parallel(mass, at - com);
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(inertia);
+    Eigen::Matrix3d axes = eigen.eigenvectors();
+    if (axes.determinant() < 0.0) axes.col(2) = -axes.col(2);
+    const Eigen::Quaterniond frame(axes);
+    m->body_mass[b] = total;
+    for (int c3 = 0; c3 < 3; ++c3) {
+      m->body_ipos[3 * b + c3] = com[c3];
+      m->body_inertia[3 * b + c3] = std::max(0.0, eigen.eigenvalues()[c3]);
+    }
+    m->body_iquat[4 * b] = frame.w();
+    m->body_iquat[4 * b + 1] = frame.x();
+    m->body_iquat[4 * b + 2] = frame.y();
+    m->body_iquat[4 * b + 3] = frame.z();
+    m->body_sameframe[b] = 0;
   }
 
   void ApplyGravity() {

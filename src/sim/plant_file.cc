@@ -431,7 +431,7 @@ FailureSpec ReadFailure(const JsonReader& r, const Json& j, const std::string& p
 }
 
 KnobSpec ReadKnob(const JsonReader& r, const Json& j, const std::string& path) {
-  r.Object(j, path, {"name", "type", "geoms", "bodies", "actuators"});
+  r.Object(j, path, {"name", "type", "geoms", "bodies", "actuators", "at"});
   KnobSpec k;
   k.path = path;
   k.name = r.String(r.Required(j, path, "name"), JsonReader::Child(path, "name"));
@@ -470,6 +470,13 @@ KnobSpec ReadKnob(const JsonReader& r, const Json& j, const std::string& path) {
   if (k.type == KnobType::kPayload && k.names.size() != 1) {
     r.Fail(JsonReader::Child(path, "bodies"),
            "a payload knob names one body (the one it rides on)");
+  }
+  if (const Json* at = r.Optional(j, "at")) {
+    if (k.type != KnobType::kPayload) {
+      r.Fail(JsonReader::Child(path, "at"), "not a field of a knob of type " + Quoted(type));
+    }
+    k.has_at = true;
+    k.at = r.Numbers(*at, JsonReader::Child(path, "at"), 3);
   }
   return k;
 }

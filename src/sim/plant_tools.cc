@@ -276,8 +276,9 @@ std::string DescribePlant(const Plant& plant) {
   out << "knobs (" << spec.knobs.size() << "):";
   for (const KnobSpec& k : spec.knobs) {
     out << "\n  " << k.name << "  " << ToString(k.type)
-        << (k.names.empty() ? "" : " of " + JoinText(k.names)) << ", loaded "
-        << Num(run.knob(k.name));
+        << (k.names.empty() ? "" : " of " + JoinText(k.names))
+        << (k.has_at ? " at [" + Num(k.at[0]) + ", " + Num(k.at[1]) + ", " + Num(k.at[2]) + "]" : "")
+        << ", loaded " << Num(run.knob(k.name));
   }
   out << (spec.knobs.empty() ? " none\n" : "\n");
   out << "targets (" << spec.targets.size() << "):";

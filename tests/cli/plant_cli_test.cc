@@ -45,7 +45,8 @@ TEST(PlantCommand, DescribesAndChecksAPlantFile) {
         "actuators of the model (6):", "wheel_left_motor", "driven by the inner loop",
         "driven by action shoulder_left_vel_ref", "inner loop: LQR at 250 Hz",
         "variant default (the start's): spectral radius", "variant position_holding",
-        "K (u = u0 - K (x - x_ref)), rows wheel_left_motor, wheel_right_motor", "knobs (5):",
+        "K (u = u0 - K (x - x_ref)), rows wheel_left_motor, wheel_right_motor", "knobs (8):",
+        "hand_left_payload  payload of forearm_left at [0, 0, -0.2], loaded 0",
         "slope_deg  slope, loaded 0", "shoulder_left_vel_ref in [-1.5, 1.5], held 2 to 12 steps",
         "(16 states, 2 actions, 2 inner-loop variants)"}) {
     EXPECT_TRUE(Has(r.out, part)) << part << "\n" << r.out;

@@ -748,6 +748,76 @@ TEST(Plant, MassStrengthGravityAndSlopeKnobs) {
             std::string::npos);
 }
 
+// A payload at a point of its body is the same physics as a point mass welded there: a
+// swinging pendulum with 1 kg at its tip by the knob follows the one whose MJCF has the
+// mass as a child body; at 0 kg the body's inertial frame is the loaded one again.
+TEST(Plant, APayloadAtAPointIsAPointMassWeldedThere) {
+  PlantFolder folder;
+  const char* xml = R"(
+<mujoco model="pendulum">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.002"/>
+  <worldbody>
+    <body name="pole" pos="0 0 1">
+      <joint name="hinge" type="hinge" axis="0 1 0" damping="0.01"/>
+      <geom name="pole" type="capsule" fromto="0 0 0 0.1 0 -0.6" size="0.02" mass="0.2"
+            contype="0" conaffinity="0"/>
+      BOB
+    </body>
+  </worldbody>
+  <actuator><motor name="motor" joint="hinge" ctrlrange="-1 1"/></actuator>
+</mujoco>
+)";
+  const std::string json = R"({
+  "format": "cml-plant", "version": 1, "model": "NAME.xml", "action_rate_hz": 50,
+  "states": [{"name": "angle", "type": "joint_position", "joint": "hinge"},
+             {"name": "rate", "type": "joint_velocity", "joint": "hinge"}],
+  "actions": [{"name": "torque", "type": "control", "actuator": "motor", "range": [-1, 1]}],
+  "start": {"joints": {"hinge": 0.7}},
+  "knobs": [{"name": "tip", "type": "payload", "bodies": ["pole"], "at": [0.1, 0, -0.6]}]
+})";
+  const Plant knob = LoadPlant(folder, "knob", Replace(xml, "BOB", "").c_str(),
+                               Replace(json, "NAME", "knob"));
+  const Plant welded = LoadPlant(
+      folder, "welded",
+      Replace(xml, "BOB",
+              "<body name=\"bob\" pos=\"0.1 0 -0.6\"><inertial pos=\"0 0 0\" mass=\"1\" "
+              "diaginertia=\"1e-9 1e-9 1e-9\"/></body>")
+          .c_str(),
+      Replace(json, "NAME", "welded"));
+  PlantRun a(knob), b(welded);
+  const mjModel* loaded = knob.model();
+  a.SetKnob("tip", 1.0);
+  EXPECT_NEAR(a.model()->body_subtreemass[1], 1.2, kRounding);
+  a.Reset();
+  b.Reset();
+  double largest = 0.0;
+  for (int t = 0; t < 100; ++t) {
+    a.Step(Eigen::VectorXd::Zero(1));
+    b.Step(Eigen::VectorXd::Zero(1));
+    largest = std::max(largest, std::abs(a.state("rate")));
+    // The welded bob's 1e-9 kg m^2 and the pole's own axes are the only differences.
+    ASSERT_NEAR(a.state("angle"), b.state("angle"), 1e-6) << t;
+    ASSERT_NEAR(a.state("rate"), b.state("rate"), 1e-6) << t;
+  }
+  EXPECT_GT(largest, 1.0);  // it swung
+  // Back to 0 kg: the loaded body exactly.
+  a.SetKnob("tip", 0.0);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_EQ(a.model()->body_ipos[3 + c], loaded->body_ipos[3 + c]);
+    EXPECT_EQ(a.model()->body_inertia[3 + c], loaded->body_inertia[3 + c]);
+  }
+  for (int c = 0; c < 4; ++c) EXPECT_EQ(a.model()->body_iquat[4 + c], loaded->body_iquat[4 + c]);
+  EXPECT_EQ(a.model()->body_sameframe[1], loaded->body_sameframe[1]);
+  // A free body is simple to MuJoCo (diagonal mass matrix): a point off its centre is refused.
+  EXPECT_NE(testing::ErrorOf([&] {
+              LoadPlant(folder, "sled", fixtures::kSledXml,
+                        Replace(fixtures::kSledJson, "\"bodies\": [\"sled\"]}\n",
+                                "\"bodies\": [\"sled\"], \"at\": [0, 0, 0.1]}\n"));
+            }).find("knobs[5].at: body 'sled' is simple to MuJoCo"),
+            std::string::npos);
+}
+
 TEST(Plant, FailureConditionsEndTheRun) {
   PlantFolder folder;
   const auto run_until_failure = [&](const std::string& name, const std::string& failure) {

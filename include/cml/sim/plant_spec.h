@@ -203,6 +203,10 @@ struct KnobSpec {
   std::string path;
   KnobType type = KnobType::kFriction;
   std::vector<std::string> names;  // geoms, bodies or actuators (empty: all, where allowed)
+  // payload: where on its body the point mass rides (body frame, m); unset: at the body's
+  // centre of mass (it then changes the mass only, not the centre of mass or the inertia)
+  bool has_at = false;
+  Eigen::Vector3d at = Eigen::Vector3d::Zero();
 };
 
 struct ExplorationActionSpec {
