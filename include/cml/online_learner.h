@@ -63,6 +63,12 @@ struct OnlineLearnerOptions {
   void Validate() const;
 };
 
+// The options of a learner that refits a model like `model` (for a controller started on
+// it: every refit has its shape): its feature library, target mode and action kinds, lasso +
+// BIC keeping constant inputs; the memory, refit rate and threading as given.
+OnlineLearnerOptions LearnerOptionsFor(const FeatureModel& model, const MemoryOptions& memory,
+                                       double refit_hz, bool threaded);
+
 // One refit: when, on what, and what came of it. Times in s on the learner's clock
 // (steady, 0 at construction).
 struct RefitRecord {

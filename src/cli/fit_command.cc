@@ -415,7 +415,12 @@ void RunFit(const FitCommandOptions& o) {
   fit.timing.read = std::max(0.0, read_and_stats - fit.timing.features - fit.timing.gram);
   fit.timing.total = SecondsSince(start);
   io::SaveModel(model, o.out, &fit);
-  if (!o.save_stats.empty()) io::SaveStatistics(io::StatisticsOf(builder, o.data), o.save_stats);
+  // The statistics of the model's own inputs and outputs (constant inputs set aside).
+  if (!o.save_stats.empty()) {
+    io::SaveStatistics(io::Restrict(io::StatisticsOf(builder, o.data), model.state_names(),
+                                    model.action_names(), model.output_names()),
+                       o.save_stats);
+  }
   if (!o.quiet) {
     PrintSummary(o, stats, model, fit);
     if (!o.save_stats.empty()) std::printf("wrote %s\n", o.save_stats.c_str());

@@ -4,7 +4,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <algorithm>
 #include <memory>
+#include <optional>
+#include <tuple>
 #include <string>
 #include <utility>
 #include <vector>
@@ -14,6 +17,8 @@
 #include "cml/error.h"
 #include "cml/io/atomic_file.h"
 #include "cml/io/model_json.h"
+#include "cml/io/statistics_file.h"
+#include "cml/online_learner.h"
 #include "cml/sim/paper_plant.h"
 #include "cml/sim/render.h"
 #include "cml/sim/runner.h"
@@ -33,6 +38,12 @@ struct RunCommandOptions {
   std::string scheme = ToString(controller.scheme);
   std::string evaluate_at = ToString(controller.evaluate_at);
   bool no_domain_check = false;
+  // Knobs during the run, "SECONDS:knob=value,..." each; learning while acting.
+  std::vector<std::string> set_at;
+  std::string adapt, prior;
+  double refit_hz = 2.0;
+  double prior_weight = 0.0;  // samples; 0: the memory's settled weight
+  bool adapt_thread = false;
   bool force = false;
   bool video = false;
   bool quiet = false;
@@ -47,6 +58,71 @@ std::string Value(double v) {
   char text[32];
   std::snprintf(text, sizeof text, "%.4g", v);
   return text;
+}
+
+// "--adapt forgetting=SECONDS" or "window=SECONDS[,blocks=B]" as a memory of the plant's
+// action period. Throws cml::Error naming the flag.
+MemoryOptions ParseAdapt(const std::string& text, double sample_period) {
+  const auto values = sim::ParseNamedValues(text, "--adapt");
+  MemoryOptions memory;
+  memory.sample_period = sample_period;
+  const auto fail = [&] {
+    throw Error("--adapt " + Quoted(text) +
+                ": expected forgetting=SECONDS or window=SECONDS[,blocks=B]");
+  };
+  if (values.empty() || values.size() > 2) fail();
+  if (values[0].first == "forgetting" && values.size() == 1) {
+    memory.kind = MemoryKind::kForgetting;
+    memory.forgetting_s = values[0].second;
+  } else if (values[0].first == "window") {
+    memory.kind = MemoryKind::kWindow;
+    memory.window_s = values[0].second;
+    if (values.size() == 2) {
+      if (values[1].first != "blocks" || values[1].second != std::round(values[1].second) ||
+          std::abs(values[1].second) > 1e6) {
+        fail();
+      }
+      memory.window_blocks = static_cast<int>(values[1].second);
+    }
+  } else {
+    fail();
+  }
+  try {
+    memory.Validate();
+  } catch (const Error& e) {
+    throw Error("--adapt: " + std::string(e.what()));
+  }
+  return memory;
+}
+
+// "SECONDS:knob=value,...": the knobs set at the first action period at or after SECONDS.
+std::vector<std::tuple<double, std::string, double>> ParseChanges(
+    const std::vector<std::string>& texts, double seconds) {
+  std::vector<std::tuple<double, std::string, double>> changes;
+  for (const std::string& text : texts) {
+    const auto colon = text.find(':');
+    double at = std::nan("");
+    if (colon != std::string::npos) {
+      try {
+        std::size_t used = 0;
+        at = std::stod(text.substr(0, colon), &used);
+        if (used != colon) at = std::nan("");
+      } catch (const std::exception&) {
+        at = std::nan("");
+      }
+    }
+    if (!std::isfinite(at) || at < 0.0 || at >= seconds) {
+      throw Error("--set-at " + Quoted(text) +
+                  ": expected SECONDS:knob=value,... with SECONDS in [0, --seconds " +
+                  Value(seconds) + ")");
+    }
+    for (const auto& [knob, value] : sim::ParseNamedValues(text.substr(colon + 1), "--set-at")) {
+      changes.emplace_back(at, knob, value);
+    }
+  }
+  std::stable_sort(changes.begin(), changes.end(),
+                   [](const auto& a, const auto& b) { return std::get<0>(a) < std::get<0>(b); });
+  return changes;
 }
 
 void RunRun(RunCommandOptions& o) {
@@ -67,12 +143,36 @@ void RunRun(RunCommandOptions& o) {
   for (const std::string& text : o.targets) {
     for (auto& target : sim::ParseTargets(text, "--target")) targets.push_back(std::move(target));
   }
+  const auto changes = ParseChanges(o.set_at, o.episode.seconds);
+  if (o.adapt.empty()) {
+    if (!o.prior.empty()) throw Error("--prior: applies to --adapt only");
+    if (o.prior_weight != 0.0) throw Error("--prior-weight: applies to --adapt --prior only");
+  } else if (o.model.empty()) {
+    throw Error("--adapt: expected --model, the model the controller starts with");
+  }
+  if (o.prior.empty() && o.prior_weight != 0.0) {
+    throw Error("--prior-weight: applies to --prior only");
+  }
   const sim::Plant plant(sim::ReadPlantFileOrPaper(o.plant));
+  const double period = 1.0 / plant.spec().action_rate_hz;
+  const std::optional<MemoryOptions> memory =
+      o.adapt.empty() ? std::nullopt : std::optional(ParseAdapt(o.adapt, period));
   sim::PlantRun run(plant);
   try {
     for (const auto& [name, value] : knobs) run.SetKnob(name, value);
   } catch (const Error& e) {
     throw Error(std::string("--set: ") + e.what());
+  }
+  // The changes' knobs and values, tried on a run of their own.
+  {
+    sim::PlantRun scratch(plant);
+    for (const auto& [at, name, value] : changes) {
+      try {
+        scratch.SetKnob(name, value);
+      } catch (const Error& e) {
+        throw Error(std::string("--set-at: ") + e.what());
+      }
+    }
   }
   try {
     for (const auto& [name, position] : targets) run.SetTarget(name, position);
@@ -92,10 +192,54 @@ void RunRun(RunCommandOptions& o) {
   // Without a model the actions hold their start values.
   std::unique_ptr<ForwardModel> model;
   std::unique_ptr<Controller> controller;
+  std::unique_ptr<OnlineLearner> learner;
+  double prior_weight = 0.0;
   if (o.model.empty()) {
     sim::CheckEpisode(plant, o.episode);
   } else {
     model = io::LoadModel(o.model);
+    if (memory) {
+      // The learner refits models of the frozen one's shape, from the prior's rows, if any.
+      const auto* features = dynamic_cast<const FeatureModel*>(model.get());
+      if (!features) {
+        throw Error("--adapt: " + Where(o.model) + ": expected a model of kind \"" +
+                    FeatureModel::kKind + "\" (refitted by the lasso), got \"" + model->kind() +
+                    "\"");
+      }
+      OnlineLearnerOptions options =
+          LearnerOptionsFor(*features, *memory, o.refit_hz, o.adapt_thread);
+      try {
+        options.Validate();
+      } catch (const Error& e) {
+        throw Error(std::string(std::string_view(e.what()).starts_with("refit_hz")
+                                    ? "--refit-hz: "
+                                    : "--adapt: ") +
+                    e.what());
+      }
+      std::optional<OnlinePrior> prior;
+      if (!o.prior.empty()) {
+        if (o.prior_weight < 0.0 || !std::isfinite(o.prior_weight)) {
+          throw Error("--prior-weight: expected a number of samples > 0 (0: the memory's), got " +
+                      Value(o.prior_weight));
+        }
+        prior_weight = o.prior_weight > 0.0 ? o.prior_weight : memory->SettledWeight();
+        if (!std::isfinite(prior_weight)) {
+          throw Error("--prior-weight: a memory of every sample has no settled weight: give one");
+        }
+        prior = io::PriorFromStatistics(io::LoadStatistics(o.prior), o.prior,
+                                        model->state_names(), model->action_names(),
+                                        model->output_names(), options.fit, prior_weight);
+      }
+      try {
+        learner = std::make_unique<OnlineLearner>(model->state_names(), model->action_names(),
+                                                  model->output_names(), options,
+                                                  prior ? &*prior : nullptr);
+      } catch (const Error& e) {
+        throw Error("--adapt: " + std::string(e.what()));
+      }
+      o.episode.learner = learner.get();
+    }
+    if (memory || !changes.empty()) o.episode.record_prediction_error = true;
     try {
       controller = std::make_unique<Controller>(*model, o.episode.objective, o.controller);
       sim::CheckEpisode(plant, o.episode, controller.get());
@@ -103,12 +247,25 @@ void RunRun(RunCommandOptions& o) {
       throw Error(Where(o.model) + ": " + e.what());
     }
   }
+  // The changes at their periods, in order.
+  if (!changes.empty()) {
+    const double rate = plant.spec().action_rate_hz;
+    o.episode.before_step = [&changes, rate, next = std::size_t{0}](sim::PlantRun& r,
+                                                                     long k) mutable {
+      while (next < changes.size() &&
+             static_cast<double>(k) / rate >= std::get<0>(changes[next]) - 1e-9) {
+        r.SetKnob(std::get<1>(changes[next]), std::get<2>(changes[next]));
+        ++next;
+      }
+    };
+  }
   if (controller) {
     for (const std::string& warning : sim::DomainWarnings(run, *controller)) {
       std::fprintf(stderr, "cml run: warning: %s\n", warning.c_str());
     }
   }
-  CheckOutputFolder(o.out, RunResultFiles(), o.force, {o.plant, o.model, plant.spec().model_path});
+  CheckOutputFolder(o.out, RunResultFiles(), o.force,
+                    {o.plant, o.model, o.prior, plant.spec().model_path});
   if (o.video && !sim::VideoAvailable()) {
     throw Error(
         "--video: this cml was built without EGL; install libegl-dev and reconfigure "
@@ -139,6 +296,10 @@ void RunRun(RunCommandOptions& o) {
   description.knobs = knobs;
   description.targets = targets;
   description.start = pose;
+  description.changes = changes;
+  description.learner = learner.get();
+  description.prior = o.prior;
+  description.prior_weight = prior_weight;
   io::WriteFileAtomically(InFolder(staged.path(), "run.csv"), sim::FormatEpisodeCsv(result));
   io::WriteFileAtomically(InFolder(staged.path(), "run.json"),
                           sim::FormatRunJson(result, description));
@@ -168,6 +329,17 @@ void RunRun(RunCommandOptions& o) {
   if (controller) {
     std::printf("controller (horizon %d steps) steps: %s\n", controller->horizon(),
                 counts(m.controller_status_steps).c_str());
+  }
+  if (learner) {
+    long ok = 0;
+    std::string failure;
+    for (const sim::EpisodeRefit& r : result.refits) {
+      ok += r.record.ok ? 1 : 0;
+      if (!r.record.ok && failure.empty()) failure = r.record.reason;
+    }
+    std::printf("learner: %s refits, %ld made a model (version %ld at the end)%s%s\n",
+                std::to_string(result.refits.size()).c_str(), ok, learner->version(),
+                failure.empty() ? "" : "; first failure: ", failure.c_str());
   }
   if (m.levels.size() > 1) {
     for (std::size_t l = 0; l < m.levels.size(); ++l) {
@@ -232,6 +404,23 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--settle-tolerance", o->episode.settle_tolerance,
                   "Settled: objective at most this value (or --settle-fraction of the start)")
       ->capture_default_str();
+  cmd->add_option("--set-at", o->set_at,
+                  "Knobs during the run, SECONDS:knob=value,... (from the first action period at "
+                  "or after SECONDS); repeat it for several times");
+  cmd->add_option("--adapt", o->adapt,
+                  "Learn while acting: forgetting=SECONDS (exponential memory) or "
+                  "window=SECONDS[,blocks=B]; the controller starts on --model and takes each "
+                  "refit (docs/contexts.md)");
+  cmd->add_option("--refit-hz", o->refit_hz, "Refits per second of samples (--adapt)")
+      ->capture_default_str();
+  cmd->add_option("--prior", o->prior,
+                  "Statistics file (cml fit --save-stats) the learner starts from (--adapt)");
+  cmd->add_option("--prior-weight", o->prior_weight,
+                  "The prior's weight in samples (default: the memory's settled weight, "
+                  "T / dt + 1/2 for forgetting)");
+  cmd->add_flag("--adapt-thread", o->adapt_thread,
+                "Refit on a worker thread (default: within the tick, in sample time, "
+                "reproducible)");
   cmd->add_flag("--force", o->force, "Replace the results of an earlier run in --out");
   cmd->add_flag("--video", o->video, "Also write run.mp4 (needs EGL)");
   cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");

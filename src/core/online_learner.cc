@@ -47,6 +47,18 @@ void OnlineLearnerOptions::Validate() const {
   }
 }
 
+OnlineLearnerOptions LearnerOptionsFor(const FeatureModel& model, const MemoryOptions& memory,
+                                       double refit_hz, bool threaded) {
+  OnlineLearnerOptions o;
+  o.fit.basis = model.basis().ToString();
+  o.fit.target_mode = model.data().target_mode;
+  o.fit.action_kinds = model.action_kinds();
+  o.memory = memory;
+  o.refit_hz = refit_hz;
+  o.threaded = threaded;
+  return o;
+}
+
 OnlineLearner::OnlineLearner(std::vector<std::string> state, std::vector<std::string> action,
                              std::vector<std::string> targets, const OnlineLearnerOptions& options,
                              const OnlinePrior* prior)

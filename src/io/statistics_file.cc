@@ -1,6 +1,7 @@
 // Statistics files (statistics_file.h, docs/file-formats.md "Statistics files").
 #include "cml/io/statistics_file.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -63,6 +64,70 @@ StatisticsFile StatisticsOf(const ModelBuilder& builder, std::string data) {
   f.input_max = builder.input_max();
   f.data = std::move(data);
   return f;
+}
+
+StatisticsFile Restrict(const StatisticsFile& file, const std::vector<std::string>& state,
+                        const std::vector<std::string>& action,
+                        const std::vector<std::string>& targets) {
+  std::vector<std::string> inputs = file.state;
+  inputs.insert(inputs.end(), file.action.begin(), file.action.end());
+  // Indices of the kept names in the file's lists, ascending.
+  const auto indices = [](const std::vector<std::string>& all, const std::vector<std::string>& kept,
+                          const char* what, int offset) {
+    std::vector<int> index;
+    for (const std::string& name : kept) {
+      const auto it = std::find(all.begin(), all.end(), name);
+      if (it == all.end()) {
+        throw Error(std::string("statistics: ") + what + " " + Quoted(name) +
+                    " is not in the file's " + JoinNames(all));
+      }
+      const int i = static_cast<int>(it - all.begin()) + offset;
+      if (!index.empty() && i <= index.back()) {
+        throw Error(std::string("statistics: ") + what + "s must keep the file's order");
+      }
+      index.push_back(i);
+    }
+    return index;
+  };
+  std::vector<int> kept = indices(file.state, state, "state input", 0);
+  const std::vector<int> kept_actions =
+      indices(file.action, action, "action", static_cast<int>(file.state.size()));
+  kept.insert(kept.end(), kept_actions.begin(), kept_actions.end());
+  const std::vector<int> kept_targets = indices(file.targets, targets, "target", 0);
+  const Basis full(inputs, file.basis);
+  std::vector<int> feature;
+  const Basis part = full.Restrict(kept, &feature);
+  const SufficientStatistics& s = file.statistics;
+  const auto k = static_cast<Eigen::Index>(feature.size());
+  const auto n_y = static_cast<Eigen::Index>(kept_targets.size());
+  Eigen::VectorXd mean_x(k), mean_y(n_y);
+  Eigen::MatrixXd sxx(k, k), sxy(k, n_y), syy(n_y, n_y);
+  for (Eigen::Index i = 0; i < k; ++i) {
+    mean_x[i] = s.mean_x()[feature[i]];
+    for (Eigen::Index j = 0; j < k; ++j) sxx(i, j) = s.sxx()(feature[i], feature[j]);
+    for (Eigen::Index j = 0; j < n_y; ++j) sxy(i, j) = s.sxy()(feature[i], kept_targets[j]);
+  }
+  for (Eigen::Index i = 0; i < n_y; ++i) {
+    mean_y[i] = s.mean_y()[kept_targets[i]];
+    for (Eigen::Index j = 0; j < n_y; ++j) syy(i, j) = s.syy()(kept_targets[i], kept_targets[j]);
+  }
+  StatisticsFile r;
+  r.state = state;
+  r.action = action;
+  r.targets = targets;
+  r.target_mode = file.target_mode;
+  r.basis = part.ToString();
+  r.features = part.feature_names();
+  r.statistics =
+      SufficientStatistics::FromMoments(s.count(), s.weight(), mean_x, mean_y, sxx, sxy, syy);
+  r.input_min.resize(static_cast<Eigen::Index>(kept.size()));
+  r.input_max.resize(static_cast<Eigen::Index>(kept.size()));
+  for (std::size_t i = 0; i < kept.size(); ++i) {
+    r.input_min[static_cast<Eigen::Index>(i)] = file.input_min[kept[i]];
+    r.input_max[static_cast<Eigen::Index>(i)] = file.input_max[kept[i]];
+  }
+  r.data = file.data;
+  return r;
 }
 
 std::string StatisticsToJson(const StatisticsFile& f) {

@@ -77,6 +77,14 @@ void Count(std::vector<std::pair<Status, int>>& counts, Status status) {
   }
 }
 
+// The RMS over the chosen outputs of measured less predicted.
+double PredictionError(const Eigen::VectorXd& measured, const Eigen::VectorXd& predicted,
+                       const std::vector<int>& outputs) {
+  double sum = 0.0;
+  for (int i : outputs) sum += (measured[i] - predicted[i]) * (measured[i] - predicted[i]);
+  return std::sqrt(sum / static_cast<double>(outputs.size()));
+}
+
 }  // namespace
 
 void EpisodeOptions::Validate() const {
@@ -131,6 +139,28 @@ std::optional<Objective> MetricsObjective(const Plant& plant, const EpisodeOptio
 void CheckEpisode(const Plant& plant, const EpisodeOptions& options, const Controller* controller) {
   options.Validate();
   if (controller) CheckControllerFits(plant, *controller);
+  if ((options.learner || options.record_prediction_error) && !controller) {
+    throw Error(std::string("EpisodeOptions.") +
+                (options.learner ? "learner" : "record_prediction_error") +
+                ": expected a controller (a model to learn or to measure), got none");
+  }
+  if (options.learner && controller) {
+    const ForwardModel& model = controller->model();
+    const OnlineLearner& l = *options.learner;
+    if (l.num_inputs() != model.num_inputs() || l.num_targets() != model.num_outputs()) {
+      throw Error("EpisodeOptions.learner: expected a learner of the controller's model (" +
+                  std::to_string(model.num_inputs()) + " inputs, " +
+                  std::to_string(model.num_outputs()) + " outputs), got " +
+                  std::to_string(l.num_inputs()) + " inputs, " + std::to_string(l.num_targets()) +
+                  " outputs");
+    }
+    const std::string outputs = Missing(model.output_names(), plant.state_names());
+    if (outputs != "none") {
+      throw Error("EpisodeOptions.learner: the model's outputs are learned from the plant's "
+                  "states; not states of the plant: " +
+                  outputs);
+    }
+  }
   MetricsObjective(plant, options, controller);
 }
 
@@ -157,6 +187,10 @@ EpisodeResult RunEpisode(PlantRun& run, const EpisodeOptions& options, Controlle
   record.columns.insert(record.columns.end(), plant.action_names().begin(),
                         plant.action_names().end());
   for (const EpisodeChannel& c : options.channels) record.columns.push_back(c.name);
+  OnlineLearner* learner = controller ? options.learner : nullptr;
+  const bool predict = controller && options.record_prediction_error;
+  if (learner) record.columns.emplace_back("model_version");
+  if (predict) record.columns.emplace_back("prediction_error");
 
   const double rate = plant.spec().action_rate_hz;
   const long steps = std::lround(options.seconds * rate);
@@ -168,6 +202,34 @@ EpisodeResult RunEpisode(PlantRun& run, const EpisodeOptions& options, Controlle
     s_model.resize(controller->model().num_state());
     a_model.resize(controller->model().num_action());
   }
+  // Learning and prediction error: the previous period's model inputs, the outputs' plant
+  // values, the prediction made then, and which outputs the error is measured on.
+  Eigen::VectorXd z_prev, y_now, y_predicted;
+  std::optional<VariableMap> output_map;
+  std::vector<int> error_outputs;
+  std::unique_ptr<ModelWorkspace> predict_ws;
+  const ForwardModel* predicted_by = nullptr;
+  const long samples_at_start = learner ? learner->samples() : 0;
+  if (learner || predict) {
+    const ForwardModel& model = controller->model();
+    z_prev.resize(model.num_inputs());
+    y_now.resize(model.num_outputs());
+    y_predicted.resize(model.num_outputs());
+    output_map.emplace(plant.state_names(), model.output_names(), "model output");
+    if (objective) {
+      for (int t = 0; t < objective->num_terms(); ++t) {
+        const int i = model.OutputIndex(objective->variables()[objective->term_index(t)]);
+        if (i >= 0 && std::find(error_outputs.begin(), error_outputs.end(), i) ==
+                          error_outputs.end()) {
+          error_outputs.push_back(i);
+        }
+      }
+    }
+    if (error_outputs.empty()) {
+      for (int i = 0; i < model.num_outputs(); ++i) error_outputs.push_back(i);
+    }
+  }
+  double row_version = 0.0, row_error = kNaN;
   ControlStatus status = ControlStatus::kOk;
   if (controller) result.metrics.levels.resize(static_cast<std::size_t>(controller->num_levels()));
   Eigen::VectorXd row_state(run.state().size());
@@ -187,6 +249,8 @@ EpisodeResult RunEpisode(PlantRun& run, const EpisodeOptions& options, Controlle
                          row_state.data() + row_state.size());
     record.values.insert(record.values.end(), applied.data(), applied.data() + applied.size());
     record.values.insert(record.values.end(), row_channels.begin(), row_channels.end());
+    if (learner) record.values.push_back(row_version);
+    if (predict) record.values.push_back(row_error);
     if (controller) record.status.push_back(status);
     times.push_back(t - t0);
     phi.push_back(objective ? objective->Value(row_state) : kNaN);
@@ -200,6 +264,26 @@ EpisodeResult RunEpisode(PlantRun& run, const EpisodeOptions& options, Controlle
     if (controller) {
       state_map->Gather(run.state(), s_model);
       action_map->Gather(run.action(), a_model);
+      // What the last period's model predicted, and what the learner learns from it
+      if (k > 0 && (learner || predict)) {
+        output_map->Gather(run.state(), y_now);
+        if (predict) row_error = PredictionError(y_now, y_predicted, error_outputs);
+        if (learner) {
+          learner->AddSample(z_prev, y_now);
+          learner->Install(*controller);
+        }
+      }
+      if (learner) row_version = static_cast<double>(learner->version());
+      if (learner || predict) {
+        z_prev << s_model, a_model;
+      }
+      if (predict) {
+        if (predicted_by != &controller->model()) {
+          predicted_by = &controller->model();
+          predict_ws = predicted_by->MakeWorkspace();
+        }
+        predicted_by->Predict(s_model, a_model, y_predicted, *predict_ws);
+      }
       const ControlOutput& out = controller->Step(s_model, a_model);
       action_map->Scatter(out.action, action);
       status = out.status;
@@ -213,8 +297,13 @@ EpisodeResult RunEpisode(PlantRun& run, const EpisodeOptions& options, Controlle
     add_row(t0 + static_cast<double>(k) / rate);
     if (on_step) on_step(run);
   }
-  // The end state (at the failure's time after a failure), its action and status repeated.
+  // The end state (at the failure's time after a failure), its action and status repeated;
+  // its prediction error that of the last step.
   read_row();
+  if (predict && k > 0 && run.status() == PlantStatus::kOk) {
+    output_map->Gather(run.state(), y_now);
+    row_error = PredictionError(y_now, y_predicted, error_outputs);
+  }
   const bool failed = run.status() != PlantStatus::kOk;
   add_row(failed ? run.time_s() : t0 + static_cast<double>(k) / rate);
 
@@ -225,6 +314,12 @@ EpisodeResult RunEpisode(PlantRun& run, const EpisodeOptions& options, Controlle
   m.seconds = times.back();
   m.final_state = row_state;
   ComputeObjectiveMetrics(times, phi, failed, options, m);
+  if (learner) {
+    for (const RefitRecord& r : learner->Log()) {
+      if (r.samples < samples_at_start) continue;
+      result.refits.push_back({r, static_cast<double>(r.samples - samples_at_start) / rate});
+    }
+  }
   if (controller) {
     // Statuses of the steps (the end row repeats the last one), in first-seen order.
     for (std::size_t i = 0; i + 1 < record.status.size(); ++i) {
@@ -318,7 +413,49 @@ std::string FormatRunJson(const EpisodeResult& result, const RunDescription& des
       {"targets", targets},
       {"start", pairs(description.start)},
   };
+  Json changes = Json::array();
+  for (const auto& [t, knob, value] : description.changes) {
+    changes.push_back({{"t_s", t}, {"knob", knob}, {"value", value}});
+  }
+  json["changes"] = changes;
+  if (const OnlineLearner* l = description.learner) {
+    const MemoryOptions& memory = l->options().memory;
+    long failed = 0;
+    for (const EpisodeRefit& r : result.refits) failed += r.record.ok ? 0 : 1;
+    json["adapt"] = {
+        {"memory", ToString(memory.kind)},
+        {"seconds", memory.kind == MemoryKind::kWindow ? memory.window_s : memory.forgetting_s},
+        {"window_blocks", memory.kind == MemoryKind::kWindow ? Json(memory.window_blocks)
+                                                             : Json(nullptr)},
+        {"refit_hz", l->options().refit_hz},
+        {"threaded", l->options().threaded},
+        {"prior", description.prior.empty() ? Json(nullptr) : Json(description.prior)},
+        {"prior_weight", description.prior.empty() ? Json(nullptr) : Json(description.prior_weight)},
+        {"refits", Json::parse(FormatRefitsJson(result.refits))},
+        {"failed_refits", failed},
+    };
+  } else {
+    json["adapt"] = nullptr;
+  }
   return json.dump(2) + "\n";
+}
+
+std::string FormatRefitsJson(const std::vector<EpisodeRefit>& refits) {
+  using Json = nlohmann::ordered_json;
+  Json list = Json::array();
+  for (const EpisodeRefit& r : refits) {
+    list.push_back({{"attempt", r.record.attempt},
+                    {"version", r.record.version},
+                    {"ok", r.record.ok},
+                    {"reason", r.record.ok ? Json(nullptr) : Json(r.record.reason)},
+                    {"t_s", r.t_s},
+                    {"samples", r.record.samples},
+                    {"samples_held", r.record.samples_held},
+                    {"rows", r.record.rows},
+                    {"weight", Number(r.record.weight)},
+                    {"duration_s", r.record.duration_s}});
+  }
+  return list.dump();
 }
 
 std::vector<std::pair<std::string, double>> ParseNamedValues(std::string_view text,

@@ -64,6 +64,34 @@ TEST(StatisticsFile, ARoundTripHoldsTheStatisticsBitForBitAndRefitsTheSameModel)
   }
 }
 
+// The statistics of some inputs are a sub-block: the same as a builder given only those.
+TEST(StatisticsFile, RestrictedStatisticsAreThoseOfTheKeptInputs) {
+  const ModelBuilder builder = PlantedBuilder(100, 5);
+  const StatisticsFile part = Restrict(StatisticsOf(builder), {"x0"}, {"u"}, {"x0"});
+  EXPECT_EQ(part.basis, "poly:2");
+  EXPECT_EQ(part.features, (std::vector<std::string>{"x0", "u", "x0^2", "x0*u", "u^2"}));
+  // The same rows given to a builder of x0 and u only.
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd Z(100, 2), Y(100, 1);
+  for (int i = 0; i < 100; ++i) {
+    const double x0 = normal(rng), x1 = normal(rng), u = normal(rng);
+    (void)x1;
+    Z.row(i) << x0, u;
+    Y(i, 0) = 0.5 * x0 + u + 0.01 * normal(rng);
+    (void)normal(rng);
+  }
+  ModelBuilder small({"x0"}, {"u"}, {"x0"});
+  small.AddRows(Z, Y);
+  EXPECT_TRUE(cml::testing::MatrixNear(part.statistics.sxx(), small.statistics().sxx(), 1e-9));
+  EXPECT_TRUE(cml::testing::MatrixNear(part.statistics.sxy(), small.statistics().sxy(), 1e-9));
+  EXPECT_TRUE(cml::testing::MatrixNear(part.statistics.mean_x(), small.statistics().mean_x(), 1e-12));
+  EXPECT_EQ(part.input_min, small.input_min());
+  EXPECT_NE(ErrorOf([&] { Restrict(StatisticsOf(builder), {"x9"}, {"u"}, {"x0"}); })
+                .find("state input 'x9' is not in the file's x0, x1"),
+            std::string::npos);
+}
+
 TEST(StatisticsFile, BadFilesAreClearErrorsNamingTheFileAndTheField) {
   const std::string good = StatisticsToJson(StatisticsOf(PlantedBuilder(50, 2)));
   const auto edited = [&](const std::string& from, const std::string& to) {

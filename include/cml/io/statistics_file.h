@@ -44,6 +44,17 @@ struct StatisticsFile {
 // rows' source. Throws cml::Error when the builder has no rows.
 StatisticsFile StatisticsOf(const ModelBuilder& builder, std::string data = "");
 
+// The statistics of some of the file's inputs and targets (names in the file's order; the
+// state inputs among its state inputs, and so on): the library restricted to those inputs
+// (Basis::Restrict), its features' blocks of the means and centred products, the targets'
+// blocks, the inputs' box. Exact: a sub-block of the statistics is the statistics of the
+// sub-library. `cml fit --save-stats` writes the model's own inputs and outputs this way (the
+// inputs the fit set aside as constant left out, as in the model). Throws cml::Error naming a
+// name the file does not have.
+StatisticsFile Restrict(const StatisticsFile& file, const std::vector<std::string>& state,
+                        const std::vector<std::string>& action,
+                        const std::vector<std::string>& targets);
+
 // The file as JSON text, indented, ending in a newline; numbers in the shortest form that
 // reads back to the same double (a saved and loaded file holds the same statistics bit for
 // bit).

@@ -22,11 +22,13 @@
 #include <functional>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <utility>
 #include <vector>
 
 #include "cml/controller.h"
 #include "cml/objective.h"
+#include "cml/online_learner.h"
 #include "cml/sim/plant.h"
 
 namespace cml::sim {
@@ -52,6 +54,17 @@ struct EpisodeOptions {
   // Called at the start of every action period k, before the controller steps: a task's
   // script (a push on the trunk, a moving target) or an oracle taking the plant's state.
   std::function<void(PlantRun& run, long k)> before_step;
+  // Learning while acting (docs/contexts.md). Each period k >= 1, before the controller
+  // steps, the learner takes the sample z = [s_{k-1}; a_{k-1}] (the controller's model inputs,
+  // the actions as applied) with y = its outputs' plant values at k, then its newest model is
+  // installed into the controller (OnlineLearner::Install). Needs a controller whose model has
+  // the learner's shape; not owned. The record gains the column `model_version` (the
+  // learner's version() when the row's step was taken; 0: the controller's first model).
+  OnlineLearner* learner = nullptr;
+  // Records the column `prediction_error`: at row k >= 1 the RMS, over the objective's
+  // variables that are model outputs (every output when none is), of s_k - f(s_{k-1}, a_{k-1})
+  // by the model the controller stepped with at k - 1; NaN at row 0. Needs a controller.
+  bool record_prediction_error = false;
 
   // Throws cml::Error naming the first bad field.
   void Validate() const;
@@ -91,11 +104,19 @@ struct EpisodeMetrics {
   std::vector<Level> levels;
 };
 
+// A refit of the episode's learner and when it happened in the episode: its snapshot's
+// samples counted from the episode's start, at t_0 + samples / action rate.
+struct EpisodeRefit {
+  RefitRecord record;
+  double t_s = 0.0;  // since t_0; the model it made is used from this row on
+};
+
 struct EpisodeResult {
   std::string plant;  // the plant file (Plant::source)
   std::vector<std::string> state_names, action_names;
   EpisodeRecord record;
   EpisodeMetrics metrics;
+  std::vector<EpisodeRefit> refits;  // with a learner: its refits during the episode
 };
 
 // Called after the start and after every step (for video frames).
@@ -132,14 +153,26 @@ struct RunDescription {
   std::vector<std::pair<std::string, double>> knobs;             // set before the run
   std::vector<std::pair<std::string, Eigen::Vector3d>> targets;  // set before the run
   std::vector<std::pair<std::string, double>> start;             // joint values of the start pose
+  // Knobs set during the run: (time since t_0 in s, knob, value), in time order.
+  std::vector<std::tuple<double, std::string, double>> changes;
+  // Learning while acting: the learner (null: none), its prior's file ("" none) and weight.
+  const OnlineLearner* learner = nullptr;
+  std::string prior;
+  double prior_weight = 0.0;
 };
+
+// The refits of an episode as JSON text of an array, one object each: attempt, version, ok,
+// reason (null when ok), t_s, samples, samples_held, rows, weight, duration_s.
+std::string FormatRefitsJson(const std::vector<EpisodeRefit>& refits);
 
 // run.json (docs/file-formats.md, "Run JSON"): format "cml-run", version, plant, model
 // (null without one), controller (scheme, evaluate_at, gain, horizon as resolved,
 // check_domain, domain_margin; null without one), seconds, fell, status, status_message, final
 // {state: value}, objective {spec, start, end}, settle_threshold, settle_time_s (null: never),
 // final_error, controller_status_steps, levels (per level: spec, status_steps,
-// last_objective; [] without a controller), knobs, targets {name: [x, y, z]}, start;
+// last_objective; [] without a controller), knobs, targets {name: [x, y, z]}, start, changes
+// ([{t_s, knob, value}]), adapt (null without a learner; else memory, seconds, window_blocks,
+// refit_hz, threaded, prior, prior_weight, refits as FormatRefitsJson, failed_refits);
 // non-finite numbers as null. Indented, ending
 // in a newline.
 std::string FormatRunJson(const EpisodeResult& result, const RunDescription& description);
