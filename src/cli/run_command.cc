@@ -1,14 +1,14 @@
 // cml run: one episode of a plant under the learned-model controller, to an objective (or
 // with its actions held, without a model);
 // run.csv (every state and action, the controller's status), run.json (metrics), run.mp4.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <algorithm>
 #include <memory>
 #include <optional>
-#include <tuple>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -211,9 +211,8 @@ void RunRun(RunCommandOptions& o) {
       try {
         options.Validate();
       } catch (const Error& e) {
-        throw Error(std::string(std::string_view(e.what()).starts_with("refit_hz")
-                                    ? "--refit-hz: "
-                                    : "--adapt: ") +
+        throw Error(std::string(std::string_view(e.what()).starts_with("refit_hz") ? "--refit-hz: "
+                                                                                   : "--adapt: ") +
                     e.what());
       }
       std::optional<OnlinePrior> prior;
@@ -226,9 +225,9 @@ void RunRun(RunCommandOptions& o) {
         if (!std::isfinite(prior_weight)) {
           throw Error("--prior-weight: a memory of every sample has no settled weight: give one");
         }
-        prior = io::PriorFromStatistics(io::LoadStatistics(o.prior), o.prior,
-                                        model->state_names(), model->action_names(),
-                                        model->output_names(), options.fit, prior_weight);
+        prior = io::PriorFromStatistics(io::LoadStatistics(o.prior), o.prior, model->state_names(),
+                                        model->action_names(), model->output_names(), options.fit,
+                                        prior_weight);
       }
       try {
         learner = std::make_unique<OnlineLearner>(model->state_names(), model->action_names(),
@@ -251,7 +250,7 @@ void RunRun(RunCommandOptions& o) {
   if (!changes.empty()) {
     const double rate = plant.spec().action_rate_hz;
     o.episode.before_step = [&changes, rate, next = std::size_t{0}](sim::PlantRun& r,
-                                                                     long k) mutable {
+                                                                    long k) mutable {
       while (next < changes.size() &&
              static_cast<double>(k) / rate >= std::get<0>(changes[next]) - 1e-9) {
         r.SetKnob(std::get<1>(changes[next]), std::get<2>(changes[next]));

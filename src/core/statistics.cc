@@ -146,8 +146,8 @@ SufficientStatistics SufficientStatistics::FromMoments(
   };
   require(sxx.rows() == k && sxx.cols() == k,
           "sxx: expected " + std::to_string(k) + "x" + std::to_string(k) + ", got " + shape(sxx));
-  require(sxy.rows() == k && sxy.cols() == n_y, "sxy: expected " + std::to_string(k) + "x" +
-                                                    std::to_string(n_y) + ", got " + shape(sxy));
+  require(sxy.rows() == k && sxy.cols() == n_y,
+          "sxy: expected " + std::to_string(k) + "x" + std::to_string(n_y) + ", got " + shape(sxy));
   require(syy.rows() == n_y && syy.cols() == n_y, "syy: expected " + std::to_string(n_y) + "x" +
                                                       std::to_string(n_y) + ", got " + shape(syy));
   require(count >= 0, "count: expected an integer >= 0, got " + std::to_string(count));

@@ -165,11 +165,9 @@ std::string StatisticsToJson(const StatisticsFile& f) {
 StatisticsFile StatisticsFromJson(std::string_view text, const std::string& source) {
   const Json doc = ParseJsonText(text, source);
   const JsonReader r(source);
-  const Json& top = r.Object(doc, "",
-                             {"format", "version", "data", "state", "action", "targets",
-                              "target_mode", "basis", "count", "weight", "training",
-                              "mean_features", "mean_targets", "sxx", "sxy", "syy"});
-  const std::string format = r.String(r.Required(top, "", "format"), "format");
+  // The format first: another file (a model file, say) is named as such, not by its fields.
+  if (!doc.is_object()) r.Fail("", "expected an object");
+  const std::string format = r.String(r.Required(doc, "", "format"), "format");
   if (format != kStatisticsFormat) {
     r.Fail("format", "expected " + Quoted(kStatisticsFormat) + ", got " + Quoted(format) +
                          (format == "cml-forward-model"
@@ -177,6 +175,10 @@ StatisticsFile StatisticsFromJson(std::string_view text, const std::string& sour
                                 "--save-stats FILE)"
                               : ""));
   }
+  const Json& top = r.Object(
+      doc, "",
+      {"format", "version", "data", "state", "action", "targets", "target_mode", "basis", "count",
+       "weight", "training", "mean_features", "mean_targets", "sxx", "sxy", "syy"});
   const long version = r.Integer(r.Required(top, "", "version"), "version", 1);
   if (version != kStatisticsVersion) {
     r.Fail("version", "expected " + std::to_string(kStatisticsVersion) + " (this cml reads " +
@@ -232,13 +234,14 @@ StatisticsFile StatisticsFromJson(std::string_view text, const std::string& sour
   }
   for (long i = 0; i < n_z; ++i) {
     if (f.input_min[i] > f.input_max[i]) {
-      r.Fail("training", "expected min <= max for " +
-                             Quoted(inputs[static_cast<std::size_t>(i)]) + ", got " +
-                             JsonReader::Text(f.input_min[i], f.input_max[i]));
+      r.Fail("training", "expected min <= max for " + Quoted(inputs[static_cast<std::size_t>(i)]) +
+                             ", got " + JsonReader::Text(f.input_min[i], f.input_max[i]));
     }
   }
-  const Eigen::VectorXd mean_x = r.Numbers(r.Required(top, "", "mean_features"), "mean_features", k);
-  const Eigen::VectorXd mean_y = r.Numbers(r.Required(top, "", "mean_targets"), "mean_targets", n_y);
+  const Eigen::VectorXd mean_x =
+      r.Numbers(r.Required(top, "", "mean_features"), "mean_features", k);
+  const Eigen::VectorXd mean_y =
+      r.Numbers(r.Required(top, "", "mean_targets"), "mean_targets", n_y);
   const Eigen::MatrixXd sxx = r.SymmetricMatrix(r.Required(top, "", "sxx"), "sxx", k, k);
   const Eigen::MatrixXd sxy = ReadMatrix(r, r.Required(top, "", "sxy"), "sxy", k, n_y);
   const Eigen::MatrixXd syy = r.SymmetricMatrix(r.Required(top, "", "syy"), "syy", n_y, n_y);
@@ -274,9 +277,10 @@ OnlinePrior PriorFromStatistics(const StatisticsFile& file, const std::string& s
   inputs.insert(inputs.end(), action.begin(), action.end());
   const Basis basis(inputs, fit.BasisSpec());
   if (basis.ToString() != file.basis || basis.feature_names() != file.features) {
-    throw Error(source + ": basis.spec: expected the learner's library " + Quoted(basis.ToString()) +
-                " (" + std::to_string(basis.num_features()) + " features), got " +
-                Quoted(file.basis) + " (" + std::to_string(file.features.size()) + ")");
+    throw Error(source + ": basis.spec: expected the learner's library " +
+                Quoted(basis.ToString()) + " (" + std::to_string(basis.num_features()) +
+                " features), got " + Quoted(file.basis) + " (" +
+                std::to_string(file.features.size()) + ")");
   }
   if (weight && !(std::isfinite(*weight) && *weight > 0.0)) {
     throw Error("prior weight: expected a finite number of samples > 0, got " +

@@ -277,7 +277,8 @@ std::string DescribePlant(const Plant& plant) {
   for (const KnobSpec& k : spec.knobs) {
     out << "\n  " << k.name << "  " << ToString(k.type)
         << (k.names.empty() ? "" : " of " + JoinText(k.names))
-        << (k.has_at ? " at [" + Num(k.at[0]) + ", " + Num(k.at[1]) + ", " + Num(k.at[2]) + "]" : "")
+        << (k.has_at ? " at [" + Num(k.at[0]) + ", " + Num(k.at[1]) + ", " + Num(k.at[2]) + "]"
+                     : "")
         << ", loaded " << Num(run.knob(k.name));
   }
   out << (spec.knobs.empty() ? " none\n" : "\n");

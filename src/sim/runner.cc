@@ -156,9 +156,10 @@ void CheckEpisode(const Plant& plant, const EpisodeOptions& options, const Contr
     }
     const std::string outputs = Missing(model.output_names(), plant.state_names());
     if (outputs != "none") {
-      throw Error("EpisodeOptions.learner: the model's outputs are learned from the plant's "
-                  "states; not states of the plant: " +
-                  outputs);
+      throw Error(
+          "EpisodeOptions.learner: the model's outputs are learned from the plant's "
+          "states; not states of the plant: " +
+          outputs);
     }
   }
   MetricsObjective(plant, options, controller);
@@ -219,8 +220,8 @@ EpisodeResult RunEpisode(PlantRun& run, const EpisodeOptions& options, Controlle
     if (objective) {
       for (int t = 0; t < objective->num_terms(); ++t) {
         const int i = model.OutputIndex(objective->variables()[objective->term_index(t)]);
-        if (i >= 0 && std::find(error_outputs.begin(), error_outputs.end(), i) ==
-                          error_outputs.end()) {
+        if (i >= 0 &&
+            std::find(error_outputs.begin(), error_outputs.end(), i) == error_outputs.end()) {
           error_outputs.push_back(i);
         }
       }
@@ -425,12 +426,13 @@ std::string FormatRunJson(const EpisodeResult& result, const RunDescription& des
     json["adapt"] = {
         {"memory", ToString(memory.kind)},
         {"seconds", memory.kind == MemoryKind::kWindow ? memory.window_s : memory.forgetting_s},
-        {"window_blocks", memory.kind == MemoryKind::kWindow ? Json(memory.window_blocks)
-                                                             : Json(nullptr)},
+        {"window_blocks",
+         memory.kind == MemoryKind::kWindow ? Json(memory.window_blocks) : Json(nullptr)},
         {"refit_hz", l->options().refit_hz},
         {"threaded", l->options().threaded},
         {"prior", description.prior.empty() ? Json(nullptr) : Json(description.prior)},
-        {"prior_weight", description.prior.empty() ? Json(nullptr) : Json(description.prior_weight)},
+        {"prior_weight",
+         description.prior.empty() ? Json(nullptr) : Json(description.prior_weight)},
         {"refits", Json::parse(FormatRefitsJson(result.refits))},
         {"failed_refits", failed},
     };

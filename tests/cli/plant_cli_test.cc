@@ -45,8 +45,8 @@ TEST(PlantCommand, DescribesAndChecksAPlantFile) {
         "actuators of the model (6):", "wheel_left_motor", "driven by the inner loop",
         "driven by action shoulder_left_vel_ref", "inner loop: LQR at 250 Hz",
         "variant default (the start's): spectral radius", "variant position_holding",
-        "K (u = u0 - K (x - x_ref)), rows wheel_left_motor, wheel_right_motor", "knobs (8):",
-        "hand_left_payload  payload of forearm_left at [0, 0, -0.2], loaded 0",
+        "K (u = u0 - K (x - x_ref)), rows wheel_left_motor, wheel_right_motor",
+        "knobs (8):", "hand_left_payload  payload of forearm_left at [0, 0, -0.2], loaded 0",
         "slope_deg  slope, loaded 0", "shoulder_left_vel_ref in [-1.5, 1.5], held 2 to 12 steps",
         "(16 states, 2 actions, 2 inner-loop variants)"}) {
     EXPECT_TRUE(Has(r.out, part)) << part << "\n" << r.out;
@@ -246,6 +246,93 @@ TEST(RunCommand, ExploreFitRunToAnObjective) {
   const RunResult needs = RunCml(dir, no_objective);
   EXPECT_EQ(needs.exit_code, 1);
   EXPECT_TRUE(Has(needs.err, "--objective: the controller needs an objective")) << needs.err;
+}
+
+// Learning while acting: cml run --adapt from a prior written by cml fit --save-stats records
+// the model's version per row, the prediction error and every refit; without a prior the
+// first refits fail (too few samples), are recorded, and the model is kept; bad input is an
+// error before the run.
+TEST(RunCommand, AdaptLearnsWhileActingAndRecordsItsRefits) {
+  ScratchDir dir;
+  const std::string plant = CartPole(dir);
+  ASSERT_EQ(RunCml(dir, {"explore", "--plant", plant, "--seconds", "30", "-q", "--out",
+                         dir.File("log.csv")})
+                .exit_code,
+            0);
+  const RunResult fit = RunCml(
+      dir, {"fit", "--data", dir.File("log.csv"), "--state", "cart_x,angle,cart_v,angle_rate",
+            "--action", "cart_target", "--action-kinds", "torque", "--out", dir.File("model.json"),
+            "--save-stats", dir.File("stats.json")});
+  ASSERT_EQ(fit.exit_code, 0) << fit.err;
+  EXPECT_TRUE(Has(fit.out, "wrote " + dir.File("stats.json"))) << fit.out;
+  const std::vector<std::string> run = {
+      "run",        "--plant",   plant, "--model", dir.File("model.json"), "--objective",
+      "cart_x=0.4", "--seconds", "4",   "--out",   dir.File("run"),        "-q"};
+  std::vector<std::string> boot = run;
+  boot.insert(boot.end(),
+              {"--adapt", "forgetting=10", "--refit-hz", "2", "--prior", dir.File("stats.json")});
+  const RunResult r = RunCml(dir, boot);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(ReadFile(dir.File("run/run.json")));
+  const nlohmann::json& adapt = j["adapt"];
+  EXPECT_EQ(adapt["memory"], "forgetting");
+  EXPECT_EQ(adapt["seconds"], 10.0);
+  EXPECT_EQ(adapt["prior_weight"], 1.0 / (1.0 - std::exp(-0.05 / 10.0)));  // T / dt + 1/2
+  // A refit every 10 samples of 80: at 0.5, 1, ..., 4 s (the last with the end row's sample
+  // is not taken: the episode ends first), all from the prior's rows and the new ones.
+  ASSERT_EQ(adapt["refits"].size(), 7u) << adapt.dump();
+  EXPECT_EQ(adapt["failed_refits"], 0);
+  EXPECT_DOUBLE_EQ(adapt["refits"][0]["t_s"].get<double>(), 0.5);
+  EXPECT_EQ(adapt["refits"][6]["version"], 7);
+  const std::string csv = ReadFile(dir.File("run/run.csv"));
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "t,cart_x,angle,cart_v,angle_rate,cart_target,model_version,prediction_error,status");
+  // Row 11 (t = 0.55 s) is stepped by version 1, made from the samples up to t = 0.5 s.
+  const auto row = [&](int i) {
+    std::size_t at = 0;
+    for (int n = 0; n <= i; ++n) at = csv.find('\n', at) + 1;
+    return csv.substr(at, csv.find('\n', at) - at);
+  };
+  EXPECT_TRUE(Has(row(9), ",0,")) << row(9);
+  EXPECT_TRUE(Has(row(10), ",1,")) << row(10);
+
+  // Without a prior the first refits have too few samples: recorded, the model kept.
+  std::vector<std::string> online = run;
+  online[10] = dir.File("online");
+  online.insert(online.end(), {"--adapt", "window=4", "--refit-hz", "5"});
+  ASSERT_EQ(RunCml(dir, online).exit_code, 0);
+  const nlohmann::json o = nlohmann::json::parse(ReadFile(dir.File("online/run.json")));
+  EXPECT_GT(o["adapt"]["failed_refits"].get<int>(), 0);
+  EXPECT_EQ(o["adapt"]["refits"][0]["ok"], false);
+  EXPECT_TRUE(Has(o["adapt"]["refits"][0]["reason"].get<std::string>(), "too few")) << o.dump();
+  EXPECT_EQ(o["adapt"]["prior"], nullptr);
+
+  // Bad input: an error before the run, no folder.
+  const auto fails = [&](std::vector<std::string> extra, const std::string& message) {
+    std::vector<std::string> args = run;
+    args[10] = dir.File("bad");
+    args.insert(args.end(), extra.begin(), extra.end());
+    const RunResult bad = RunCml(dir, args);
+    EXPECT_EQ(bad.exit_code, 1) << message;
+    EXPECT_TRUE(Has(bad.err, message)) << bad.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.File("bad")));
+  };
+  fails({"--adapt", "forgetting=0.2"}, "--adapt: memory.forgetting_s: a memory of 0.2 s");
+  fails({"--adapt", "sideways=3"}, "expected forgetting=SECONDS or window=SECONDS[,blocks=B]");
+  fails({"--prior", dir.File("stats.json")}, "--prior: applies to --adapt only");
+  fails({"--adapt", "forgetting=10", "--refit-hz", "100"}, "--refit-hz: refit_hz: expected");
+  fails({"--adapt", "forgetting=10", "--prior", dir.File("model.json")},
+        "format: expected 'cml-statistics', got 'cml-forward-model'");
+  fails({"--set-at", "9:cart_x=1"}, "--set-at '9:cart_x=1': expected SECONDS:knob=value");
+  // A prior of other inputs.
+  ASSERT_EQ(RunCml(dir, {"fit", "--data", dir.File("log.csv"), "--state", "angle,cart_x",
+                         "--action", "cart_target", "--action-kinds", "torque", "-q", "--out",
+                         dir.File("m2.json"), "--save-stats", dir.File("s2.json")})
+                .exit_code,
+            0);
+  fails({"--adapt", "forgetting=10", "--prior", dir.File("s2.json")},
+        "state: expected the learner's state inputs cart_x, angle, cart_v, angle_rate (in this "
+        "order), got angle, cart_x");
 }
 
 // Ridge and LWPR models drive the same controller: explore, cml fit --method, cml run.

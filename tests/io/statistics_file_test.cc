@@ -85,10 +85,12 @@ TEST(StatisticsFile, RestrictedStatisticsAreThoseOfTheKeptInputs) {
   small.AddRows(Z, Y);
   EXPECT_TRUE(cml::testing::MatrixNear(part.statistics.sxx(), small.statistics().sxx(), 1e-9));
   EXPECT_TRUE(cml::testing::MatrixNear(part.statistics.sxy(), small.statistics().sxy(), 1e-9));
-  EXPECT_TRUE(cml::testing::MatrixNear(part.statistics.mean_x(), small.statistics().mean_x(), 1e-12));
+  EXPECT_TRUE(
+      cml::testing::MatrixNear(part.statistics.mean_x(), small.statistics().mean_x(), 1e-12));
   EXPECT_EQ(part.input_min, small.input_min());
-  EXPECT_NE(ErrorOf([&] { Restrict(StatisticsOf(builder), {"x9"}, {"u"}, {"x0"}); })
-                .find("state input 'x9' is not in the file's x0, x1"),
+  EXPECT_NE(ErrorOf([&] {
+              Restrict(StatisticsOf(builder), {"x9"}, {"u"}, {"x0"});
+            }).find("state input 'x9' is not in the file's x0, x1"),
             std::string::npos);
 }
 
@@ -103,11 +105,21 @@ TEST(StatisticsFile, BadFilesAreClearErrorsNamingTheFileAndTheField) {
   const auto error = [](const std::string& text) {
     return ErrorOf([&] { StatisticsFromJson(text, "p.json"); });
   };
-  EXPECT_NE(error(edited("\"cml-statistics\"", "\"cml-forward-model\"")).find("p.json: format: expected 'cml-statistics', got 'cml-forward-model' (a model file holds no statistics: write them with cml fit --save-stats FILE)"), std::string::npos);
-  EXPECT_NE(error(edited("\"version\": 1", "\"version\": 2")).find("p.json: version: expected 1"), std::string::npos);
-  EXPECT_NE(error(edited("\"target_mode\": \"next\"", "\"target_mode\": \"sideways\"")).find("p.json: target_mode:"), std::string::npos);
-  EXPECT_NE(error(edited("\"spec\": \"poly:2\"", "\"spec\": \"poly:1\"")).find("p.json: basis.features: expected the 3 features of 'poly:1'"), std::string::npos);
-  EXPECT_NE(error(edited("\"count\": 50", "\"count\": 0")).find("p.json: count: expected an integer >= 1, got 0"), std::string::npos);
+  EXPECT_NE(error(edited("\"cml-statistics\"", "\"cml-forward-model\""))
+                .find("p.json: format: expected 'cml-statistics', got 'cml-forward-model' (a model "
+                      "file holds no statistics: write them with cml fit --save-stats FILE)"),
+            std::string::npos);
+  EXPECT_NE(error(edited("\"version\": 1", "\"version\": 2")).find("p.json: version: expected 1"),
+            std::string::npos);
+  EXPECT_NE(error(edited("\"target_mode\": \"next\"", "\"target_mode\": \"sideways\""))
+                .find("p.json: target_mode:"),
+            std::string::npos);
+  EXPECT_NE(error(edited("\"spec\": \"poly:2\"", "\"spec\": \"poly:1\""))
+                .find("p.json: basis.features: expected the 3 features of 'poly:1'"),
+            std::string::npos);
+  EXPECT_NE(error(edited("\"count\": 50", "\"count\": 0"))
+                .find("p.json: count: expected an integer >= 1, got 0"),
+            std::string::npos);
   // A non-finite value is written by JSON writers as null.
   const std::string nan_mean = [&] {
     std::string text = good;
@@ -115,28 +127,33 @@ TEST(StatisticsFile, BadFilesAreClearErrorsNamingTheFileAndTheField) {
     const auto end = text.find(',', at);
     return text.replace(at, end - at, "null");
   }();
-  EXPECT_NE(error(nan_mean).find("p.json: mean_targets[0]: expected a number, got null"), std::string::npos) << error(nan_mean);
+  EXPECT_NE(error(nan_mean).find("p.json: mean_targets[0]: expected a number, got null"),
+            std::string::npos)
+      << error(nan_mean);
   // sxy with a row too short.
   const std::string short_sxy = [&] {
     std::string text = good;
-    const auto at = text.find("\"sxy\": [") ;
+    const auto at = text.find("\"sxy\": [");
     const auto row = text.find('[', at + 8);
     const auto comma = text.find(',', row);
     return text.erase(row + 1, comma - row);
   }();
-  EXPECT_NE(error(short_sxy).find("p.json: sxy[0]: expected"), std::string::npos) << error(short_sxy);
+  EXPECT_NE(error(short_sxy).find("p.json: sxy[0]: expected"), std::string::npos)
+      << error(short_sxy);
   EXPECT_NE(error("{").find("p.json:1:"), std::string::npos);
-  EXPECT_NE(error(edited("\"data\"", "\"date\"")).find("p.json: date:"), std::string::npos) << error(edited("\"data\"", "\"date\""));
+  EXPECT_NE(error(edited("\"data\"", "\"date\"")).find("p.json: date:"), std::string::npos)
+      << error(edited("\"data\"", "\"date\""));
 }
 
 TEST(StatisticsFile, APriorOfOtherNamesOrAnotherLibraryIsRefused) {
   const StatisticsFile file = StatisticsOf(PlantedBuilder(50, 3));
   const FitOptions fit;
   EXPECT_NO_THROW(PriorFromStatistics(file, "p.json", {"x0", "x1"}, {"u"}, {"x0", "x1"}, fit));
-  EXPECT_EQ(ErrorOf([&] {
-              PriorFromStatistics(file, "p.json", {"x1", "x0"}, {"u"}, {"x0", "x1"}, fit);
-            }),
-            "p.json: state: expected the learner's state inputs x1, x0 (in this order), got x0, x1");
+  EXPECT_EQ(
+      ErrorOf([&] {
+        PriorFromStatistics(file, "p.json", {"x1", "x0"}, {"u"}, {"x0", "x1"}, fit);
+      }),
+      "p.json: state: expected the learner's state inputs x1, x0 (in this order), got x0, x1");
   EXPECT_NE(ErrorOf([&] {
               PriorFromStatistics(file, "p.json", {"x0", "x1"}, {"v"}, {"x0", "x1"}, fit);
             }).find("p.json: action: expected the learner's actions v"),
@@ -145,7 +162,9 @@ TEST(StatisticsFile, APriorOfOtherNamesOrAnotherLibraryIsRefused) {
   cubic.degree = 3;
   EXPECT_NE(ErrorOf([&] {
               PriorFromStatistics(file, "p.json", {"x0", "x1"}, {"u"}, {"x0", "x1"}, cubic);
-            }).find("p.json: basis.spec: expected the learner's library 'poly:3' (19 features), got 'poly:2' (9)"),
+            })
+                .find("p.json: basis.spec: expected the learner's library 'poly:3' (19 features), "
+                      "got 'poly:2' (9)"),
             std::string::npos);
   FitOptions delta;
   delta.target_mode = TargetMode::kDelta;

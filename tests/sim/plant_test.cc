@@ -776,15 +776,15 @@ TEST(Plant, APayloadAtAPointIsAPointMassWeldedThere) {
   "start": {"joints": {"hinge": 0.7}},
   "knobs": [{"name": "tip", "type": "payload", "bodies": ["pole"], "at": [0.1, 0, -0.6]}]
 })";
-  const Plant knob = LoadPlant(folder, "knob", Replace(xml, "BOB", "").c_str(),
-                               Replace(json, "NAME", "knob"));
-  const Plant welded = LoadPlant(
-      folder, "welded",
-      Replace(xml, "BOB",
-              "<body name=\"bob\" pos=\"0.1 0 -0.6\"><inertial pos=\"0 0 0\" mass=\"1\" "
-              "diaginertia=\"1e-9 1e-9 1e-9\"/></body>")
-          .c_str(),
-      Replace(json, "NAME", "welded"));
+  const Plant knob =
+      LoadPlant(folder, "knob", Replace(xml, "BOB", "").c_str(), Replace(json, "NAME", "knob"));
+  const Plant welded =
+      LoadPlant(folder, "welded",
+                Replace(xml, "BOB",
+                        "<body name=\"bob\" pos=\"0.1 0 -0.6\"><inertial pos=\"0 0 0\" mass=\"1\" "
+                        "diaginertia=\"1e-9 1e-9 1e-9\"/></body>")
+                    .c_str(),
+                Replace(json, "NAME", "welded"));
   PlantRun a(knob), b(welded);
   const mjModel* loaded = knob.model();
   a.SetKnob("tip", 1.0);
