@@ -1651,14 +1651,15 @@ struct PlantRun::Impl {
   // A point mass `mass` at `at` (body frame) added to body b: the centre of mass moves to the
   // weighted mean, the inertia about it gains both parts' parallel-axis terms, and the new
   // principal axes and moments become the body's inertial frame.
-  void AddPointMass(int b, double mass, const Eigen::Vector3d& at) {
+  void AddPointMass(int body_id, double mass, const Eigen::Vector3d& at) {
+    const std::ptrdiff_t b = body_id, b3 = 3 * b, b4 = 4 * b;
     const double body = m->body_mass[b];
-    const Eigen::Vector3d c(m->body_ipos[3 * b], m->body_ipos[3 * b + 1], m->body_ipos[3 * b + 2]);
-    const Eigen::Quaterniond q(m->body_iquat[4 * b], m->body_iquat[4 * b + 1],
-                               m->body_iquat[4 * b + 2], m->body_iquat[4 * b + 3]);
+    const Eigen::Vector3d c(m->body_ipos[b3], m->body_ipos[b3 + 1], m->body_ipos[b3 + 2]);
+    const Eigen::Quaterniond q(m->body_iquat[b4], m->body_iquat[b4 + 1], m->body_iquat[b4 + 2],
+                               m->body_iquat[b4 + 3]);
     const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
-    const Eigen::Vector3d moments(m->body_inertia[3 * b], m->body_inertia[3 * b + 1],
-                                  m->body_inertia[3 * b + 2]);
+    const Eigen::Vector3d moments(m->body_inertia[b3], m->body_inertia[b3 + 1],
+                                  m->body_inertia[b3 + 2]);
     const double total = body + mass;
     const Eigen::Vector3d com = (body * c + mass * at) / total;
     const auto parallel = [](double w, const Eigen::Vector3d& offset) -> Eigen::Matrix3d {
@@ -1672,13 +1673,13 @@ struct PlantRun::Impl {
     const Eigen::Quaterniond frame(axes);
     m->body_mass[b] = total;
     for (int c3 = 0; c3 < 3; ++c3) {
-      m->body_ipos[3 * b + c3] = com[c3];
-      m->body_inertia[3 * b + c3] = std::max(0.0, eigen.eigenvalues()[c3]);
+      m->body_ipos[b3 + c3] = com[c3];
+      m->body_inertia[b3 + c3] = std::max(0.0, eigen.eigenvalues()[c3]);
     }
-    m->body_iquat[4 * b] = frame.w();
-    m->body_iquat[4 * b + 1] = frame.x();
-    m->body_iquat[4 * b + 2] = frame.y();
-    m->body_iquat[4 * b + 3] = frame.z();
+    m->body_iquat[b4] = frame.w();
+    m->body_iquat[b4 + 1] = frame.x();
+    m->body_iquat[b4 + 2] = frame.y();
+    m->body_iquat[b4 + 3] = frame.z();
     m->body_sameframe[b] = 0;
   }
 
