@@ -56,6 +56,6 @@ if(TARGET cml_sim)
   add_dependencies(cml_cli cml_sim_cli)
   install(TARGETS cml_sim_cli RUNTIME DESTINATION ${sim_helper_dir})
   install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_common.py ${PROJECT_SOURCE_DIR}/scripts/plot_results.py
-                ${PROJECT_SOURCE_DIR}/scripts/plot_study.py
+                ${PROJECT_SOURCE_DIR}/scripts/plot_study.py ${PROJECT_SOURCE_DIR}/scripts/plot_contexts.py
                 ${PROJECT_SOURCE_DIR}/scripts/plot_compare.py DESTINATION ${CMAKE_INSTALL_DATADIR}/cml)
 endif()

@@ -17,7 +17,9 @@
 #include "cml/error.h"
 #include "cml/io/atomic_file.h"
 #include "cml/io/model_json.h"
+#include "cml/sim/contexts.h"
 #include "cml/sim/oracle.h"
+#include "cml/sim/paper_plant.h"
 #include "cml/sim/plant.h"
 #include "cml/sim/render.h"
 #include "cml/sim/study.h"
@@ -43,6 +45,10 @@ struct StudyCommandOptions {
   bool force = false;
   bool video = false;
   bool quiet = false;
+  // cml study contexts only (its defaults: ContextStudyOptions'): which contexts and
+  // controllers, and shorter runs for tests.
+  std::string contexts, controllers;
+  double explore_seconds = 0.0, seconds = 0.0, change_at = 0.0, curve_seconds = 0.0;
 };
 
 std::string CsvName(const std::string& task, const std::string& controller, int seed) {
@@ -191,6 +197,12 @@ class TaskVideo {
 
 void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
   const auto start = std::chrono::steady_clock::now();
+  if (!o.contexts.empty() || !o.controllers.empty() || o.explore_seconds != 0.0 ||
+      o.seconds != 0.0 || o.change_at != 0.0 || o.curve_seconds != 0.0) {
+    throw Error(
+        "--contexts, --controllers, --explore-seconds, --seconds, --change-at, "
+        "--curve-seconds: apply to cml study contexts only");
+  }
   // Every check before the folder is touched: flags, the study file, the plant, the names.
   if (o.seeds < 1 || o.seeds > 1000) {
     throw Error("--seeds: expected a number of seeds from 1 to 1000, got " +
@@ -336,6 +348,396 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
   say("wrote %s in %.1f s\n", InFolder(o.out, "summary.md").c_str(), SecondsSince(start));
 }
 
+// --- cml study contexts (docs/contexts.md) ---
+
+constexpr const char* kContextsStudy = "contexts";
+// The learning curve's levels, multiples of the batch reference's held-out error.
+constexpr double kCurveLevels[] = {2.0, 1.25};
+
+std::string ContextCsvName(const std::string& context, std::string_view arms, int seed) {
+  return context + "_" + std::string(arms) + "_seed" + std::to_string(seed) + ".csv";
+}
+
+// The names of a comma-separated list, each one of `known` (all of them when empty).
+std::vector<std::string> PickNames(const std::string& text, const std::vector<std::string>& known,
+                                   const std::string& flag) {
+  if (text.empty()) return known;
+  std::vector<std::string> names;
+  std::size_t begin = 0;
+  while (begin <= text.size()) {
+    const std::size_t end = std::min(text.find(',', begin), text.size());
+    const std::string name = text.substr(begin, end - begin);
+    if (std::find(known.begin(), known.end(), name) == known.end()) {
+      throw Error(flag + ": expected names among " + JoinNames(known) + ", got " + Quoted(name));
+    }
+    if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+    begin = end + 1;
+  }
+  return names;
+}
+
+// Mean of a series over the rows with t in [from, to) (NaN values skipped; NaN when none).
+double MeanOver(const sim::RampSeries& s, const std::vector<double>& v, double from, double to) {
+  double sum = 0.0;
+  int count = 0;
+  for (std::size_t i = 0; i < v.size() && i < s.size(); ++i) {
+    if (s.t[i] >= from - 1e-9 && s.t[i] < to - 1e-9 && std::isfinite(v[i])) {
+      sum += v[i];
+      ++count;
+    }
+  }
+  return count > 0 ? sum / count : std::nan("");
+}
+
+double Median(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+Json ContextRunToJson(const sim::RampRun& r, const sim::ContextStudyOptions& options, int seed,
+                      const std::string& csv) {
+  const sim::RampMetrics& m = r.metrics;
+  const sim::RampSeries& s = r.series;
+  long failed = 0;
+  for (const sim::EpisodeRefit& refit : r.refits) failed += refit.record.ok ? 0 : 1;
+  Json run = {{"seed", seed},
+              {"rolled_m", Number(m.rolled_after_change_m)},
+              {"recovery_s", Number(m.recovery_s)},
+              {"fell", m.fell},
+              {"end_status", m.end_status},
+              {"rolled_total_m", m.rolled_m},
+              {"max_rolled_m", m.max_rolled_m},
+              {"max_slip_mps", m.max_slip_mps},
+              {"max_slip_after_change_mps", Number(m.max_slip_after_change_mps)}};
+  const double change = m.change_s, end = s.size() > 0 ? s.t.back() + 1.0 : 0.0;
+  run["prediction_error"] =
+      s.prediction_error.empty()
+          ? Json(nullptr)
+          : Json{
+                {"before", Number(MeanOver(s, s.prediction_error, 0.0, change))},
+                {"first_second_after", Number(MeanOver(s, s.prediction_error, change, change + 1))},
+                {"last_window", Number(MeanOver(s, s.prediction_error,
+                                                end - 1.0 - options.ramp.final_window_s, end))}};
+  run["refits"] = r.refits.size();
+  run["failed_refits"] = failed;
+  Json statuses = Json::object();
+  for (const auto& [status, count] : m.controller_status_counts) statuses[status] = count;
+  run["controller_status_steps"] = statuses;
+  run["csv"] = csv;
+  return run;
+}
+
+Json ContextSummaryToJson(const std::vector<sim::RampRun>& runs) {
+  std::vector<double> rolled, recovery;
+  int falls = 0, recovered = 0;
+  double worst = 0.0;
+  for (const sim::RampRun& r : runs) {
+    rolled.push_back(r.metrics.rolled_after_change_m);
+    worst = std::max(worst, std::abs(r.metrics.rolled_after_change_m));
+    falls += r.metrics.fell ? 1 : 0;
+    if (std::isfinite(r.metrics.recovery_s)) {
+      ++recovered;
+      recovery.push_back(r.metrics.recovery_s);
+    }
+  }
+  return {{"runs", runs.size()},       {"falls", falls},
+          {"recovered", recovered},    {"median_rolled_m", Number(Median(rolled))},
+          {"max_abs_rolled_m", worst}, {"median_recovery_s", Number(Median(recovery))}};
+}
+
+Json CurveToJson(const sim::LearningCurve& c, int seed) {
+  Json levels = Json::array();
+  for (double level : kCurveLevels) {
+    const double error = level * c.reference_error;
+    const auto samples = [&](const std::vector<double>& e) {
+      const long n = sim::SamplesToReach(c.samples, e, error);
+      return n < 0 ? Json(nullptr) : Json(n);
+    };
+    levels.push_back({{"times_reference", level},
+                      {"error", error},
+                      {"scratch_samples", samples(c.scratch)},
+                      {"bootstrapped_samples", samples(c.bootstrapped)}});
+  }
+  Json scratch = Json::array(), bootstrapped = Json::array();
+  for (std::size_t i = 0; i < c.samples.size(); ++i) {
+    scratch.push_back(Number(c.scratch[i]));
+    bootstrapped.push_back(Number(c.bootstrapped[i]));
+  }
+  return {{"seed", seed},
+          {"stream_samples", c.stream_samples},
+          {"heldout_samples", c.heldout_samples},
+          {"reference_error", c.reference_error},
+          {"frozen_error", c.frozen_error},
+          {"levels", levels},
+          {"samples", c.samples},
+          {"scratch_error", scratch},
+          {"bootstrapped_error", bootstrapped}};
+}
+
+Json CurveSummaryToJson(const Json& runs) {
+  Json levels = Json::array();
+  for (std::size_t l = 0; l < std::size(kCurveLevels); ++l) {
+    std::vector<double> scratch, bootstrapped;
+    int scratch_never = 0, bootstrapped_never = 0;
+    for (const Json& run : runs) {
+      const Json& level = run["levels"][l];
+      if (level["scratch_samples"].is_null()) {
+        ++scratch_never;
+      } else {
+        scratch.push_back(level["scratch_samples"].get<double>());
+      }
+      if (level["bootstrapped_samples"].is_null()) {
+        ++bootstrapped_never;
+      } else {
+        bootstrapped.push_back(level["bootstrapped_samples"].get<double>());
+      }
+    }
+    levels.push_back({{"times_reference", kCurveLevels[l]},
+                      {"median_scratch_samples", Number(Median(scratch))},
+                      {"median_bootstrapped_samples", Number(Median(bootstrapped))},
+                      {"scratch_never", scratch_never},
+                      {"bootstrapped_never", bootstrapped_never}});
+  }
+  return {{"levels", levels}};
+}
+
+std::string ContextsMarkdown(const Json& summary, const std::vector<std::string>& figures,
+                             const std::string& note) {
+  const auto num = [](const Json& j) { return j.is_null() ? std::nan("") : j.get<double>(); };
+  std::string md = "# cml study contexts: results\n\nCommand: `" +
+                   summary["command"].get<std::string>() + "`\n\n";
+  md += "The paper's uBot on the " + Fixed(summary["ramp"]["slope_deg"].get<double>(), 0) +
+        " deg ramp under its learned arm controller, a context's knobs changed at " +
+        Fixed(summary["change_s"].get<double>(), 1) + " s of " +
+        Fixed(summary["ramp"]["seconds"].get<double>(), 0) + " s; " +
+        std::to_string(summary["seeds"].get<int>()) +
+        " seeds (one exploration and fit each). rolled: down the ramp from the change to the "
+        "end (m, > 0 downhill, the root's position); recovery: the time after the change from "
+        "which |ground speed| < " +
+        Fixed(summary["ramp"]["settle_speed_mps"].get<double>() * 100, 0) +
+        " cm/s to the end (never: not within the run).\n\n";
+  md +=
+      "| context | controller | rolled (median, max abs) | recovery (median) | recovered | falls "
+      "|\n|---|---|---|---|---|---|\n";
+  for (const auto& [name, context] : summary["contexts"].items()) {
+    for (const auto& controller : summary["controllers"]) {
+      const Json& s = context[controller.get<std::string>()]["summary"];
+      md += "| " + name + " | " + controller.get<std::string>() + " | " +
+            Fixed(num(s["median_rolled_m"]), 3) + ", " + Fixed(num(s["max_abs_rolled_m"]), 3) +
+            " | " +
+            (s["median_recovery_s"].is_null() ? std::string("never")
+                                              : Fixed(num(s["median_recovery_s"]), 2) + " s") +
+            " | " + std::to_string(s["recovered"].get<int>()) + "/" +
+            std::to_string(s["runs"].get<int>()) + " | " + std::to_string(s["falls"].get<int>()) +
+            " |\n";
+    }
+  }
+  md +=
+      "\nSamples of the new context to reach a held-out one-step error (wheel velocities, "
+      "RMS) of a multiple of a batch fit's on the whole stream (median over seeds; never: "
+      "seeds that did not):\n\n| context | level | scratch | bootstrapped |\n|---|---|---|---|\n";
+  for (const auto& [name, context] : summary["contexts"].items()) {
+    if (!context.contains("learning_curve")) continue;
+    for (const Json& level : context["learning_curve"]["summary"]["levels"]) {
+      const auto cell = [&](const char* median, const char* never) {
+        return Fixed(num(level[median]), 0) + " (never " + std::to_string(level[never].get<int>()) +
+               ")";
+      };
+      md += "| " + name + " | " + Fixed(level["times_reference"].get<double>(), 2) + " x | " +
+            cell("median_scratch_samples", "scratch_never") + " | " +
+            cell("median_bootstrapped_samples", "bootstrapped_never") + " |\n";
+    }
+  }
+  md += "\n";
+  if (figures.empty()) {
+    md += "Figures skipped: " + note + ".\n";
+  } else {
+    for (const auto& name : figures)
+      md.append("![").append(name).append("](").append(name).append(")\n\n");
+  }
+  return md;
+}
+
+void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_line) {
+  const auto start = std::chrono::steady_clock::now();
+  // Every check before the folder is touched.
+  if (o.seeds < 1 || o.seeds > 1000) {
+    throw Error("--seeds: expected a number of seeds from 1 to 1000, got " +
+                std::to_string(o.seeds));
+  }
+  if (o.video) throw Error("--video: cml study contexts writes no videos");
+  sim::ContextStudyOptions options;
+  if (o.explore_seconds != 0.0) options.explore_seconds = o.explore_seconds;
+  if (o.seconds != 0.0) options.ramp.seconds = o.seconds;
+  if (o.change_at != 0.0) options.change_s = o.change_at;
+  if (o.curve_seconds != 0.0) options.curve_seconds = options.heldout_seconds = o.curve_seconds;
+  try {
+    options.Validate();
+  } catch (const Error& e) {
+    throw Error(std::string("--explore-seconds, --seconds, --change-at, --curve-seconds: ") +
+                e.what());
+  }
+  std::vector<sim::RampContext> all = sim::UbotContexts(options.change_s);
+  std::vector<std::string> known, known_arms;
+  for (const auto& c : all) known.push_back(c.name);
+  for (sim::ContextArms a : sim::kAllContextArms) known_arms.emplace_back(sim::ToString(a));
+  const std::vector<std::string> picked = PickNames(o.contexts, known, "--contexts");
+  const std::vector<std::string> arms_names = PickNames(o.controllers, known_arms, "--controllers");
+  std::vector<sim::RampContext> contexts;
+  for (const auto& c : all) {
+    if (std::find(picked.begin(), picked.end(), c.name) != picked.end()) contexts.push_back(c);
+  }
+  std::vector<sim::ContextArms> arms;
+  for (sim::ContextArms a : sim::kAllContextArms) {
+    if (std::find(arms_names.begin(), arms_names.end(), sim::ToString(a)) != arms_names.end())
+      arms.push_back(a);
+  }
+  const sim::Plant plant(sim::PaperPlantSpec());
+  sim::CheckContexts(plant, contexts, options);
+  const sim::StudySpec spec = sim::PaperModelSpec(plant, options.explore_seconds);
+  std::vector<std::string> files = {"summary.json", "summary.md", "prediction_error.png",
+                                    "learning_curve.png"};
+  for (int seed = 1; seed <= o.seeds; ++seed) files.push_back(ModelName(seed));
+  for (const auto& c : contexts) {
+    for (sim::ContextArms a : arms) {
+      for (int seed = 1; seed <= o.seeds; ++seed)
+        files.push_back(ContextCsvName(c.name, sim::ToString(a), seed));
+    }
+  }
+  CheckOutputFolder(o.out, files, o.force, {o.python});
+  CreateOutputFolder(o.out);
+  io::StagedFolder staged(o.out);
+  const std::string& folder = staged.path();
+  auto say = [&](const char* format, auto... args) {
+    if (o.quiet) return;
+    std::printf(format, args...);
+    std::fflush(stdout);
+  };
+
+  std::map<std::string, std::vector<sim::RampRun>> results;  // by context and controller
+  Json runs = Json::object(), curves = Json::object(), fit_runs = Json::array();
+  int features = 0;
+  double fit_sum = 0.0, contexts_s = 0.0, curves_s = 0.0;
+  for (int seed = 1; seed <= o.seeds; ++seed) {
+    say("cml study contexts: seed %d: exploring %g s, fitting...\n", seed, options.explore_seconds);
+    const sim::StudyModel model = sim::ExploreAndFit(plant, spec, static_cast<std::uint64_t>(seed));
+    io::SaveModel(*model.model, InFolder(folder, ModelName(seed)), &model.fit);
+    features = model.model->num_features();
+    fit_sum += model.fit_s;
+    fit_runs.push_back({{"seed", seed},
+                        {"samples", model.fit.samples},
+                        {"inputs", model.model->num_inputs()},
+                        {"fit_s", model.fit_s},
+                        {"exploration_falls", model.log.falls}});
+    for (const sim::RampContext& context : contexts) {
+      say("  %s:", context.name.c_str());
+      auto t0 = std::chrono::steady_clock::now();
+      for (sim::ContextArms a : arms) {
+        sim::RampRun r = sim::RunContext(plant, model, context, a, options);
+        const std::string controller(sim::ToString(a));
+        const std::string csv = ContextCsvName(context.name, controller, seed);
+        io::WriteFileAtomically(InFolder(folder, csv), sim::FormatContextCsv(r.series));
+        runs[context.name][controller].push_back(ContextRunToJson(r, options, seed, csv));
+        say(" %s %s%.3f m", controller.c_str(), r.metrics.fell ? "fell " : "",
+            r.metrics.rolled_after_change_m);
+        r.series = {};  // the CSV has it
+        results[context.name + "/" + controller].push_back(std::move(r));
+      }
+      contexts_s += SecondsSince(t0);
+      t0 = std::chrono::steady_clock::now();
+      const sim::LearningCurve curve = sim::MeasureLearningCurve(plant, model, context, options,
+                                                                 static_cast<std::uint64_t>(seed));
+      curves[context.name].push_back(CurveToJson(curve, seed));
+      curves_s += SecondsSince(t0);
+      say("; curve %.1f s\n", SecondsSince(t0));
+    }
+  }
+
+  Json contexts_json = Json::object();
+  for (const sim::RampContext& context : contexts) {
+    Json changes = Json::array();
+    for (const sim::RampChange& c : context.changes)
+      changes.push_back({{"knob", c.knob}, {"value", c.value}});
+    Json c = {
+        {"description", context.description}, {"change_s", options.change_s}, {"changes", changes}};
+    for (sim::ContextArms a : arms) {
+      const std::string controller(sim::ToString(a));
+      c[controller] = {{"runs", runs[context.name][controller]},
+                       {"summary", ContextSummaryToJson(results[context.name + "/" + controller])}};
+    }
+    c["learning_curve"] = {{"runs", curves[context.name]},
+                           {"summary", CurveSummaryToJson(curves[context.name])}};
+    contexts_json[context.name] = c;
+  }
+  const MemoryOptions memory = [&] {
+    MemoryOptions m = options.memory;
+    m.sample_period = plant.action_period_s();
+    return m;
+  }();
+  Json summary = {
+      {"format", sim::kStudyFormat},
+      {"version", sim::kStudyVersion},
+      {"command", command_line},
+      {"study", kContextsStudy},
+      {"plant", plant.source()},
+      {"seeds", o.seeds},
+      {"controllers", arms_names},
+      {"change_s", options.change_s},
+      {"ramp",
+       {{"slope_deg", options.ramp.slope_deg},
+        {"seconds", options.ramp.seconds},
+        {"settle_speed_mps", options.ramp.settle_speed_mps},
+        {"final_window_s", options.ramp.final_window_s},
+        {"objective", ToString(options.ramp.objective)}}},
+      {"model",
+       {{"degree", spec.degree},
+        {"state", spec.state},
+        {"action", spec.action},
+        {"criterion", "bic"},
+        {"features", features},
+        {"explore_seconds", options.explore_seconds},
+        {"runs", fit_runs}}},
+      {"learner",
+       {{"memory", ToString(memory.kind)},
+        {"forgetting_s", memory.forgetting_s},
+        {"refit_hz", options.refit_hz},
+        {"threaded", false},
+        {"prior_weight",
+         options.prior_weight > 0.0 ? options.prior_weight : memory.SettledWeight()}}},
+      {"learning_curve",
+       {{"stream_seconds", options.curve_seconds},
+        {"heldout_seconds", options.heldout_seconds},
+        {"refit_hz", options.curve_refit_hz},
+        {"memory", "all"},
+        {"levels_times_reference", kCurveLevels}}},
+      {"contexts", contexts_json},
+  };
+  io::WriteFileAtomically(InFolder(folder, "summary.json"), summary.dump(2) + "\n");
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string note = RunPlotScript(o.python, "plot_contexts.py", folder);
+  std::vector<std::string> figures;
+  for (const char* name : {"prediction_error.png", "learning_curve.png"}) {
+    if (note.empty() && IsFile(InFolder(folder, name))) figures.emplace_back(name);
+  }
+  summary["figures"] = figures;
+  if (!note.empty()) summary["figures_skipped"] = note;
+  summary["timing_s"] = {{"fit", fit_sum},
+                         {"contexts", contexts_s},
+                         {"learning_curves", curves_s},
+                         {"figures", SecondsSince(t0)},
+                         {"total", SecondsSince(start)}};
+  io::WriteFileAtomically(InFolder(folder, "summary.json"), summary.dump(2) + "\n");
+  const std::string md = ContextsMarkdown(summary, figures, note);
+  io::WriteFileAtomically(InFolder(folder, "summary.md"), md);
+  staged.Commit(files);
+  if (!note.empty()) say("figures skipped: %s\n", note.c_str());
+  if (!o.quiet) std::printf("%s", md.c_str());
+  say("wrote %s in %.1f s\n", InFolder(o.out, "summary.md").c_str(), SecondsSince(start));
+}
+
 }  // namespace
 
 std::string FindStudy(const std::string& name) {
@@ -349,7 +751,9 @@ std::string FindStudy(const std::string& name) {
 void AddStudyCommand(CLI::App& app) {
   auto o = std::make_shared<StudyCommandOptions>();
   CLI::App* cmd = app.add_subcommand("study", std::string(SimCommandDescription("study")));
-  cmd->add_option("study", o->study, "A study file, or the name of one in studies/ (wholebody)")
+  cmd->add_option("study", o->study,
+                  "A study file, the name of one in studies/ (wholebody), or contexts (the uBot's "
+                  "changing contexts, docs/contexts.md)")
       ->required();
   cmd->add_option("--out", o->out, "Output folder (created if missing; its parent must exist)")
       ->required();
@@ -360,6 +764,20 @@ void AddStudyCommand(CLI::App& app) {
   cmd->add_flag("--force", o->force, "Replace the results of an earlier run in --out");
   cmd->add_flag("--video", o->video, "Also write one mp4 per task (seed 1; needs EGL)");
   cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");
+  cmd->add_option("--contexts", o->contexts,
+                  "contexts only: the contexts to run, comma-separated (default: payload, "
+                  "slippery, steeper, weak_motor)");
+  cmd->add_option("--controllers", o->controllers,
+                  "contexts only: the controllers, comma-separated (default: frozen, online, "
+                  "bootstrapped, oracle)");
+  cmd->add_option("--explore-seconds", o->explore_seconds,
+                  "contexts only: exploration per seed in s (default 240)");
+  cmd->add_option("--seconds", o->seconds, "contexts only: each ramp run in s (default 30)");
+  cmd->add_option("--change-at", o->change_at,
+                  "contexts only: the change's time in s (default 10)");
+  cmd->add_option("--curve-seconds", o->curve_seconds,
+                  "contexts only: the learning curve's stream and held-out log in s each "
+                  "(default 60)");
   cmd->callback([o, cmd] {
     std::string command_line = "cml study " + o->study;
     for (const auto* opt : cmd->get_options()) {
@@ -368,7 +786,11 @@ void AddStudyCommand(CLI::App& app) {
       if (opt->get_expected_max() == 0) continue;
       for (const auto& value : opt->results()) command_line += " " + value;
     }
-    RunStudy(*o, command_line);
+    if (o->study == kContextsStudy && !IsFile(o->study)) {
+      RunContextsStudy(*o, command_line);
+    } else {
+      RunStudy(*o, command_line);
+    }
   });
 }
 

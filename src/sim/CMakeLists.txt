@@ -19,6 +19,7 @@ add_library(cml_sim
   mujoco_errors.cc
   ramp.cc
   compare.cc
+  contexts.cc
   plant.cc
   plant_file.cc
   plant_exploration.cc

@@ -7,10 +7,12 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <utility>
 
 #include "cml/error.h"
+#include "cml/sim/oracle.h"
 #include "cml/sim/paper_plant.h"
 #include "cml/sim/runner.h"
 
@@ -26,6 +28,8 @@ constexpr const char* kSeriesStates[] = {"pitch", "wheel_left_vel", "wheel_right
                                          "shoulder_left_pos", "shoulder_right_pos"};
 constexpr const char* kShoulderActions[] = {"shoulder_left_vel_ref", "shoulder_right_vel_ref"};
 constexpr const char* kShoulderJoints[] = {"shoulder_left", "shoulder_right"};
+// The wheels (joints and geoms of the same names), for their slip.
+constexpr const char* kWheels[] = {"wheel_left", "wheel_right"};
 // The root's pose components a start may give: its position and its pitch.
 constexpr const char* kRootComponents[] = {"x", "y", "z", "pitch"};
 
@@ -132,11 +136,30 @@ std::vector<EpisodeChannel> RampChannels(const Plant& plant) {
   const int root = RootJoint(plant);
   const int qpos = plant.model()->jnt_qposadr[root];
   const int dof = plant.model()->jnt_dofadr[root];
+  // The wheels' slip: the root's speed along x less the mean rim speed r (omega_wheel +
+  // omega_y), the root's angular velocity in its own frame (the wheels turn about its y axis);
+  // 0 when the plant has no such wheels.
+  const mjModel* m = plant.model();
+  int wheel_dof[2] = {-1, -1};
+  double radius = 0.0;
+  for (int side = 0; side < 2; ++side) {
+    const int joint = mj_name2id(m, mjOBJ_JOINT, kWheels[side]);
+    const int geom = mj_name2id(m, mjOBJ_GEOM, kWheels[side]);
+    if (joint < 0 || geom < 0) return {};
+    wheel_dof[side] = m->jnt_dofadr[joint];
+    radius += 0.5 * m->geom_size[3 * std::ptrdiff_t{geom}];
+  }
+  const auto slip = [dof, radius, left = wheel_dof[0], right = wheel_dof[1]](const PlantRun& run) {
+    if (left < 0) return 0.0;
+    const double* v = run.data()->qvel;
+    return v[dof] - radius * (0.5 * (v[left] + v[right]) + v[dof + 4]);
+  };
   return {
       {"ground_position_m", [qpos](const PlantRun& run) { return run.data()->qpos[qpos]; }},
       {"ground_speed_mps", [dof](const PlantRun& run) { return run.data()->qvel[dof]; }},
       {"wheel_left_torque", [](const PlantRun& run) { return run.inner_loop_controls()[0]; }},
       {"wheel_right_torque", [](const PlantRun& run) { return run.inner_loop_controls()[1]; }},
+      {"slip_mps", slip},
   };
 }
 
@@ -159,6 +182,12 @@ RampSeries SeriesOf(const Plant& plant, const EpisodeResult& episode) {
   const std::size_t action_right =
       1 + n_s + static_cast<std::size_t>(plant.action_index(kShoulderActions[1]));
   const std::size_t channels = 1 + n_s + n_a;  // in RampChannels' order
+  const auto column = [&](std::string_view name) {
+    const auto it = std::find(r.columns.begin(), r.columns.end(), name);
+    return it == r.columns.end() ? r.columns.size()
+                                 : static_cast<std::size_t>(it - r.columns.begin());
+  };
+  const std::size_t error = column("prediction_error"), version = column("model_version");
   const std::size_t rows = r.rows() - (episode.metrics.fell ? 1 : 0);
   const double period = plant.action_period_s();
   RampSeries s;
@@ -176,6 +205,9 @@ RampSeries SeriesOf(const Plant& plant, const EpisodeResult& episode) {
     s.action_left.push_back(r.at(k, action_left));
     s.action_right.push_back(r.at(k, action_right));
     s.controller_status.emplace_back(r.status.empty() ? "" : cml::ToString(r.status[k]));
+    s.slip_mps.push_back(r.at(k, channels + 4));
+    if (error < r.columns.size()) s.prediction_error.push_back(r.at(k, error));
+    if (version < r.columns.size()) s.model_version.push_back(r.at(k, version));
   }
   return s;
 }
@@ -218,6 +250,13 @@ void RampOptions::Validate() const {
               std::to_string(seconds));
   Require(std::isfinite(settle_speed_mps) && settle_speed_mps > 0.0,
           "settle_speed_mps: expected > 0 m/s, got " + std::to_string(settle_speed_mps));
+  for (std::size_t i = 0; i < changes.size(); ++i) {
+    const RampChange& c = changes[i];
+    Require(std::isfinite(c.t_s) && c.t_s >= 0.0 && c.t_s < seconds,
+            "changes[" + std::to_string(i) + "].t_s: expected a time in [0, seconds = " +
+                Text(seconds) + ") s, got " + Text(c.t_s));
+    Require(!c.knob.empty(), "changes[" + std::to_string(i) + "].knob: expected a knob's name");
+  }
   controller.Validate();
 }
 
@@ -255,6 +294,13 @@ void CheckRampPlant(const Plant& plant, const RampOptions& options) {
     }
   }
   PlantRun run(plant);
+  for (std::size_t i = 0; i < options.changes.size(); ++i) {
+    try {
+      run.SetKnob(options.changes[i].knob, options.changes[i].value);
+    } catch (const Error& e) {
+      throw Error("RampOptions.changes[" + std::to_string(i) + "]: " + e.what());
+    }
+  }
   run.SetKnob(kSlopeKnob, options.slope_deg);
   try {
     run.Reset(PoseOnSlope(plant, options));
@@ -317,6 +363,26 @@ RampMetrics ComputeRampMetrics(const RampSeries& series, const RampOptions& opti
       t_end - series.t[first_settled] >= options.final_window_s - 1e-9) {
     m.settle_time_s = series.t[first_settled];
   }
+  // The first change: the distance from there and the recovery after it.
+  if (!options.changes.empty()) {
+    std::size_t c = 0;
+    while (c < n && series.t[c] < options.changes.front().t_s - 1e-9) ++c;
+    if (c < n) {
+      m.change_s = series.t[c];
+      m.rolled_after_change_m = series.ground_position_m[c] - series.ground_position_m[n - 1];
+      std::size_t recovered = std::max(first_settled, c);
+      if (!fell && first_settled < n &&
+          t_end - series.t[recovered] >= options.final_window_s - 1e-9) {
+        m.recovery_s = series.t[recovered] - m.change_s;
+      }
+    }
+    m.max_slip_after_change_mps = 0.0;
+    for (std::size_t i = c; i < series.slip_mps.size(); ++i) {
+      m.max_slip_after_change_mps =
+          std::max(m.max_slip_after_change_mps, std::abs(series.slip_mps[i]));
+    }
+  }
+  for (double slip : series.slip_mps) m.max_slip_mps = std::max(m.max_slip_mps, std::abs(slip));
   m.final_shoulder_left_rad = series.shoulder_left_pos[n - 1];
   m.final_shoulder_right_rad = series.shoulder_right_pos[n - 1];
   // Controller statuses, counted by name in first-seen order.
@@ -333,17 +399,80 @@ RampMetrics ComputeRampMetrics(const RampSeries& series, const RampOptions& opti
   return m;
 }
 
+PlantPose RampStartPose(const Plant& plant, const RampOptions& options) {
+  return PoseOnSlope(plant, options);
+}
+
+RampRun RunRampCondition(const Plant& plant, const ForwardModel& model, const RampOptions& options,
+                         RampCondition condition, const RampArms& arms,
+                         const RampStepCallback& on_step) {
+  // Everything that can be wrong is checked before simulating.
+  const bool learned = condition == RampCondition::kLearnedArms;
+  if (!learned && (arms.learner || arms.oracle)) {
+    throw Error(
+        "RunRampCondition: a learner or the oracle drives the arms of learned_arms only, not " +
+        std::string(ToString(condition)));
+  }
+  if (arms.learner && arms.oracle) {
+    throw Error("RunRampCondition: the oracle's dynamics are exact: it takes no learner");
+  }
+  CheckRampPlant(plant, options);
+  std::unique_ptr<OracleModel> oracle;
+  RampOptions controlled = options;
+  if (arms.oracle) {
+    MakeRampController(plant, model, options);  // the model's names, checked
+    oracle =
+        std::make_unique<OracleModel>(plant, model.description(), OracleModel::kDefaultRelativeStep,
+                                      std::max(1, options.controller.horizon));
+    controlled.controller.horizon = 1;
+    controlled.controller.estimate_disturbance = false;
+  }
+  Controller controller = MakeRampController(plant, oracle ? *oracle : model, controlled);
+  EpisodeOptions episode;
+  episode.seconds = options.seconds;
+  episode.channels = RampChannels(plant);
+  if (learned && !oracle) {
+    episode.learner = arms.learner;
+    episode.record_prediction_error = arms.learner || !options.changes.empty();
+  }
+  // The changes at their periods, in order (stable: a later one of the same time wins).
+  std::vector<RampChange> changes = options.changes;
+  std::stable_sort(changes.begin(), changes.end(),
+                   [](const RampChange& a, const RampChange& b) { return a.t_s < b.t_s; });
+  if (!changes.empty()) {
+    const double rate = plant.spec().action_rate_hz;
+    episode.before_step = [changes, rate, next = std::size_t{0}](PlantRun& r, long k) mutable {
+      while (next < changes.size() && static_cast<double>(k) / rate >= changes[next].t_s - 1e-9) {
+        r.SetKnob(changes[next].knob, changes[next].value);
+        ++next;
+      }
+    };
+  }
+  if (oracle) episode = WithOracle(std::move(episode), *oracle);
+  CheckEpisode(plant, episode, learned ? &controller : nullptr);
+
+  // Same start for every condition; only the inner-loop variant and the arm controller differ.
+  PlantRun run(plant);
+  run.SetKnob(kSlopeKnob, options.slope_deg);
+  run.SetVariant(condition == RampCondition::kPositionLqr ? kPositionVariant : kDefaultVariant);
+  run.Reset(PoseOnSlope(plant, options));
+  EpisodeStepCallback step;
+  if (on_step) step = [&](const PlantRun& r) { on_step(condition, r); };
+  const EpisodeResult e = RunEpisode(run, episode, learned ? &controller : nullptr, step);
+  RampRun ramp_run;
+  ramp_run.condition = condition;
+  ramp_run.series = SeriesOf(plant, e);
+  ramp_run.metrics = ComputeRampMetrics(ramp_run.series, options, e.metrics.fell);
+  ramp_run.metrics.end_status = std::string(StatusName(e.metrics.status));
+  ramp_run.refits = e.refits;
+  return ramp_run;
+}
+
 RampResult RunRampExperiment(const Plant& plant, const ForwardModel& model,
                              const RampOptions& options, const RampStepCallback& on_step) {
   // Everything that can be wrong is checked before simulating.
   CheckRampPlant(plant, options);
-  Controller controller = MakeRampController(plant, model, options);
-  EpisodeOptions episode;
-  episode.seconds = options.seconds;
-  episode.channels = RampChannels(plant);
-  CheckEpisode(plant, episode, &controller);
-  const PlantPose start = PoseOnSlope(plant, options);
-
+  MakeRampController(plant, model, options);
   RampResult result;
   result.plant = plant.source();
   result.slope_deg = options.slope_deg;
@@ -351,22 +480,8 @@ RampResult RunRampExperiment(const Plant& plant, const ForwardModel& model,
   result.rate_hz = plant.spec().action_rate_hz;
   result.start = ResolveStart(plant, options.start);
   for (int c = 0; c < kNumRampConditions; ++c) {
-    const auto condition = static_cast<RampCondition>(c);
-    const bool learned = condition == RampCondition::kLearnedArms;
-    // Same start for every condition; only the inner-loop variant and the arm controller differ.
-    PlantRun run(plant);
-    run.SetKnob(kSlopeKnob, options.slope_deg);
-    run.SetVariant(condition == RampCondition::kPositionLqr ? kPositionVariant : kDefaultVariant);
-    run.Reset(start);
-    EpisodeStepCallback step;
-    if (on_step) step = [&](const PlantRun& r) { on_step(condition, r); };
-    const EpisodeResult e = RunEpisode(run, episode, learned ? &controller : nullptr, step);
-    RampRun ramp_run;
-    ramp_run.condition = condition;
-    ramp_run.series = SeriesOf(plant, e);
-    ramp_run.metrics = ComputeRampMetrics(ramp_run.series, options, e.metrics.fell);
-    ramp_run.metrics.end_status = std::string(StatusName(e.metrics.status));
-    result.runs.push_back(std::move(ramp_run));
+    result.runs.push_back(
+        RunRampCondition(plant, model, options, static_cast<RampCondition>(c), {}, on_step));
   }
   return result;
 }

@@ -13,6 +13,7 @@
 
 #include "cml/error.h"
 #include "cml/io/model_json.h"
+#include "cml/io/statistics_file.h"
 #include "cml/names.h"
 #include "cml/sim/oracle.h"
 #include "json_reader.h"
@@ -379,6 +380,12 @@ StudyModel ExploreAndFit(const Plant& plant, const StudySpec& spec, std::uint64_
   builder.AddRows(set.Z, set.Y);
   result.model = std::make_unique<FeatureModel>(builder.Fit(&result.fit));
   result.fit_s = Seconds(start);
+  const FeatureModel& m = *result.model;
+  io::StatisticsFile statistics =
+      io::Restrict(io::StatisticsOf(builder), m.state_names(), m.action_names(), m.output_names());
+  result.prior.statistics = std::move(statistics.statistics);
+  result.prior.input_min = std::move(statistics.input_min);
+  result.prior.input_max = std::move(statistics.input_max);
   return result;
 }
 

@@ -100,3 +100,80 @@ TEST(StudyCommand, WritesTheSummaryLayoutAndRunRefusesBadInput) {
 
 }  // namespace
 }  // namespace cml::testing
+
+namespace cml::testing {
+namespace {
+
+// cml study contexts, tiny: 30 s of exploration, 7 s ramp runs with the change at 1 s, two
+// contexts, every controller, 4 s learning curves (about 10 s on 2 cores).
+TEST(StudyCommand, ContextsWritesEveryControllersRunsAndTheLearningCurve) {
+  ScratchDir dir;
+  const std::string out = dir.File("contexts");
+  const std::vector<std::string> tiny = {"--explore-seconds",
+                                         "30",
+                                         "--seconds",
+                                         "7",
+                                         "--change-at",
+                                         "1",
+                                         "--curve-seconds",
+                                         "4",
+                                         "--python",
+                                         dir.File("no-python"),
+                                         "-q"};
+  std::vector<std::string> args = {"study",   "contexts", "--out",      out,
+                                   "--seeds", "1",        "--contexts", "payload,steeper"};
+  args.insert(args.end(), tiny.begin(), tiny.end());
+  const RunResult r = RunCml(dir, args);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
+  EXPECT_EQ(summary["format"], "cml-study");
+  EXPECT_EQ(summary["version"], 1);
+  EXPECT_EQ(summary["study"], "contexts");
+  EXPECT_EQ(summary["controllers"],
+            nlohmann::json::array({"frozen", "online", "bootstrapped", "oracle"}));
+  ASSERT_EQ(summary["contexts"].size(), 2u);
+  for (const char* context : {"payload", "steeper"}) {
+    const auto& c = summary["contexts"][context];
+    for (const char* controller : {"frozen", "online", "bootstrapped", "oracle"}) {
+      const auto& run = c[controller]["runs"][0];
+      for (const char* key : {"rolled_m", "recovery_s", "fell", "max_slip_after_change_mps",
+                              "prediction_error", "refits", "csv"}) {
+        EXPECT_TRUE(run.contains(key)) << context << " " << controller << " " << key;
+      }
+      EXPECT_TRUE(run["rolled_m"].is_number()) << context << " " << controller;
+      EXPECT_TRUE(std::filesystem::exists(out + "/" + run["csv"].get<std::string>()));
+      for (const char* key :
+           {"runs", "falls", "recovered", "median_rolled_m", "median_recovery_s"}) {
+        EXPECT_TRUE(c[controller]["summary"].contains(key)) << context << " " << key;
+      }
+    }
+    // The learners refit (2 Hz over 7 s); the frozen model and the oracle do not.
+    EXPECT_GT(c["online"]["runs"][0]["refits"].get<int>(), 5);
+    EXPECT_EQ(c["frozen"]["runs"][0]["refits"], 0);
+    EXPECT_TRUE(c["oracle"]["runs"][0]["prediction_error"].is_null());
+    const auto& curve = c["learning_curve"]["runs"][0];
+    EXPECT_EQ(curve["samples"].size(), curve["scratch_error"].size());
+    EXPECT_GT(curve["reference_error"].get<double>(), 0.0);
+    EXPECT_EQ(c["learning_curve"]["summary"]["levels"].size(), 2u);
+  }
+  EXPECT_TRUE(std::filesystem::exists(out + "/summary.md"));
+
+  // Bad input: an error before anything is written.
+  const auto refused = [&](std::vector<std::string> bad, const std::string& expected) {
+    const std::string bad_out = dir.File("bad");
+    std::vector<std::string> a = {"study", "contexts", "--out", bad_out};
+    a.insert(a.end(), bad.begin(), bad.end());
+    const RunResult e = RunCml(dir, a);
+    EXPECT_EQ(e.exit_code, 1) << expected;
+    EXPECT_NE(e.err.find(expected), std::string::npos) << e.err;
+    EXPECT_FALSE(std::filesystem::exists(bad_out));
+  };
+  refused({"--contexts", "icy"}, "--contexts: expected names among");
+  refused({"--controllers", "frozen,psychic"}, "--controllers: expected names among");
+  refused({"--change-at", "28"}, "change_s: expected a time in");
+  refused({"--video"}, "writes no videos");
+  refused({"--seeds", "0"}, "--seeds: expected");
+}
+
+}  // namespace
+}  // namespace cml::testing

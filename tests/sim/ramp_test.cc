@@ -379,3 +379,37 @@ TEST_F(ShortReproductionTest, CsvHasAHeaderAndOneLinePerSample) {
 
 }  // namespace
 }  // namespace cml::sim
+
+namespace cml::sim {
+namespace {
+
+TEST(RampMetricsTest, AChangeGivesTheDistanceFromItAndTheRecoveryAfterIt) {
+  RampOptions options;  // 1 cm/s, 5 s window
+  options.changes = {{4.0, "slope_deg", 15.0}};
+  // At rest, down at 0.1 m/s from 4 s to 6 s, at rest again.
+  const RampSeries s =
+      MakeSeries(20.0, [](double t) { return t >= 4.0 - 1e-9 && t < 6.0 - 1e-9 ? -0.1 : 0.0; });
+  const RampMetrics m = ComputeRampMetrics(s, options, false);
+  EXPECT_NEAR(m.change_s, 4.0, 1e-9);
+  EXPECT_NEAR(m.rolled_after_change_m, 0.2, 1e-9);
+  EXPECT_NEAR(m.recovery_s, 2.0, 1e-9);
+  // Never leaving the band after the change is a recovery of 0; a fall is none.
+  options.changes[0].t_s = 10.0;
+  EXPECT_EQ(ComputeRampMetrics(s, options, false).recovery_s, 0.0);
+  EXPECT_TRUE(std::isnan(ComputeRampMetrics(s, options, true).recovery_s));
+  // Without changes there is no change metric.
+  EXPECT_TRUE(std::isnan(ComputeRampMetrics(s, RampOptions{}, false).recovery_s));
+}
+
+TEST(RampOptionsTest, RejectsChangesOutsideTheRunAndUnknownKnobs) {
+  RampOptions options;
+  options.changes = {{30.0, "slope_deg", 15.0}};
+  EXPECT_NE(ErrorOf([&] { options.Validate(); }).find("changes[0].t_s: expected a time in"),
+            std::string::npos);
+  options.changes = {{1.0, "ice", 0.1}};
+  EXPECT_NE(ErrorOf([&] { CheckRampPlant(PaperPlant(), options); }).find("changes[0]"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace cml::sim

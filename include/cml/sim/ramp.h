@@ -19,6 +19,7 @@
 #pragma once
 
 #include <functional>
+#include <limits>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -26,7 +27,9 @@
 #include "cml/controller.h"
 #include "cml/forward_model.h"
 #include "cml/objective.h"
+#include "cml/online_learner.h"
 #include "cml/sim/plant.h"
+#include "cml/sim/runner.h"
 
 namespace cml::sim {
 
@@ -47,6 +50,14 @@ std::string_view ToString(RampCondition condition);
 // by RampOptions.limit_actions_to_training_range.
 ControllerOptions PaperRampControllerOptions();
 
+// A knob set during a condition's run (a changing context, docs/contexts.md): at the first
+// action period k with k / rate >= t_s (s since the start), before the controller steps.
+struct RampChange {
+  double t_s = 0.0;
+  std::string knob;
+  double value = 0.0;
+};
+
 struct RampOptions {
   double slope_deg = 10.0;  // (0, 20]
   double seconds = 30.0;    // simulated time per condition, > final_window_s
@@ -66,6 +77,9 @@ struct RampOptions {
   // averaged over the last final_window_s seconds.
   double settle_speed_mps = 0.01;
   double final_window_s = 5.0;
+  // Knobs changed mid-run, t_s in [0, seconds) (the plant's knobs: CheckRampPlant); the
+  // metrics' change is the first. None by default: the paper's experiment.
+  std::vector<RampChange> changes;
 
   // Throws cml::Error naming the first bad field.
   void Validate() const;
@@ -85,6 +99,13 @@ struct RampSeries {
   std::vector<double> shoulder_left_pos, shoulder_right_pos;  // rad
   std::vector<double> action_left, action_right;              // rad/s
   std::vector<std::string> controller_status;
+  // The wheels' slip along the ramp (m/s): the root's speed less the wheels' mean rim speed
+  // r (omega_wheel + omega_pitch) (r: the wheel geoms' radius), 0 when they roll.
+  std::vector<double> slip_mps;
+  // Learned arms with a learner or changes only (else empty): the one-step prediction error
+  // of the model that stepped (RMS over the objective's variables, EpisodeOptions::
+  // record_prediction_error; NaN at t = 0) and, with a learner, its version (0: the first).
+  std::vector<double> prediction_error, model_version;
 
   std::size_t size() const { return t.size(); }
 };
@@ -105,12 +126,36 @@ struct RampMetrics {
   double final_shoulder_left_rad = 0.0, final_shoulder_right_rad = 0.0;
   // Learned arms only: steps per controller status name.
   std::vector<std::pair<std::string, int>> controller_status_counts;
+  // With changes (RampOptions.changes), from the first (NaN without): its time (the first
+  // sample at or after its t_s), the distance down the ramp from there to the end (m, > 0
+  // downhill), and the recovery: the time after the change from which |ground speed| <
+  // settle_speed_mps at every sample to the end, the end at least final_window_s later and
+  // no fall (0 when it never left that band; NaN: never recovered).
+  double change_s = std::numeric_limits<double>::quiet_NaN();
+  double rolled_after_change_m = std::numeric_limits<double>::quiet_NaN();
+  double recovery_s = std::numeric_limits<double>::quiet_NaN();
+  // The largest |slip| over the samples (m/s), and from the change on (NaN without one).
+  double max_slip_mps = 0.0;
+  double max_slip_after_change_mps = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct RampRun {
   RampCondition condition = RampCondition::kDefaultLqr;
   RampSeries series;
   RampMetrics metrics;
+  std::vector<EpisodeRefit> refits;  // with a learner: its refits during the run
+};
+
+// What drives the arms of the learned-arms condition (RunRampCondition), beside the model.
+struct RampArms {
+  // Refits the controller's model while it acts (EpisodeOptions::learner): a learner of the
+  // model's shape (LearnerOptionsFor), not owned; null: the model stays frozen.
+  OnlineLearner* learner = nullptr;
+  // The controller on the simulator's own dynamics (oracle.h) in place of the model: its
+  // names, kinds and action box taken from the model, the oracle's look-ahead of the
+  // controller's horizon at controller horizon 1, no disturbance estimate (RunOracleTask's).
+  // Not with a learner.
+  bool oracle = false;
 };
 
 // The start as the paper describes it, resolved from RampOptions.start over the plant's start
@@ -153,6 +198,19 @@ RampResult RunRampExperiment(const Plant& plant, const ForwardModel& model,
 // The same on the built-in paper plant (PaperPlantSpec()), loaded for this call.
 RampResult RunRampExperiment(const ForwardModel& model, const RampOptions& options,
                              const RampStepCallback& on_step = {});
+
+// One condition of the experiment with the options' changes (the start, slope and variant
+// RunRampExperiment's), for learned arms the controller as `arms` says; the prediction error
+// and model version are recorded for learned arms with a learner or changes (not the
+// oracle). Throws cml::Error as RunRampExperiment, and for a learner of another shape, a
+// learner with the oracle, or arms given for another condition.
+RampRun RunRampCondition(const Plant& plant, const ForwardModel& model, const RampOptions& options,
+                         RampCondition condition, const RampArms& arms = {},
+                         const RampStepCallback& on_step = {});
+
+// The experiment's start pose on its slope (the root's pitch turned by the slope), for a run
+// of the plant on the ramp outside the experiment (an exploration of a context).
+PlantPose RampStartPose(const Plant& plant, const RampOptions& options);
 
 // Metrics of a series (exposed for tests).
 RampMetrics ComputeRampMetrics(const RampSeries& series, const RampOptions& options, bool fell);

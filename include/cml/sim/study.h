@@ -25,6 +25,7 @@
 #include "cml/fit.h"
 #include "cml/forward_model.h"
 #include "cml/objective.h"
+#include "cml/online_statistics.h"
 #include "cml/sim/plant.h"
 #include "cml/sim/plant_exploration.h"
 #include "cml/sim/runner.h"
@@ -100,6 +101,10 @@ void CheckStudy(const Plant& plant, const StudySpec& spec);
 struct StudyModel {
   std::unique_ptr<FeatureModel> model;
   FitSummary fit;
+  // The fit's sufficient statistics over the model's own inputs and outputs (the inputs set
+  // aside left out, as cml fit --save-stats writes them), its weight unset: the prior of a
+  // later learner (docs/contexts.md).
+  OnlinePrior prior;
   ExplorationLog log;
   double explore_s = 0.0, fit_s = 0.0;  // wall time
 };
