@@ -152,9 +152,15 @@ class ModelBuilder {
 
   // For statistics kept elsewhere (an online learner, online_learner.h): the k features
   // psi(z) of one row z (n_z) and the values its statistics hold for the targets y (n_y):
-  // y itself, or the changes in delta mode. Sizes checked by assertions only; allocates
-  // nothing; const, so it may run beside a Fit on another thread.
+  // y itself, or the changes in delta mode. Sizes checked by assertions only; const, so it
+  // may run beside a Fit on another thread. With scratch (transform_scratch_size(): the
+  // library's trigonometric factors, Basis::scratch_size) it allocates nothing; without, it
+  // allocates that scratch when the library has trigonometric factors.
   int num_features() const { return basis_.num_features(); }
+  int transform_scratch_size() const { return basis_.scratch_size(); }
+  void Transform(const Eigen::Ref<const Eigen::VectorXd>& z,
+                 const Eigen::Ref<const Eigen::VectorXd>& y, Eigen::Ref<Eigen::VectorXd> psi,
+                 Eigen::Ref<Eigen::VectorXd> y_fit, Eigen::Ref<Eigen::VectorXd> scratch) const;
   void Transform(const Eigen::Ref<const Eigen::VectorXd>& z,
                  const Eigen::Ref<const Eigen::VectorXd>& y, Eigen::Ref<Eigen::VectorXd> psi,
                  Eigen::Ref<Eigen::VectorXd> y_fit) const;

@@ -180,6 +180,7 @@ class OnlineLearner {
 
   // The control thread's own: the features of a sample, the queue, the due count.
   Eigen::VectorXd psi_, y_fit_;
+  Eigen::VectorXd transform_scratch_;  // the library's trigonometric factors (Transform)
   Eigen::VectorXd z_zero_, y_zero_;    // the values of a sample that is not finite
   Eigen::MatrixXd queue_z_, queue_y_;  // (pending_capacity x n_z), (pending_capacity x n_y)
   Eigen::VectorXd queue_w_;

@@ -189,7 +189,20 @@ void ModelBuilder::Transform(
     Eigen::Ref<Eigen::VectorXd> y_fit) const {
   assert(z.size() == num_inputs() && y.size() == num_targets());
   assert(psi.size() == basis_.num_features() && y_fit.size() == num_targets());
-  basis_.Evaluate(z, psi);
+  Eigen::VectorXd scratch(basis_.scratch_size());
+  Transform(z, y, psi, y_fit, scratch);
+}
+
+void ModelBuilder::Transform(
+    const Eigen::Ref<const Eigen::VectorXd>& z, const Eigen::Ref<const Eigen::VectorXd>& y,
+    Eigen::Ref<Eigen::VectorXd> psi,      // NOLINT(performance-unnecessary-value-param): a
+    Eigen::Ref<Eigen::VectorXd> y_fit,    // writable view, by value as Eigen's Ref is meant
+    Eigen::Ref<Eigen::VectorXd> scratch)  // NOLINT(performance-unnecessary-value-param)
+    const {
+  assert(z.size() == num_inputs() && y.size() == num_targets());
+  assert(psi.size() == basis_.num_features() && y_fit.size() == num_targets());
+  assert(scratch.size() == basis_.scratch_size());
+  basis_.Evaluate(z, psi, scratch);
   y_fit = y;
   for (int i = 0; i < num_targets(); ++i) {
     if (delta_index_[i] >= 0) y_fit[i] -= z[delta_index_[i]];

@@ -72,6 +72,7 @@ OnlineLearner::OnlineLearner(std::vector<std::string> state, std::vector<std::st
               options.memory, prior),
       psi_(builder_.num_features()),
       y_fit_(builder_.num_targets()),
+      transform_scratch_(builder_.transform_scratch_size()),
       z_zero_(Eigen::VectorXd::Zero(builder_.num_inputs())),
       y_zero_(Eigen::VectorXd::Zero(builder_.num_targets())),
       queue_z_(options.pending_capacity, builder_.num_inputs()),
@@ -176,7 +177,7 @@ void OnlineLearner::AddQueued() {
 
 void OnlineLearner::AddOne(const Eigen::Ref<const Eigen::VectorXd>& z,
                            const Eigen::Ref<const Eigen::VectorXd>& y, double weight) {
-  builder_.Transform(z, y, psi_, y_fit_);
+  builder_.Transform(z, y, psi_, y_fit_, transform_scratch_);
   // Features that overflow (a finite input of 1e200 squared) count as a non-finite sample.
   if (!psi_.allFinite() || !y_fit_.allFinite()) {
     rejected_.fetch_add(1, std::memory_order_relaxed);

@@ -688,33 +688,37 @@ TEST(OnlineLearner, AddSampleAndInstallAllocateNothing) {
   std::mt19937 rng(16);
   MatrixXd Z, Y;
   PlantedRows(400, rng, 0.5, Z, Y);
-  for (const MemoryKind kind : {MemoryKind::kForgetting, MemoryKind::kWindow}) {
-    OnlineLearnerOptions options;
-    options.memory = kind == MemoryKind::kWindow ? Window(4.0, 4) : Forgetting(4.0);
-    options.refit_hz = 0.1;  // due every 250 samples: none while counting
-    OnlineLearner learner(kOnlineState, kOnlineAction, kOnlineTargets, options);
-    for (int t = 0; t < 100; ++t) learner.AddSample(Z.row(t).transpose(), Y.row(t).transpose());
-    ASSERT_TRUE(learner.RefitNow().ok);
-    ASSERT_TRUE(learner.Update());
-    Controller controller(*learner.model(), ParseObjectiveSpec("x2=0"), ControllerOptions{});
-    for (int t = 100; t < 200; ++t) learner.AddSample(Z.row(t).transpose(), Y.row(t).transpose());
-    ASSERT_TRUE(learner.RefitNow().ok);
-    const VectorXd s = Z.row(0).head(2).transpose(), a = Z.row(0).tail(1).transpose();
-    VectorXd z = Z.row(200).transpose(), y = Y.row(200).transpose();
-    g_allocations = 0;
-    g_counting = true;
-    bool installed = false;
-    for (int t = 200; t < 240; ++t) {
-      z = Z.row(t).transpose();
-      y = Y.row(t).transpose();
-      learner.AddSample(z, y);
-      installed = learner.Install(controller) || installed;
-      controller.Step(s, a);
+  // The paper's polynomial library, and one with trigonometric factors (their sines and
+  // cosines go to the learner's own scratch).
+  for (const char* basis : {"poly:2", "poly:2 + trig(x1,u):1 * poly:1"})
+    for (const MemoryKind kind : {MemoryKind::kForgetting, MemoryKind::kWindow}) {
+      OnlineLearnerOptions options;
+      options.fit.basis = basis;
+      options.memory = kind == MemoryKind::kWindow ? Window(4.0, 4) : Forgetting(4.0);
+      options.refit_hz = 0.1;  // due every 250 samples: none while counting
+      OnlineLearner learner(kOnlineState, kOnlineAction, kOnlineTargets, options);
+      for (int t = 0; t < 100; ++t) learner.AddSample(Z.row(t).transpose(), Y.row(t).transpose());
+      ASSERT_TRUE(learner.RefitNow().ok);
+      ASSERT_TRUE(learner.Update());
+      Controller controller(*learner.model(), ParseObjectiveSpec("x2=0"), ControllerOptions{});
+      for (int t = 100; t < 200; ++t) learner.AddSample(Z.row(t).transpose(), Y.row(t).transpose());
+      ASSERT_TRUE(learner.RefitNow().ok);
+      const VectorXd s = Z.row(0).head(2).transpose(), a = Z.row(0).tail(1).transpose();
+      VectorXd z = Z.row(200).transpose(), y = Y.row(200).transpose();
+      g_allocations = 0;
+      g_counting = true;
+      bool installed = false;
+      for (int t = 200; t < 240; ++t) {
+        z = Z.row(t).transpose();
+        y = Y.row(t).transpose();
+        learner.AddSample(z, y);
+        installed = learner.Install(controller) || installed;
+        controller.Step(s, a);
+      }
+      g_counting = false;
+      EXPECT_TRUE(installed);
+      EXPECT_EQ(g_allocations, 0) << basis << " " << ToString(kind);
     }
-    g_counting = false;
-    EXPECT_TRUE(installed);
-    EXPECT_EQ(g_allocations, 0) << ToString(kind);
-  }
 }
 
 TEST(OnlineLearner, SamplesArrivingDuringASnapshotAreQueuedAndAddedInOrder) {
