@@ -152,9 +152,15 @@ class ModelBuilder {
 
   // For statistics kept elsewhere (an online learner, online_learner.h): the k features
   // psi(z) of one row z (n_z) and the values its statistics hold for the targets y (n_y):
-  // y itself, or the changes in delta mode. Sizes checked by assertions only; allocates
-  // nothing; const, so it may run beside a Fit on another thread.
+  // y itself, or the changes in delta mode. Sizes checked by assertions only; const, so it
+  // may run beside a Fit on another thread. With scratch (transform_scratch_size(): the
+  // library's trigonometric factors, Basis::scratch_size) it allocates nothing; without, it
+  // allocates that scratch when the library has trigonometric factors.
   int num_features() const { return basis_.num_features(); }
+  int transform_scratch_size() const { return basis_.scratch_size(); }
+  void Transform(const Eigen::Ref<const Eigen::VectorXd>& z,
+                 const Eigen::Ref<const Eigen::VectorXd>& y, Eigen::Ref<Eigen::VectorXd> psi,
+                 Eigen::Ref<Eigen::VectorXd> y_fit, Eigen::Ref<Eigen::VectorXd> scratch) const;
   void Transform(const Eigen::Ref<const Eigen::VectorXd>& z,
                  const Eigen::Ref<const Eigen::VectorXd>& y, Eigen::Ref<Eigen::VectorXd> psi,
                  Eigen::Ref<Eigen::VectorXd> y_fit) const;
@@ -163,6 +169,17 @@ class ModelBuilder {
   // (n_z each; +inf and -inf where no row). Throws cml::Error on other sizes.
   void SetStatistics(const SufficientStatistics& stats, const Eigen::VectorXd& input_min,
                      const Eigen::VectorXd& input_max);
+
+  // What the builder holds (to save as a statistics file, io/statistics_file.h): the
+  // statistics of psi(z) and Transform's targets over every row so far, the training box of
+  // the inputs (+inf and -inf before any row), the names and the feature library.
+  const SufficientStatistics& statistics() const { return stats_; }
+  const Eigen::VectorXd& input_min() const { return input_min_; }
+  const Eigen::VectorXd& input_max() const { return input_max_; }
+  const std::vector<std::string>& state_names() const { return state_; }
+  const std::vector<std::string>& action_names() const { return action_; }
+  const std::vector<std::string>& target_names() const { return targets_; }
+  const Basis& basis() const { return basis_; }
 
   // Drop constant inputs (and the targets that are their next values) unless
   // keep_constant_inputs, then fit every output. Throws cml::Error when there are fewer rows

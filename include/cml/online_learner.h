@@ -63,6 +63,12 @@ struct OnlineLearnerOptions {
   void Validate() const;
 };
 
+// The options of a learner that refits a model like `model` (for a controller started on
+// it: every refit has its shape): its feature library, target mode and action kinds, lasso +
+// BIC keeping constant inputs; the memory, refit rate and threading as given.
+OnlineLearnerOptions LearnerOptionsFor(const FeatureModel& model, const MemoryOptions& memory,
+                                       double refit_hz, bool threaded);
+
 // One refit: when, on what, and what came of it. Times in s on the learner's clock
 // (steady, 0 at construction).
 struct RefitRecord {
@@ -174,6 +180,7 @@ class OnlineLearner {
 
   // The control thread's own: the features of a sample, the queue, the due count.
   Eigen::VectorXd psi_, y_fit_;
+  Eigen::VectorXd transform_scratch_;  // the library's trigonometric factors (Transform)
   Eigen::VectorXd z_zero_, y_zero_;    // the values of a sample that is not finite
   Eigen::MatrixXd queue_z_, queue_y_;  // (pending_capacity x n_z), (pending_capacity x n_y)
   Eigen::VectorXd queue_w_;

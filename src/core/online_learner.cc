@@ -47,6 +47,18 @@ void OnlineLearnerOptions::Validate() const {
   }
 }
 
+OnlineLearnerOptions LearnerOptionsFor(const FeatureModel& model, const MemoryOptions& memory,
+                                       double refit_hz, bool threaded) {
+  OnlineLearnerOptions o;
+  o.fit.basis = model.basis().ToString();
+  o.fit.target_mode = model.data().target_mode;
+  o.fit.action_kinds = model.action_kinds();
+  o.memory = memory;
+  o.refit_hz = refit_hz;
+  o.threaded = threaded;
+  return o;
+}
+
 OnlineLearner::OnlineLearner(std::vector<std::string> state, std::vector<std::string> action,
                              std::vector<std::string> targets, const OnlineLearnerOptions& options,
                              const OnlinePrior* prior)
@@ -60,6 +72,7 @@ OnlineLearner::OnlineLearner(std::vector<std::string> state, std::vector<std::st
               options.memory, prior),
       psi_(builder_.num_features()),
       y_fit_(builder_.num_targets()),
+      transform_scratch_(builder_.transform_scratch_size()),
       z_zero_(Eigen::VectorXd::Zero(builder_.num_inputs())),
       y_zero_(Eigen::VectorXd::Zero(builder_.num_targets())),
       queue_z_(options.pending_capacity, builder_.num_inputs()),
@@ -164,7 +177,7 @@ void OnlineLearner::AddQueued() {
 
 void OnlineLearner::AddOne(const Eigen::Ref<const Eigen::VectorXd>& z,
                            const Eigen::Ref<const Eigen::VectorXd>& y, double weight) {
-  builder_.Transform(z, y, psi_, y_fit_);
+  builder_.Transform(z, y, psi_, y_fit_, transform_scratch_);
   // Features that overflow (a finite input of 1e200 squared) count as a non-finite sample.
   if (!psi_.allFinite() || !y_fit_.allFinite()) {
     rejected_.fetch_add(1, std::memory_order_relaxed);
