@@ -17,6 +17,8 @@ build_packages=(
   python3 python3-dev pybind11-dev python3-numpy python3-pytest
   # scikit-learn for the parity tests and cml.LassoLarsIC's check_estimator (20 MB of .debs)
   python3-sklearn
+  # Open MPI for cml-mpi (optional at build time: CMake skips the driver without it) and its test
+  libopenmpi-dev openmpi-bin
 )
 demo_packages=(python3-matplotlib ffmpeg)
 fuzz_packages=(clang libclang-rt-14-dev)

@@ -174,6 +174,8 @@ class ModelBuilder {
   const std::vector<std::string>& action_names() const { return action_; }
   const std::vector<std::string>& target_names() const { return targets_; }
   const Basis& basis() const { return basis_; }
+  // Seconds spent so far in features and in the Gram (AddRows; reset by SetStatistics).
+  const FitTiming& timing() const { return timing_; }
 
   // Drop constant inputs (and the targets that are their next values) unless
   // keep_constant_inputs, then fit every output. Throws cml::Error when there are fewer rows

@@ -7,6 +7,7 @@ add_executable(cml_cli
   main.cc
   run.cc
   fit_command.cc
+  stats_command.cc
   path_command.cc
   inspect_command.cc
   predict_command.cc

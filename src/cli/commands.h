@@ -20,6 +20,7 @@ int ReportUncaught() noexcept;
 inline constexpr const char* kVersion = "cml 0.1.0";
 
 void AddFitCommand(CLI::App& app);
+void AddStatsCommand(CLI::App& app);
 void AddPathCommand(CLI::App& app);
 void AddInspectCommand(CLI::App& app);
 void AddPredictCommand(CLI::App& app);

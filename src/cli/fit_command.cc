@@ -1,5 +1,10 @@
-// cml fit: learn a forward model from a log and write it as JSON: the sparse polynomial
-// model of the lasso (the paper's, the default), ridge on the same features, or LWPR.
+// cml fit: learn a forward model from logs, or from statistics files (cml stats), and write
+// it as JSON: the sparse polynomial model of the lasso (the paper's, the default), ridge on
+// the same features, or LWPR (one log).
+#include "fit_command.h"
+
+#include <glob.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -26,35 +31,14 @@
 namespace cml::cli {
 namespace {
 
-struct FitCommandOptions {
-  std::string data;
-  std::string out;
-  io::TransitionSpec spec;
-  std::string method = "lasso";
-  int degree = 2;
-  std::string basis;  // the library's specification; empty: poly:<degree>
-  bool grow = false;
-  GrowthOptions growth;
-  std::string criterion = "bic";
-  std::vector<std::string> lwpr;  // name=value items
-  std::uint64_t seed = 1;
-  bool no_standardize = false;
-  bool keep_constant_inputs = false;
-  std::string target_mode = "next";
-  std::vector<std::string> action_kinds = {"velocity"};
-  std::string save_stats;  // the statistics file to write beside the model; empty: none
-  bool quiet = false;
-  // The options given on the command line, for the checks that depend on --method.
-  std::vector<std::pair<std::string, const CLI::Option*>> given;
-};
-
 // The method names `cml fit` accepts: the builder's, then LWPR.
-constexpr const char* kLwprMethod = "lwpr";
 std::vector<std::string> MethodNames() {
   std::vector<std::string> names = FitMethodNames();
   names.emplace_back(kLwprMethod);
   return names;
 }
+
+}  // namespace
 
 // Which flags apply to which methods: a flag given with another method is an error that
 // names both.
@@ -93,6 +77,8 @@ void CheckFlagsOfMethod(const FitCommandOptions& o) {
     }
   }
 }
+
+namespace {
 
 // LWPR's parameters as --lwpr gives them, and the fit's own: epochs, and norm_in either
 // each input's range in the log (the reference's advice: the expected range) or one number.
@@ -188,8 +174,7 @@ LwprSettings ParseLwprSettings(const std::vector<std::string>& items) {
 }
 
 // One kind per action column, or one for all of them.
-std::vector<ActionKind> ActionKinds(const FitCommandOptions& o) {
-  const std::size_t n = o.spec.action.size();
+std::vector<ActionKind> ActionKinds(const FitCommandOptions& o, std::size_t n) {
   if (o.action_kinds.size() != 1 && o.action_kinds.size() != n) {
     throw Error("--action-kinds: expected one kind, or one per --action column (" +
                 std::to_string(n) + "), got " + std::to_string(o.action_kinds.size()));
@@ -205,11 +190,17 @@ std::vector<ActionKind> ActionKinds(const FitCommandOptions& o) {
   return kinds;
 }
 
-void PrintSummary(const FitCommandOptions& o, const io::TransitionStats& stats,
-                  const FeatureModel& model, const FitSummary& fit) {
+void PrintSummary(const FitCommandOptions& o, const std::string& label,
+                  const io::TransitionStats& stats, const FeatureModel& model,
+                  const FitSummary& fit) {
   const FeatureModelData& d = model.data();
-  std::printf("cml fit: %s: %s, %s", o.data.c_str(), Plural(stats.rows, "row").c_str(),
-              Plural(stats.transitions, "transition").c_str());
+  // Statistics files hold transitions, not rows.
+  if (stats.rows > 0) {
+    std::printf("cml fit: %s: %s, %s", label.c_str(), Plural(stats.rows, "row").c_str(),
+                Plural(stats.transitions, "transition").c_str());
+  } else {
+    std::printf("cml fit: %s: %s", label.c_str(), Plural(stats.transitions, "transition").c_str());
+  }
   if (stats.episodes > 0) std::printf(" in %s", Plural(stats.episodes, "episode").c_str());
   std::printf("\n");
   const io::TimeSteps& time = stats.time;
@@ -283,7 +274,7 @@ FeatureModel FitNamingTheLog(const ModelBuilder& builder, const std::string& log
 // LWPR on the log's transitions, kept in memory (LWPR learns from samples, not moments).
 void RunLwprFit(const FitCommandOptions& o, std::chrono::steady_clock::time_point start) {
   const LwprSettings settings = ParseLwprSettings(o.lwpr);
-  const std::vector<ActionKind> kinds = ActionKinds(o);
+  const std::vector<ActionKind> kinds = ActionKinds(o, o.spec.action.size());
   const std::vector<std::string> targets = o.spec.TargetNames();
   const int n_z = static_cast<int>(o.spec.state.size() + o.spec.action.size());
   const int n_y = static_cast<int>(targets.size());
@@ -296,10 +287,11 @@ void RunLwprFit(const FitCommandOptions& o, std::chrono::steady_clock::time_poin
   }
 
   // Every transition, in blocks appended to Z and Y.
+  const std::string& log = o.data.front();
   Eigen::MatrixXd Z(0, n_z), Y(0, n_y);
-  ReadProgress progress(o.data, !o.quiet);
+  ReadProgress progress(log, !o.quiet);
   const io::TransitionStats stats = io::ReadTransitions(
-      o.data, o.spec,
+      log, o.spec,
       [&](const Eigen::Ref<const Eigen::MatrixXd>& z, const Eigen::Ref<const Eigen::MatrixXd>& y) {
         const Eigen::Index rows = Z.rows();
         Z.conservativeResize(rows + z.rows(), Eigen::NoChange);
@@ -323,7 +315,7 @@ void RunLwprFit(const FitCommandOptions& o, std::chrono::steady_clock::time_poin
                                         std::move(lwpr), Z, Y);
   io::SaveModel(model, o.out);
   if (o.quiet) return;
-  std::printf("cml fit: %s: %s, %s\n", o.data.c_str(), Plural(stats.rows, "row").c_str(),
+  std::printf("cml fit: %s: %s, %s\n", log.c_str(), Plural(stats.rows, "row").c_str(),
               Plural(stats.transitions, "transition").c_str());
   std::printf("lwpr: %d inputs, %d outputs; %s (seed %llu), %ld updates; training nMSE %.4g\n", n_z,
               n_y, Plural(settings.epochs, "epoch").c_str(),
@@ -341,10 +333,11 @@ void RunGrowFit(const FitCommandOptions& o, const FitOptions& options,
                 std::chrono::steady_clock::time_point start) {
   const std::vector<std::string> targets = o.spec.TargetNames();
   const int n_z = static_cast<int>(o.spec.state.size() + o.spec.action.size());
+  const std::string& log = o.data.front();
   Eigen::MatrixXd Z(0, n_z), Y(0, static_cast<Eigen::Index>(targets.size()));
-  ReadProgress progress(o.data, !o.quiet);
+  ReadProgress progress(log, !o.quiet);
   const io::TransitionStats stats = io::ReadTransitions(
-      o.data, o.spec,
+      log, o.spec,
       [&](const Eigen::Ref<const Eigen::MatrixXd>& z, const Eigen::Ref<const Eigen::MatrixXd>& y) {
         const Eigen::Index rows = Z.rows();
         Z.conservativeResize(rows + z.rows(), Eigen::NoChange);
@@ -361,29 +354,174 @@ void RunGrowFit(const FitCommandOptions& o, const FitOptions& options,
     } catch (const BasisError&) {
       throw;
     } catch (const Error& e) {
-      throw Error(Where(o.data) + ": " + e.what());
+      throw Error(Where(log) + ": " + e.what());
     }
   }();
   FitSummary& fit = grown.summary;
   fit.timing.read = read;
   fit.timing.total = SecondsSince(start);
   io::SaveModel(grown.model, o.out, &fit);
-  if (!o.quiet) PrintSummary(o, stats, grown.model, fit);
+  if (!o.quiet) PrintSummary(o, log, stats, grown.model, fit);
 }
 
-void RunFit(const FitCommandOptions& o) {
+// The one-log fit as it always ran: the log streamed into one builder.
+void RunOneLogFit(const FitCommandOptions& o, const FitOptions& options,
+                  std::chrono::steady_clock::time_point start) {
+  const std::string& log = o.data.front();
+  // Stream the log into the builder's sufficient statistics.
+  ModelBuilder builder(o.spec.state, o.spec.action, o.spec.TargetNames(), options);
+  ReadProgress progress(log, !o.quiet);
+  const io::TransitionStats stats = io::AddTransitions(
+      log, o.spec, builder,
+      [&](std::uint64_t bytes, std::uint64_t total) { progress.Update(bytes, total); });
+  progress.Finish();
+  const double read_and_stats = SecondsSince(start);
+
+  // Fit; reading time is the pass over the file less the builder's own work in it.
+  FitSummary fit;
+  const FeatureModel model = FitNamingTheLog(builder, log, fit);
+  fit.timing.read = std::max(0.0, read_and_stats - fit.timing.features - fit.timing.gram);
+  fit.timing.total = SecondsSince(start);
+  io::SaveModel(model, o.out, &fit);
+  // The statistics of the model's own inputs and outputs (constant inputs set aside).
+  if (!o.save_stats.empty()) {
+    io::SaveStatistics(io::Restrict(io::StatisticsOf(builder, log), model.state_names(),
+                                    model.action_names(), model.output_names()),
+                       o.save_stats);
+  }
+  if (!o.quiet) {
+    PrintSummary(o, log, stats, model, fit);
+    if (!o.save_stats.empty()) std::printf("wrote %s\n", o.save_stats.c_str());
+  }
+}
+
+// Several logs: each log's statistics on its own, merged in the order given (as cml-mpi
+// merges them, so that both give the same model bit for bit).
+void RunLogsFit(const FitCommandOptions& o, const FitOptions& options,
+                std::chrono::steady_clock::time_point start) {
+  io::StatisticsFile merged;
+  ReadTotals totals;
+  totals.label = Plural(static_cast<long>(o.data.size()), "log");
+  for (std::size_t i = 0; i < o.data.size(); ++i) {
+    ReadProgress progress(o.data[i], !o.quiet);
+    io::LogStatistics part = io::ReadLogStatistics(
+        o.data[i], o.spec, options,
+        [&](std::uint64_t bytes, std::uint64_t total) { progress.Update(bytes, total); });
+    totals.read.rows += part.read.rows;
+    totals.read.transitions += part.read.transitions;
+    totals.read.episodes += part.read.episodes;
+    totals.timing.read += part.timing.read;
+    totals.timing.features += part.timing.features;
+    totals.timing.gram += part.timing.gram;
+    if (i == 0) {
+      merged = std::move(part.file);
+    } else {
+      io::MergeStatistics(merged, o.data.front(), part.file, o.data[i]);
+    }
+  }
+  FitFromStatistics(o, std::move(merged), totals, false, start);
+}
+
+// Statistics files, merged in the order given.
+void RunStatsFit(const FitCommandOptions& o, std::chrono::steady_clock::time_point start) {
+  io::StatisticsFile merged;
+  ReadTotals totals;
+  totals.label = Plural(static_cast<long>(o.stats.size()), "statistics file");
+  if (o.stats.size() == 1) totals.label = o.stats.front();
+  for (std::size_t i = 0; i < o.stats.size(); ++i) {
+    io::StatisticsFile part = io::LoadStatistics(o.stats[i]);
+    if (i == 0) {
+      merged = std::move(part);
+    } else {
+      io::MergeStatistics(merged, o.stats.front(), part, o.stats[i]);
+    }
+  }
+  totals.read.transitions = static_cast<long>(merged.statistics.count());
+  totals.timing.read = SecondsSince(start);
+  FitFromStatistics(o, std::move(merged), totals, true, start);
+}
+
+// Where the rows come from: logs (--data) or statistics files (--stats), one of them, and
+// which flags go with which.
+void CheckSources(const FitCommandOptions& o) {
+  const bool logs = !o.data.empty(), files = !o.stats.empty();
+  if (logs == files) {
+    throw Error(logs ? "--data and --stats: give one of them (logs, or their statistics)"
+                     : "--data or --stats: expected logs or statistics files to fit, got neither");
+  }
+  if (logs && o.spec.state.empty()) throw Error("--state: expected the state columns of --data");
+  if ((o.method == kLwprMethod || o.grow) && (files || o.data.size() > 1)) {
+    throw Error(std::string(o.grow ? "--grow" : "--method lwpr") +
+                " fits one log: expected one --data file, got " +
+                (files ? std::string("--stats") : std::to_string(o.data.size()) + " logs"));
+  }
+  if (files) {
+    for (const auto& [flag, option] : o.given) {
+      if (option->count() > 0 &&
+          (flag == "--degree" || flag == "--basis" || flag == "--target-mode")) {
+        throw Error(flag +
+                    " does not apply to --stats: the library and target mode are the "
+                    "statistics files' own");
+      }
+    }
+  }
+}
+
+void RunFit(FitCommandOptions o) {
   const auto start = std::chrono::steady_clock::now();
   CheckFlagsOfMethod(o);
-  // Fail on an unwritable output, or one that is the log, before reading anything.
-  io::CheckOutputPath(o.out, {o.data});
+  o.data = ExpandLogs(o.data);
+  CheckSources(o);
+  // Fail on an unwritable output, or one that is an input, before reading anything.
+  std::vector<std::string> inputs = o.data;
+  inputs.insert(inputs.end(), o.stats.begin(), o.stats.end());
+  io::CheckOutputPath(o.out, inputs);
   if (!o.save_stats.empty()) {
     if (o.save_stats == o.out) throw Error("--save-stats: expected a file other than --out");
-    io::CheckOutputPath(o.save_stats, {o.data});
+    io::CheckOutputPath(o.save_stats, inputs);
   }
   if (o.method == kLwprMethod) {
     RunLwprFit(o, start);
     return;
   }
+  if (!o.stats.empty()) {
+    RunStatsFit(o, start);
+    return;
+  }
+  const FitOptions options = FitOptionsOf(o, o.spec.action.size());
+  if (o.grow) {
+    o.growth.Validate();
+    RunGrowFit(o, options, start);
+  } else if (o.data.size() == 1) {
+    RunOneLogFit(o, options, start);
+  } else {
+    RunLogsFit(o, options, start);
+  }
+}
+
+}  // namespace
+
+std::vector<std::string> ExpandLogs(const std::vector<std::string>& args) {
+  std::vector<std::string> logs;
+  for (const std::string& arg : args) {
+    if (arg.find_first_of("*?[") == std::string::npos) {
+      logs.push_back(arg);
+      continue;
+    }
+    glob_t matches{};
+    const int rc = ::glob(arg.c_str(), 0, nullptr, &matches);
+    if (rc != 0) {
+      ::globfree(&matches);
+      throw Error("--data: no file matches " + Quoted(arg));
+    }
+    // glob sorts the names it finds.
+    for (std::size_t i = 0; i < matches.gl_pathc; ++i) logs.emplace_back(matches.gl_pathv[i]);
+    ::globfree(&matches);
+  }
+  return logs;
+}
+
+FitOptions FitOptionsOf(const FitCommandOptions& o, std::size_t num_actions) {
   FitOptions options;
   options.method = ParseFitMethod(o.method);
   options.degree = o.degree;
@@ -392,52 +530,64 @@ void RunFit(const FitCommandOptions& o) {
   options.standardize = !o.no_standardize;
   options.keep_constant_inputs = o.keep_constant_inputs;
   options.target_mode = ParseTargetMode(o.target_mode);
-  options.action_kinds = ActionKinds(o);
+  options.action_kinds = ActionKinds(o, num_actions);
   options.Validate();
-  if (o.grow) {
-    o.growth.Validate();
-    RunGrowFit(o, options, start);
-    return;
+  return options;
+}
+
+void FitFromStatistics(const FitCommandOptions& o, io::StatisticsFile statistics,
+                       const ReadTotals& totals, bool restrict,
+                       std::chrono::steady_clock::time_point start) {
+  // Some of the files' inputs: the --state and --action given, their targets (--targets, or
+  // the next values of the kept state).
+  if (restrict && !o.spec.state.empty()) {
+    std::vector<std::string> targets = o.spec.targets;
+    if (targets.empty()) {
+      for (const std::string& t : statistics.targets) {
+        if (std::find(o.spec.state.begin(), o.spec.state.end(), t) != o.spec.state.end()) {
+          targets.push_back(t);
+        }
+      }
+    }
+    try {
+      statistics = io::Restrict(statistics, o.spec.state, o.spec.action, targets);
+    } catch (const Error& e) {
+      throw Error(Where(totals.label) + ": " + e.what());
+    }
   }
-
-  // Stream the log into the builder's sufficient statistics.
-  ModelBuilder builder(o.spec.state, o.spec.action, o.spec.TargetNames(), options);
-  ReadProgress progress(o.data, !o.quiet);
-  const io::TransitionStats stats = io::AddTransitions(
-      o.data, o.spec, builder,
-      [&](std::uint64_t bytes, std::uint64_t total) { progress.Update(bytes, total); });
-  progress.Finish();
-  const double read_and_stats = SecondsSince(start);
-
-  // Fit; reading time is the pass over the file less the builder's own work in it.
+  const FitOptions options = FitOptionsOf(o, statistics.action.size());
+  const ModelBuilder builder = io::BuilderOf(statistics, options);
   FitSummary fit;
-  const FeatureModel model = FitNamingTheLog(builder, o.data, fit);
-  fit.timing.read = std::max(0.0, read_and_stats - fit.timing.features - fit.timing.gram);
+  const FeatureModel model = FitNamingTheLog(builder, totals.label, fit);
+  fit.timing.read = totals.timing.read;
+  fit.timing.features = totals.timing.features;
+  fit.timing.gram = totals.timing.gram;
   fit.timing.total = SecondsSince(start);
   io::SaveModel(model, o.out, &fit);
-  // The statistics of the model's own inputs and outputs (constant inputs set aside).
   if (!o.save_stats.empty()) {
-    io::SaveStatistics(io::Restrict(io::StatisticsOf(builder, o.data), model.state_names(),
-                                    model.action_names(), model.output_names()),
-                       o.save_stats);
+    io::SaveStatistics(
+        io::Restrict(statistics, model.state_names(), model.action_names(), model.output_names()),
+        o.save_stats);
   }
   if (!o.quiet) {
-    PrintSummary(o, stats, model, fit);
+    PrintSummary(o, totals.label, totals.read, model, fit);
     if (!o.save_stats.empty()) std::printf("wrote %s\n", o.save_stats.c_str());
   }
 }
 
-}  // namespace
-
-void AddFitCommand(CLI::App& app) {
-  auto o = std::make_shared<FitCommandOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "fit",
-      "Learn a forward model from a CSV log: s_{t+1} = W psi(s_t, a_t) + b by the lasso (the "
-      "paper's) or ridge, or LWPR");
-  cmd->add_option("--data", o->data, "Log CSV file (header of column names)")->required();
-  cmd->add_option("--state", o->spec.state, "State columns, comma separated")
-      ->required()
+void AddFitFlags(CLI::App* cmd, FitCommandOptions& o_ref, bool with_stats) {
+  FitCommandOptions* o = &o_ref;
+  cmd->add_option("--data", o->data,
+                  "Log CSV files (header of column names), or glob patterns in quotes "
+                  "('logs/*.csv'): several are fitted as one (their statistics merged)");
+  if (with_stats) {
+    cmd->add_option("--stats", o->stats,
+                    "Statistics files (cml stats, docs/file-formats.md) to fit from, instead of "
+                    "--data: merged, they fit as the logs they came from");
+  }
+  cmd->add_option("--state", o->spec.state,
+                  "State columns, comma separated (with --stats: fit only these of the files' "
+                  "inputs)")
       ->delimiter(',')
       ->transform(TrimmedItems());
   cmd->add_option("--action", o->spec.action, "Action columns, comma separated")
@@ -544,6 +694,15 @@ void AddFitCommand(CLI::App& app) {
               {"--target-mode", target_mode}};
   cmd->add_option("--out", o->out, "Model JSON file to write")->required();
   cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");
+}
+
+void AddFitCommand(CLI::App& app) {
+  auto o = std::make_shared<FitCommandOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "fit",
+      "Learn a forward model from CSV logs or their statistics files: s_{t+1} = W psi(s_t, "
+      "a_t) + b by the lasso (the paper's) or ridge, or LWPR");
+  AddFitFlags(cmd, *o, true);
   cmd->callback([o] { RunFit(*o); });
 }
 

@@ -44,6 +44,7 @@ int main(int argc, char** argv) try {
   app.require_subcommand(1);
   app.set_version_flag("--version", cml::cli::kVersion);
   cml::cli::AddFitCommand(app);
+  cml::cli::AddStatsCommand(app);
   cml::cli::AddPathCommand(app);
   cml::cli::AddInspectCommand(app);
   cml::cli::AddPredictCommand(app);

@@ -10,6 +10,15 @@
 // inputs. Loading checks everything: format, version, the presence and type of every field,
 // sizes against the names and the library, finiteness, symmetry of Sxx and Syy; errors name
 // the file and the JSON path ("prior.json: sxy[3]: expected an array of 10 numbers, got 9").
+//
+// Two encodings of the same fields: version 1, one JSON document (small libraries, readable);
+// version 2, the header fields as one line of JSON, then the means and centred products as
+// little-endian doubles with their byte count and CRC-32 in the header (a 4,185-feature Gram is
+// 140 MB of doubles against about 390 MB of JSON text). Both are read everywhere.
+//
+// Statistics of disjoint logs merge (MergeStatistics, the pairwise update of statistics.h)
+// into the statistics of their union: `cml stats` writes one log's, `cml fit --stats` fits
+// from any number of them, and the MPI driver (src/mpi) reduces the ranks' this way.
 #pragma once
 
 #include <Eigen/Dense>
@@ -20,13 +29,18 @@
 
 #include "cml/feature_model.h"
 #include "cml/fit.h"
+#include "cml/io/transitions.h"
 #include "cml/online_statistics.h"
 #include "cml/statistics.h"
 
 namespace cml::io {
 
 inline constexpr const char* kStatisticsFormat = "cml-statistics";
-inline constexpr int kStatisticsVersion = 1;
+inline constexpr int kStatisticsVersion = 1;        // JSON text
+inline constexpr int kStatisticsBinaryVersion = 2;  // a JSON header line, then doubles
+
+// How SaveStatistics encodes a file: version 1 or version 2 (docs/file-formats.md).
+enum class StatisticsEncoding { kJson, kBinary };
 
 struct StatisticsFile {
   std::vector<std::string> state, action, targets;
@@ -61,9 +75,45 @@ StatisticsFile Restrict(const StatisticsFile& file, const std::vector<std::strin
 std::string StatisticsToJson(const StatisticsFile& file);
 // Parses and validates statistics JSON; source names it in messages. Throws cml::Error.
 StatisticsFile StatisticsFromJson(std::string_view text, const std::string& source);
-// Writes atomically; reads and validates. Throw cml::Error naming the file.
-void SaveStatistics(const StatisticsFile& file, const std::string& path);
+// Version 2: the header as one line of JSON ending in a newline, then the payload: the means
+// of the features (k) and targets (n_y), Sxx (k x k), Sxy (k x n_y), Syy (n_y x n_y), each
+// row-major, as little-endian doubles (bit for bit the statistics held).
+std::string StatisticsToBinary(const StatisticsFile& file);
+// Parses and validates either version (the encoding is told by the first line); source names
+// it in messages. Throws cml::Error naming the field, or the payload's size or checksum.
+StatisticsFile StatisticsFromText(std::string_view text, const std::string& source);
+// Writes atomically in the encoding given; reads and validates either version. Throw
+// cml::Error naming the file.
+void SaveStatistics(const StatisticsFile& file, const std::string& path,
+                    StatisticsEncoding encoding = StatisticsEncoding::kJson);
 StatisticsFile LoadStatistics(const std::string& path);
+
+// Merges the statistics of part (rows disjoint from into's) into into: the pairwise update
+// (SufficientStatistics::Merge), the union of the boxes, the sources joined in `data`. The
+// two must be statistics of the same thing; otherwise throws cml::Error naming part_source,
+// the field and both values ("b.stats: state: expected x, v (as in a.stats), got x, w"): the
+// state, action and target names and order, the target mode, the library.
+void MergeStatistics(StatisticsFile& into, const std::string& into_source,
+                     const StatisticsFile& part, const std::string& part_source);
+
+// One log's statistics, as `cml stats` writes them: every input of spec (constant ones
+// included, so that logs in which different inputs are constant merge), the library and
+// target mode of options, and what reading found and took.
+struct LogStatistics {
+  StatisticsFile file;
+  TransitionStats read;
+  FitTiming timing;  // read (the pass less the rest), features, gram (s)
+};
+// Reads the log at path (its transitions as spec says) into statistics. Throws cml::Error as
+// AddTransitions does; a log too short to fit is not an error here (its statistics merge).
+LogStatistics ReadLogStatistics(const std::string& path, const TransitionSpec& spec,
+                                const FitOptions& options, const ProgressCallback& progress = {});
+
+// A builder that holds the file's statistics, ready to Fit: the file's inputs, targets,
+// library and target mode, with options' method, criterion, standardization, constant-input
+// rule and action kinds (its degree, basis and target mode replaced by the file's). The fit
+// then sets aside the inputs constant over all of the file's rows.
+ModelBuilder BuilderOf(const StatisticsFile& file, FitOptions options);
 
 // The statistics as the prior of an online learner (online_statistics.h) of these inputs,
 // targets and fit options, with weight in samples (unset: the file's own weight). Throws
