@@ -34,3 +34,13 @@ endif()
 add_test(NAME cli_links_no_simulator
   COMMAND sh -c "! readelf -d \"$0\" | grep NEEDED | grep -qiE 'mujoco|egl|libgl|opengl'"
           $<TARGET_FILE:cml_cli>)
+# cml stats, cml fit --stats and, when cml-mpi is built, cml-mpi fit under mpirun with 2 ranks.
+cml_add_test(cli_stats_test SOURCES stats_cli_test.cc LIBS nlohmann_json::nlohmann_json)
+target_include_directories(cli_stats_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/io)
+target_compile_definitions(cli_stats_test PRIVATE CML_BINARY="$<TARGET_FILE:cml_cli>")
+add_dependencies(cli_stats_test cml_cli)
+if(TARGET cml_mpi)
+  target_compile_definitions(cli_stats_test PRIVATE CML_MPI_BINARY="$<TARGET_FILE:cml_mpi>"
+                             CML_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(cli_stats_test cml_mpi)
+endif()

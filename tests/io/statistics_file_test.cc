@@ -105,10 +105,12 @@ TEST(StatisticsFile, BadFilesAreClearErrorsNamingTheFileAndTheField) {
   const auto error = [](const std::string& text) {
     return ErrorOf([&] { StatisticsFromJson(text, "p.json"); });
   };
-  EXPECT_NE(error(edited("\"cml-statistics\"", "\"cml-forward-model\""))
-                .find("p.json: format: expected 'cml-statistics', got 'cml-forward-model' (a model "
-                      "file holds no statistics: write them with cml fit --save-stats FILE)"),
-            std::string::npos);
+  EXPECT_NE(
+      error(edited("\"cml-statistics\"", "\"cml-forward-model\""))
+          .find(
+              "p.json: format: expected 'cml-statistics', got 'cml-forward-model' (a model "
+              "file holds no statistics: write them with cml stats or cml fit --save-stats FILE)"),
+      std::string::npos);
   EXPECT_NE(error(edited("\"version\": 1", "\"version\": 2")).find("p.json: version: expected 1"),
             std::string::npos);
   EXPECT_NE(error(edited("\"target_mode\": \"next\"", "\"target_mode\": \"sideways\""))
@@ -143,6 +145,93 @@ TEST(StatisticsFile, BadFilesAreClearErrorsNamingTheFileAndTheField) {
   EXPECT_NE(error("{").find("p.json:1:"), std::string::npos);
   EXPECT_NE(error(edited("\"data\"", "\"date\"")).find("p.json: date:"), std::string::npos)
       << error(edited("\"data\"", "\"date\""));
+}
+
+// Version 2: a header line of JSON, then the doubles: bit for bit, a third of the text's size.
+TEST(StatisticsFile, TheBinaryVersionHoldsTheStatisticsBitForBit) {
+  const StatisticsFile file = StatisticsOf(PlantedBuilder(200, 1), "log.csv");
+  const std::string binary = StatisticsToBinary(file);
+  EXPECT_TRUE(binary.starts_with(R"({"format":"cml-statistics","version":2,)"));
+  // 9 features, 2 targets: 9 + 2 + 81 + 18 + 4 doubles after the header line.
+  EXPECT_EQ(binary.size() - binary.find('\n') - 1, 114u * sizeof(double));
+  EXPECT_LT(binary.size(), StatisticsToJson(file).size());
+  for (const std::string& text : {binary, StatisticsToJson(file)}) {
+    const StatisticsFile back = StatisticsFromText(text, "s.stats");
+    EXPECT_EQ(back.features, file.features);
+    EXPECT_EQ(back.data, "log.csv");
+    EXPECT_EQ(back.statistics.count(), 200);
+    EXPECT_EQ(back.statistics.weight(), file.statistics.weight());
+    EXPECT_EQ(back.statistics.mean_x(), file.statistics.mean_x());
+    EXPECT_EQ(back.statistics.mean_y(), file.statistics.mean_y());
+    EXPECT_EQ(back.statistics.sxx(), file.statistics.sxx());
+    EXPECT_EQ(back.statistics.sxy(), file.statistics.sxy());
+    EXPECT_EQ(back.statistics.syy(), file.statistics.syy());
+    EXPECT_EQ(back.input_min, file.input_min);
+    EXPECT_EQ(back.input_max, file.input_max);
+  }
+  const auto error = [](const std::string& text) {
+    return ErrorOf([&] { StatisticsFromText(text, "p.stats"); });
+  };
+  EXPECT_NE(error(binary.substr(0, binary.size() - 1)).find("p.stats: payload: expected 912 bytes"),
+            std::string::npos);
+  std::string damaged = binary;
+  damaged[damaged.size() - 1] ^= 1;
+  EXPECT_NE(error(damaged).find("p.stats: payload: the CRC-32"), std::string::npos);
+  std::string other = binary;
+  other.replace(other.find("\"version\":2"), 11, "\"version\":3");
+  EXPECT_NE(error(other).find("p.stats:"), std::string::npos);
+}
+
+// Rows split between two files merge into the statistics of all of them; an input constant
+// in one part only is kept, and the fit of the merge keeps it.
+TEST(StatisticsFile, MergedPartsFitAsTheirRowsTogether) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal;
+  const auto rows = [&](int n, bool u_constant) {
+    Eigen::MatrixXd Z(n, 3), Y(n, 2);
+    for (int i = 0; i < n; ++i) {
+      Z.row(i) << normal(rng), normal(rng), u_constant ? 0.25 : normal(rng);
+      Y(i, 0) = 0.5 * Z(i, 0) + Z(i, 2) + 0.01 * normal(rng);
+      Y(i, 1) = Z(i, 1) - 0.2 * Z(i, 0) * Z(i, 2) + 0.01 * normal(rng);
+    }
+    return std::pair{Z, Y};
+  };
+  const auto [Za, Ya] = rows(80, true);
+  const auto [Zb, Yb] = rows(120, false);
+  ModelBuilder a({"x0", "x1"}, {"u"}, {"x0", "x1"}), b = a, all = a;
+  a.AddRows(Za, Ya);
+  b.AddRows(Zb, Yb);
+  all.AddRows(Za, Ya);
+  all.AddRows(Zb, Yb);
+  StatisticsFile merged = StatisticsOf(a, "a.csv");
+  MergeStatistics(merged, "a.stats", StatisticsOf(b, "b.csv"), "b.stats");
+  EXPECT_EQ(merged.data, "a.csv + b.csv");
+  EXPECT_EQ(merged.statistics.count(), 200);
+  const FeatureModel m = BuilderOf(merged, FitOptions{}).Fit(), m_all = all.Fit();
+  EXPECT_EQ(m.action_names(), std::vector<std::string>{"u"});
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(m.data().outputs[i].selected, m_all.data().outputs[i].selected);
+    EXPECT_TRUE(
+        m.data().outputs[i].coefficients.isApprox(m_all.data().outputs[i].coefficients, 1e-10));
+  }
+  // The part alone sets u aside (constant there).
+  EXPECT_TRUE(a.Fit().action_names().empty());
+
+  // Statistics of other things do not merge.
+  ModelBuilder other({"x0", "x1"}, {"w"}, {"x0", "x1"});
+  other.AddRows(Zb, Yb);
+  EXPECT_NE(ErrorOf([&] {
+              MergeStatistics(merged, "a.stats", StatisticsOf(other), "w.stats");
+            }).find("w.stats: action: expected u (as in a.stats), got w"),
+            std::string::npos);
+  FitOptions cubic;
+  cubic.degree = 3;
+  ModelBuilder deeper({"x0", "x1"}, {"u"}, {"x0", "x1"}, cubic);
+  deeper.AddRows(Zb, Yb);
+  EXPECT_NE(ErrorOf([&] {
+              MergeStatistics(merged, "a.stats", StatisticsOf(deeper), "c.stats");
+            }).find("c.stats: basis.spec: expected 'poly:2' (as in a.stats), got 'poly:3'"),
+            std::string::npos);
 }
 
 TEST(StatisticsFile, APriorOfOtherNamesOrAnotherLibraryIsRefused) {
