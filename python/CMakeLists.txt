@@ -27,6 +27,7 @@ pybind11_add_module(cml_python MODULE NO_EXTRAS
   src/bind_lasso_lars_ic.cc
   src/bind_control.cc
   src/bind_online.cc
+  src/bind_statistics.cc
 )
 target_link_libraries(cml_python PRIVATE cml::cml cml::io)
 # The simulated robot as cml.sim when cml::sim is built.

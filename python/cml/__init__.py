@@ -22,8 +22,9 @@ from ._cml import (ACTION_KINDS, ACTION_SCHEMES, CONTROL_STATUSES, CRITERIA, FIT
                    LevelOutput, LevelResult, Lwpr, LwprModel, LwprOptions, MemoryOptions, Model,
                    NullSpaceProjector, Objective, ObjectiveSpec, ObjectiveTerm,
                    OnlineLearnerOptions, OutputFit, OutputModel, OutputPath, PolynomialBasis,
-                   RefitRecord, TaskStack, make_lwpr_model,
-                   parse_objective_spec)
+                   RefitRecord, Statistics, TaskStack, fit_statistics, make_lwpr_model,
+                   merge_statistics, parse_objective_spec, read_statistics, statistics_of_log,
+                   write_statistics)
 from ._control import Controller
 from ._estimator import GROW_OPTIONS, ForwardModel, NotFittedError, from_json, load
 from ._fit import LWPR_PARAMETERS, fit
@@ -55,6 +56,7 @@ __all__ = [
     "LevelOutput", "LevelResult", "Lwpr", "LwprModel", "LwprOptions", "MemoryOptions", "Model",
     "NotFittedError", "NullSpaceProjector", "Objective", "ObjectiveSpec", "ObjectiveTerm",
     "OnlineLearner", "OnlineLearnerOptions", "OutputFit", "OutputModel", "OutputPath",
-    "PolynomialBasis", "RefitRecord", "TaskStack", "fit", "from_json", "lars_path",
+    "PolynomialBasis", "RefitRecord", "Statistics", "TaskStack", "fit_statistics",
+    "merge_statistics", "read_statistics", "statistics_of_log", "write_statistics", "fit", "from_json", "lars_path",
     "lars_path_gram", "load", "make_lwpr_model", "parse_objective_spec", "LassoLarsIC",
 ]

@@ -15,6 +15,8 @@ void BindLassoLarsIc(pybind11::module_& m);
 void BindControl(pybind11::module_& m);
 // The online learner: statistics that forget, refits on a worker thread, its log.
 void BindOnline(pybind11::module_& m);
+// Statistics files: read, write, merge, from a log, fit from them.
+void BindStatistics(pybind11::module_& m);
 // The simulated robot, as the submodule sim (only with CML_PYTHON_WITH_SIM).
 void BindSim(pybind11::module_& m);
 

@@ -27,6 +27,7 @@ PYBIND11_MODULE(_cml, m) {
   cml::python::BindLassoLarsIc(m);
   cml::python::BindControl(m);
   cml::python::BindOnline(m);
+  cml::python::BindStatistics(m);
 #ifdef CML_PYTHON_WITH_SIM
   cml::python::BindSim(m);
   m.attr("HAVE_SIM") = true;
