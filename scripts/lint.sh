@@ -8,8 +8,9 @@
 #              --Werror): prints each place that would change
 #   --tidy     clang-tidy (.clang-tidy) on the translation units of DIR/compile_commands.json
 #              (default build/; configured here when missing), our headers included
-#   PATH ...   limit clang-tidy to the translation units under these folders (e.g. src);
-#              default every one of ours (src, tests, bench, python), not generated files
+#   PATH ...   limit clang-tidy to these translation units or those under these folders
+#              (e.g. src, src/core/lars.cc); default every one of ours (src, tests, bench,
+#              python), not generated files
 # Neither flag: both. Needs clang-format and clang-tidy (scripts/install-deps.sh lint).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,7 +26,7 @@ while (($#)); do
     --tidy) do_tidy=1 ;;
     --build) build="$2"; shift ;;
     --jobs) jobs="$2"; shift ;;
-    -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "lint: unknown option $1" >&2; exit 2 ;;
     *) paths+=("${1%/}") ;;
   esac
@@ -57,12 +58,23 @@ if ((do_tidy)); then
   if [[ ! -f "$build/compile_commands.json" ]]; then
     cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_EXPORT_COMPILE_COMMANDS=ON >/dev/null
   fi
-  # Our translation units under the given folders (run-clang-tidy takes a regex on paths,
+  # Our translation units among the given paths (run-clang-tidy takes a regex on paths,
   # which are absolute, under the source folder the build was configured from).
   root=$(sed -n 's/^cml_SOURCE_DIR:STATIC=//p' "$build/CMakeCache.txt")
   root_regex=$(printf '%s' "${root:-$(pwd)}" | sed 's/[][\.^$*+?(){}|]/\\&/g')
-  regex="^${root_regex}/($(IFS='|'; echo "${paths[*]}"))/"
-  count=$(grep -Eo "\"file\": \"${regex#^}[^\"]*" "$build/compile_commands.json" | sort -u | wc -l)
+  # A file matches itself, a folder what is under it.
+  alternatives=()
+  for path in "${paths[@]}"; do
+    escaped=$(printf '%s' "$path" | sed 's/[][\.^$*+?(){}|]/\\&/g')
+    if [[ -f $path ]]; then alternatives+=("$escaped\$"); else alternatives+=("$escaped/"); fi
+  done
+  regex="^${root_regex}/($(IFS='|'; echo "${alternatives[*]}"))"
+  files_regex=${regex//\$/\"}  # in compile_commands.json a file's path ends at a quote
+  count=$({ grep -Eo "\"file\": \"${files_regex#^}[^\"]*" "$build/compile_commands.json" || true; } | sort -u | wc -l)
+  if ((count == 0)); then
+    echo "lint: tidy: no translation unit of $build/compile_commands.json under ${paths[*]}" >&2
+    exit 1
+  fi
   log=$(mktemp)
   trap 'rm -f "$log"' EXIT
   if run-clang-tidy -p "$build" -j "$jobs" -quiet "$regex" >"$log" 2>&1; then
