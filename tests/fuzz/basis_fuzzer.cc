@@ -16,6 +16,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // Long texts only make longer lists; products are bounded by the library itself.
   if (size > 256) return 0;
   const std::string_view spec(reinterpret_cast<const char*>(data), size);
+  // The work of a library grows with its orders: with the sanitizers, poly:4 * poly:14 *
+  // poly:4 over four inputs (720k products, 14949 features; 1 s in Release) took 14 s, past
+  // run_fuzzers.sh's 10 s per input, and poly:8 * poly:8 (244k products) 5.9 s on a loaded
+  // machine. The text's numbers summing to at most 12 keep a product of two libraries
+  // under 44k (poly:6 * poly:6).
+  int orders = 0;
+  for (std::size_t i = 0; i < size; ++i) {
+    if (spec[i] < '0' || spec[i] > '9') continue;
+    int number = 0;
+    for (; i < size && spec[i] >= '0' && spec[i] <= '9' && number <= 12; ++i) {
+      number = 10 * number + (spec[i] - '0');
+    }
+    orders += number;
+    if (orders > 12) return 0;
+  }
   const std::vector<std::string> inputs = {"a", "b", "q", "u v"};
   try {
     const cml::Basis basis(inputs, spec);
