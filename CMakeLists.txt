@@ -16,6 +16,7 @@ option(CML_BUILD_TESTS "Build the tests" ON)
 option(CML_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(CML_BUILD_PYTHON "Build the Python module" ON)
 option(CML_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+option(CML_USE_BLAS "Use an optimized BLAS and LAPACK (OpenBLAS) for large fits, when found" ON)
 option(CML_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 include(cmake/cml_options.cmake)

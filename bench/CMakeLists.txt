@@ -37,3 +37,6 @@ if(TARGET cml_sim)
   target_compile_definitions(oracle_fd PRIVATE CML_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   cml_set_options(oracle_fd)
 endif()
+
+# Large fits (issue 19): 4185 features, 100000 rows; curves against rows and features.
+cml_add_benchmark(bench_scale SOURCES scale_bench.cc LIBS cml::cml)

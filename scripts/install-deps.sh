@@ -9,6 +9,8 @@ set -euo pipefail
 build_packages=(
   cmake g++ make
   libeigen3-dev nlohmann-json3-dev libcli11-dev
+  # OpenBLAS and its LAPACK for large fits (CMake option CML_USE_BLAS, src/core/dense.h)
+  libopenblas-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libmujoco-dev libqhull-dev libgl1-mesa-dev libglvnd-dev
   # MuJoCo's sample models: plants/arm26.json and plants/humanoid.json run on them

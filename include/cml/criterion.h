@@ -58,13 +58,20 @@ class KnotCriterion {
                 const KnotCriterionOptions& options = {});
   double operator()(const LarsKnot& knot) const;
   double noise_variance() const { return noise_variance_; }  // s2 (0 unless fixed variance)
+  // A lower bound on the value of any lasso knot with df nonzero coefficients, whatever its
+  // RSS: no knot of the path fits better than least squares, so its RSS is at least ols_rss
+  // (less a rounding allowance of 1e-10 yty). Given ols_rss = 0, the RSS floor.
+  double LowerBound(int df) const;
 
  private:
+  double Value(double rss, int df) const;
+
   double num_samples_;
   double max_df_;   // knots with df >= this score +inf (ML variance only)
   double penalty_;  // per degree of freedom: log N or 2
   bool fixed_variance_;
   double rss_floor_;
+  double rss_lower_bound_;  // of every knot: max(ols_rss - 1e-10 yty, rss_floor_)
   double noise_variance_ = 0.0;
 };
 
@@ -79,6 +86,10 @@ class KnotChooser {
   double value() const { return value_; }  // its criterion value
   int count() const { return count_; }     // knots considered
   double last() const { return last_; }    // the last knot's value
+  // Whether neither `knot` nor any later knot with at least its df nonzero coefficients can
+  // beat the best so far: KnotCriterion::LowerBound(knot.df) >= value(). A path that never
+  // again falls below knot.df nonzero coefficients can end here without changing the choice.
+  bool Settled(const LarsKnot& knot) const;
 
  private:
   const KnotCriterion& criterion_;

@@ -79,6 +79,7 @@ enum class LarsTermination {
   kSampleLimit,      // |A| = N - 1 (centred) or N: the active features fit the data exactly
   kZeroCorrelation,  // residual uncorrelated with every inactive feature (exact fit)
   kMaxSteps,         // LarsOptions::max_steps reached
+  kStopped,          // the knot visitor asked to stop (a criterion's stopping rule, fit.h)
 };
 
 const char* ToString(LarsTermination t);
@@ -103,8 +104,11 @@ LarsPath LassoPath(const Eigen::Ref<const Eigen::MatrixXd>& gram,
 // The same path without storing it: each knot goes to `visit` once complete, in order
 // (the reference holds only during the call), and the path returned has no knots. For a
 // selection that keeps what it chooses: a stored path of a few hundred knots of k
-// coefficients each costs more memory traffic than some of its steps.
-using LarsKnotVisitor = std::function<void(const LarsKnot&)>;
+// coefficients each costs more memory traffic than some of its steps. `visit` returns
+// false to end the path at that knot (termination kStopped; a knot handed over after the
+// last step, at the end of the path, ends it anyway).
+// Working memory: O(k m) for a path whose active sets reach m features (not O(k^2)).
+using LarsKnotVisitor = std::function<bool(const LarsKnot&)>;
 LarsPath LassoPath(const Eigen::Ref<const Eigen::MatrixXd>& gram,
                    const Eigen::Ref<const Eigen::VectorXd>& xty, double yty, long num_samples,
                    const LarsOptions& options, const LarsKnotVisitor& visit);

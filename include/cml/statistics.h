@@ -4,6 +4,10 @@
 // Rows are accumulated in blocks, each block merged with the pairwise update of
 // Chan, Golub and LeVeque (1979), which stays accurate where raw sums would cancel.
 //
+// From dense::kLargeFeatures (256) features on, a block's centred rows go into Sxx by one
+// symmetric rank-k update (BLAS dsyrk when cml is built with a BLAS), with the pairwise
+// update's correction as one more row; below, by Eigen's rank update, as always.
+//
 // Rows may carry frequency weights w_i >= 0: a row of weight 3 counts as three copies of
 // it, so the means are weighted means, Sxx = sum w_i (x_i - xbar)(x_i - xbar)^T, and the
 // sample size of a fit (its criterion's N) is the sum of the weights, weight(). Unweighted
@@ -41,6 +45,11 @@ class SufficientStatistics {
   // Back to no rows, keeping the sizes (allocates nothing).
   void Clear();
 
+  // Rows per AddRows call that use the rank update well: about 64 KiB of features below 256
+  // features (in cache), about 32 MiB (512 to 8192 rows) from 256 on. Callers that stream
+  // rows may cut them into blocks of this size.
+  Eigen::Index block_rows() const;
+
   int num_features() const { return static_cast<int>(mean_x_.size()); }
   int num_outputs() const { return static_cast<int>(mean_y_.size()); }
   std::int64_t count() const { return count_; }  // rows (of weight > 0)
@@ -52,6 +61,11 @@ class SufficientStatistics {
   const Eigen::MatrixXd& syy() const { return syy_; }        // (n_y x n_y), centred
 
  private:
+  // AddRows from dense::kLargeFeatures features on, after the block's means: root holds
+  // sqrt(w_i) (null: unweighted), nb the rows of weight > 0, wb their weight.
+  void AddLargeBlock(const Eigen::Ref<const Eigen::MatrixXd>& X,
+                     const Eigen::Ref<const Eigen::MatrixXd>& Y, const Eigen::ArrayXd* root,
+                     std::int64_t nb, double wb);
   // Fold in the moments of nb rows of total weight wb with means mx, my and centred
   // products bxx, bxy, byy.
   void MergeMoments(std::int64_t nb, double wb, const Eigen::VectorXd& mx,

@@ -21,6 +21,10 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 // 2e-14 yty for k = 90); below this fraction of yty an RSS is treated as an exact fit,
 // so that every exact fit scores the same RSS and the smallest one wins on df.
 constexpr double kRssFloorFraction = 1e-12;
+// Allowance for the rounding of a knot's RSS and of the least-squares RSS, both from
+// sufficient statistics (a few k eps yty each; 1e-12 yty at k = 4185), in the lower bound
+// on the RSS of every knot.
+constexpr double kRssRoundingFraction = 1e-10;
 
 constexpr Named<Criterion> kCriterionNames[] = {
     {Criterion::kBic, "bic"}, {Criterion::kBicFixedVariance, "bic-fixed-variance"},
@@ -55,6 +59,9 @@ KnotCriterion::KnotCriterion(Criterion criterion, double num_samples, double yty
   fixed_variance_ =
       criterion == Criterion::kBicFixedVariance || criterion == Criterion::kAicFixedVariance;
   rss_floor_ = std::max(kRssFloorFraction * yty, std::numeric_limits<double>::min());
+  rss_lower_bound_ = std::isfinite(ols_rss)
+                         ? std::max(ols_rss - kRssRoundingFraction * yty, rss_floor_)
+                         : rss_floor_;
 
   // Fixed variance: s2 as given, or from the full least-squares fit, as scikit-learn's
   // LassoLarsIC (there N - n_features - fit_intercept; here the rank, equal to it for a
@@ -84,16 +91,20 @@ KnotCriterion::KnotCriterion(Criterion criterion, double num_samples, double yty
   }
 }
 
-double KnotCriterion::operator()(const LarsKnot& knot) const {
+double KnotCriterion::operator()(const LarsKnot& knot) const { return Value(knot.rss, knot.df); }
+
+double KnotCriterion::LowerBound(int df) const { return Value(rss_lower_bound_, df); }
+
+double KnotCriterion::Value(double rss_in, int df) const {
   const double n = num_samples_;
-  const double rss = std::max(knot.rss, rss_floor_);
+  const double rss = std::max(rss_in, rss_floor_);
   if (fixed_variance_) {
     const double s2 = noise_variance_;
-    return n * std::log(2.0 * std::numbers::pi * s2) + rss / s2 + penalty_ * knot.df;
+    return n * std::log(2.0 * std::numbers::pi * s2) + rss / s2 + penalty_ * df;
   }
   // +inf where the model leaves no residual degree of freedom for its own variance.
-  if (knot.df >= max_df_) return kInfinity;
-  return n * std::log(rss / n) + penalty_ * knot.df;
+  if (df >= max_df_) return kInfinity;
+  return n * std::log(rss / n) + penalty_ * df;
 }
 
 bool KnotChooser::Consider(const LarsKnot& knot) {
@@ -105,6 +116,10 @@ bool KnotChooser::Consider(const LarsKnot& knot) {
   }
   ++count_;
   return best;
+}
+
+bool KnotChooser::Settled(const LarsKnot& knot) const {
+  return best_ >= 0 && criterion_.LowerBound(knot.df) >= value_;
 }
 
 Selection SelectKnot(const LarsPath& path, Criterion criterion, double num_samples, double yty,

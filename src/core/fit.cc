@@ -1,16 +1,22 @@
 #include "cml/fit.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <exception>
+#include <functional>
 #include <limits>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "cml/error.h"
 #include "cml/names.h"
+#include "dense.h"
 
 namespace cml {
 namespace {
@@ -21,6 +27,11 @@ constexpr Named<FitMethod> kFitMethodNames[] = {
 };
 
 using Clock = std::chrono::steady_clock;
+
+// PathStop::kCapped: a path ends at kCapFactor df* + kCapMargin nonzero coefficients, df*
+// the best knot's so far.
+constexpr int kCapFactor = 2;
+constexpr int kCapMargin = 10;
 
 double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
@@ -40,9 +51,41 @@ bool IsConstant(double spread, double magnitude, double tolerance) {
 }
 
 // The full least-squares fit of every output from one factorization of the shared Gram:
-// the "ols" criterion's answer and the noise variance of the fixed-variance criteria.
+// the "ols" criterion's answer, the noise variance of the fixed-variance criteria and the
+// lower bound on every knot's RSS of the path's stopping rule. A complete orthogonal
+// decomposition below dense::kLargeFeatures; from there on a Cholesky factorization (in
+// LAPACK when built with one: a third of the work, in level-3 kernels), and the
+// decomposition only for a Gram that is not numerically positive definite.
 Eigen::MatrixXd LeastSquares(const Eigen::MatrixXd& gram, const Eigen::MatrixXd& xty) {
+  if (gram.rows() >= dense::kLargeFeatures) {
+    Eigen::MatrixXd beta;
+    if (dense::CholeskySolve(gram, xty, &beta)) return beta;
+  }
   return Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(gram).solve(xty);
+}
+
+// Runs solve(i) for i = 0 .. count - 1 on `threads` threads (the caller's among them),
+// each taking the next index; rethrows the first exception on the caller's thread.
+void ForEachIndex(int count, int threads, const std::function<void(int)>& solve) {
+  std::atomic<int> next{0};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  const auto work = [&] {
+    for (int i = next++; i < count; i = next++) {
+      try {
+        solve(i);
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+        next = count;
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::min(threads, count); ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& thread : pool) thread.join();
+  if (error) std::rethrow_exception(error);
 }
 
 double ResidualSumOfSquares(double yty, const Eigen::VectorXd& beta, const Eigen::VectorXd& xty) {
@@ -62,6 +105,8 @@ void FitOptions::Validate() const {
                 std::to_string(constant_tolerance));
   }
   if (!basis.empty()) CheckBasisSyntax(basis);
+  if (threads < 0) throw Error("fit: expected threads >= 0 (0: one per core), got " +
+                               std::to_string(threads));
   lars.Validate();
   ridge.Validate();
 }
@@ -141,12 +186,11 @@ void ModelBuilder::AddBlocks(const Eigen::Ref<const Eigen::MatrixXd>& Z,
   if (!Z.allFinite() || !Y.allFinite()) throw Error("fit: inputs and targets must be finite");
   if (Z.rows() == 0) return;
 
-  // Blocks of about 64 KiB of features stay in cache and reuse the same buffers, below
-  // malloc's mmap threshold (128 KiB): a new builder takes heap memory already mapped
-  // rather than faulting in fresh pages (about 300 faults per fit of 6000 rows at 512).
-  constexpr Eigen::Index kBlockBytes = 64 << 10;
-  const Eigen::Index block_rows = std::max<Eigen::Index>(
-      16, kBlockBytes / (Eigen::Index{sizeof(double)} * basis_.num_features()));
+  // Blocks of the statistics' size (statistics.h): about 64 KiB of features for a small
+  // library, which stay in cache and reuse the same buffers below malloc's mmap threshold
+  // (a new builder takes heap memory already mapped rather than faulting in fresh pages);
+  // about 32 MiB for a large one, where the Gram's rank-k update needs many rows.
+  const Eigen::Index block_rows = stats_.block_rows();
   for (Eigen::Index begin = 0; begin < Z.rows(); begin += block_rows) {
     const Eigen::Index rows = std::min(block_rows, Z.rows() - begin);
     const auto z = Z.middleRows(begin, rows);
@@ -337,9 +381,12 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   p.xty.resize(k, n_y);
   p.mean_y.resize(n_y);
   p.syy.resize(n_y, n_y);
+  // Column by column: contiguous reads and writes of the k x k Gram.
+  for (int b = 0; b < k; ++b) {
+    for (int a = 0; a < k; ++a) p.gram(a, b) = stats_.sxx()(full_index[a], full_index[b]);
+  }
   for (int a = 0; a < k; ++a) {
     p.mean_x[a] = stats_.mean_x()[full_index[a]];
-    for (int b = 0; b < k; ++b) p.gram(a, b) = stats_.sxx()(full_index[a], full_index[b]);
     for (int i = 0; i < n_y; ++i) p.xty(a, i) = stats_.sxy()(full_index[a], p.kept_targets[i]);
   }
   for (int i = 0; i < n_y; ++i) {
@@ -403,9 +450,12 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
   fit.dropped = p.dropped;
   fit.samples = p.n;
   Eigen::MatrixXd beta_chosen(k, n_y);
-  for (int i = 0; i < n_y; ++i) {
+  std::vector<OutputFit> outs(n_y);
+  // Every output's model from the shared statistics alone: on several threads unless the
+  // paths are kept (in order), each output computed exactly as on one.
+  const auto solve = [&](int i) {
     const double yty = p.syy(i, i);
-    OutputFit out;
+    OutputFit& out = outs[i];
     out.target = targets_[p.kept_targets[i]];
     if (ridge) {
       // The penalty of least GCV, and its coefficients.
@@ -429,14 +479,23 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
       const KnotCriterion score(options_.criterion, p.weight, yty, ols_rss, p.usable_features);
       KnotChooser chooser(score);
       LarsKnot chosen;
+      // The stopping rule (docs/learning.md, section 5): end the path at the first knot
+      // that settles the choice (KnotChooser::Settled) or, capped, that has more than
+      // twice the nonzero coefficients of the best so far, and ten.
+      const PathStop rule = options_.path_stop;
       const auto consider = [&](const LarsKnot& knot) {
         if (chooser.Consider(knot)) chosen = knot;
+        if (rule == PathStop::kFull) return true;
+        if (chooser.Settled(knot)) return false;
+        return !(rule == PathStop::kCapped && knot.df >= kCapFactor * chosen.df + kCapMargin);
       };
       if (paths == nullptr) {
         LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars, consider);
       } else {
         LarsPath path = LassoPathOf(p, i);
-        for (const LarsKnot& knot : path.knots) consider(knot);
+        for (const LarsKnot& knot : path.knots) {
+          if (chooser.Consider(knot)) chosen = knot;
+        }
         paths->push_back(Describe(p, std::move(path), ols_rss, i));
       }
       beta_chosen.col(i) = chosen.coefficients;
@@ -445,13 +504,21 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
       out.rss = chosen.rss;
       out.alpha = chosen.alpha * alpha_scale;
     }
+    out.r2 = yty > 0.0 ? 1.0 - out.rss / yty : 1.0;
+  };
+  if (paths != nullptr) {
+    for (int i = 0; i < n_y; ++i) solve(i);
+  } else {
+    const int cores = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
+    ForEachIndex(n_y, options_.threads > 0 ? options_.threads : cores, solve);
+  }
+  for (int i = 0; i < n_y; ++i) {
     OutputModel model;
-    model.target = out.target;
+    model.target = outs[i].target;
     model.coefficients = p.Unscale(beta_chosen.col(i));
     model.intercept = p.Intercept(i, model.coefficients);
-    out.r2 = yty > 0.0 ? 1.0 - out.rss / yty : 1.0;
     data.outputs.push_back(std::move(model));
-    fit.outputs.push_back(std::move(out));
+    fit.outputs.push_back(std::move(outs[i]));
   }
 
   // Noise covariance of the chosen models' residuals, from the moments alone:

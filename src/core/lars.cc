@@ -24,6 +24,8 @@ namespace cml {
 namespace {
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
+// Active features the path's working matrices have room for at first; doubled as needed.
+constexpr int kInitialCapacity = 64;
 
 // Throws unless 0 <= value < 1.
 void CheckFraction(const char* name, double value) {
@@ -97,9 +99,7 @@ class LarsSolver {
         k_(static_cast<int>(gram.rows())),
         max_steps_(options.max_steps > 0 ? options.max_steps : 8 * std::max(k_, 1)),
         max_active_(options.centred ? num_samples - 1 : num_samples),
-        chol_(Eigen::MatrixXd::Zero(k_, k_)),
         new_row_(k_),
-        cross_gram_(k_, k_),
         rotated_(k_),
         inverse_diagonal_(k_),
         signs_(k_),
@@ -114,6 +114,7 @@ class LarsSolver {
     active_.reserve(k_);
     entrants_.reserve(k_);
     inactive_.reserve(k_);
+    Reserve(std::min(k_, kInitialCapacity));
   }
 
   LarsPath Run() {
@@ -237,9 +238,13 @@ class LarsSolver {
         path_.events.push_back({next_knot, LarsEvent::Kind::kDrop, j});
       }
 
-      // The new knot: C of the new residual, RSS.
+      // The new knot: C of the new residual, RSS; unless the visitor stopped the path at
+      // the last one (which is then the path's end).
       UpdateMaxCorrelation();
-      RecordKnot();
+      if (!RecordKnot()) {
+        path_.termination = LarsTermination::kStopped;
+        break;
+      }
       if (reaches_least_squares) {
         LastKnot().active = active_;
         path_.termination = FinalReason();
@@ -271,8 +276,12 @@ class LarsSolver {
 
   // Appends the knot at the current coefficients; RSS = yty - b^T (X^T y + c). A visited
   // path keeps one knot, handed over once it is complete: when the next one starts.
-  void RecordKnot() {
-    if (visit_ != nullptr && knots_ > 0) (*visit_)(pending_);
+  // Returns false when the visitor asked to stop at the knot before this one.
+  bool RecordKnot() {
+    if (visit_ != nullptr && knots_ > 0 && !(*visit_)(pending_)) {
+      stopped_ = true;
+      return false;
+    }
     LarsKnot& knot = visit_ != nullptr ? pending_ : path_.knots.emplace_back();
     ++knots_;
     knot.alpha = max_correlation_ / static_cast<double>(num_samples_);
@@ -288,12 +297,13 @@ class LarsSolver {
       knot.df += b != 0.0;
     }
     knot.rss = std::max(0.0, yty_ - explained);
+    return true;
   }
 
   LarsKnot& LastKnot() { return visit_ != nullptr ? pending_ : path_.knots.back(); }
 
   LarsPath Finish() {
-    if (visit_ != nullptr) (*visit_)(pending_);
+    if (visit_ != nullptr && !stopped_) (*visit_)(pending_);
     return std::move(path_);
   }
 
@@ -336,6 +346,7 @@ class LarsSolver {
   // negligible relative to G_jj is collinear with A and is set aside for good.
   bool AddToActiveSet(int j) {
     const int m = static_cast<int>(active_.size());
+    if (m + 1 > capacity_) Reserve(std::min(k_, 2 * capacity_));
     auto row = new_row_.head(m);
     row = cross_gram_.col(j).head(m);
     SolveFactor(row);
@@ -408,6 +419,19 @@ class LarsSolver {
     inactive_.insert(std::lower_bound(inactive_.begin(), inactive_.end(), j), j);
   }
 
+  // Room for active sets of `capacity` features in L (capacity^2) and G_{A,I}
+  // (capacity x k), keeping the leading |A| rows: memory grows with the active set, not k^2.
+  void Reserve(int capacity) {
+    const int m = static_cast<int>(active_.size());
+    Eigen::MatrixXd chol = Eigen::MatrixXd::Zero(capacity, capacity);
+    chol.topLeftCorner(m, m) = chol_.topLeftCorner(m, m);
+    chol_.swap(chol);
+    Eigen::MatrixXd cross(capacity, k_);
+    cross.topRows(m) = cross_gram_.topRows(m);
+    cross_gram_.swap(cross);
+    capacity_ = capacity;
+  }
+
   // Never to enter: off the inactive list for good.
   void SetAside(int j, const char* reason) {
     const auto it = std::find(inactive_.begin(), inactive_.end(), j);
@@ -434,9 +458,11 @@ class LarsSolver {
   const int max_steps_;
   const long max_active_;  // N - 1 after centring, N without
 
+  int capacity_ = 0;                        // active features L and G_{A,I} have room for
   Eigen::MatrixXd chol_;                    // L (lower), G_AA = L L^T, top-left |A| x |A|
   Eigen::VectorXd new_row_;                 // the row an entering feature adds to L
-  Eigen::MatrixXd cross_gram_;              // G_{A,I}: column j = G_{A,j} for inactive j (k x k)
+  Eigen::MatrixXd cross_gram_;              // G_{A,I}: column j = G_{A,j} for inactive j
+                                            // (capacity x k)
   Eigen::VectorXd rotated_;                 // a column segment saved during a rotation
   Eigen::VectorXd inverse_diagonal_;        // 1 / L_ii
   Eigen::VectorXd signs_;                   // s_A, by position in active_
@@ -459,6 +485,7 @@ class LarsSolver {
   LarsPath path_;
   LarsKnot pending_;  // the knot a visited path is at
   int knots_ = 0;     // knots recorded
+  bool stopped_ = false;  // the visitor asked to stop
 };
 
 }  // namespace
@@ -484,6 +511,8 @@ const char* ToString(LarsTermination t) {
       return "zero-correlation";
     case LarsTermination::kMaxSteps:
       return "max-steps";
+    case LarsTermination::kStopped:
+      return "stopped";
   }
   return "unknown";
 }

@@ -1,10 +1,12 @@
 #include "cml/statistics.h"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <string>
 
 #include "cml/error.h"
+#include "dense.h"
 
 namespace cml {
 
@@ -43,6 +45,10 @@ void SufficientStatistics::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& X,
   // The block's own means and centred cross products (Sxx by a symmetric rank update).
   block_mx_ = X.colwise().mean().transpose();
   block_my_ = Y.colwise().mean().transpose();
+  if (num_features() >= dense::kLargeFeatures) {
+    AddLargeBlock(X, Y, nullptr, X.rows(), static_cast<double>(X.rows()));
+    return;
+  }
   xc_ = X.rowwise() - block_mx_.transpose();
   yc_ = Y.rowwise() - block_my_.transpose();
   block_xx_.setZero(num_features(), num_features());
@@ -77,6 +83,10 @@ void SufficientStatistics::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& X,
   block_mx_.noalias() = X.transpose() * weights / wb;
   block_my_.noalias() = Y.transpose() * weights / wb;
   const Eigen::ArrayXd root = weights.array().sqrt();
+  if (num_features() >= dense::kLargeFeatures) {
+    AddLargeBlock(X, Y, &root, nb, wb);
+    return;
+  }
   xc_ = (X.rowwise() - block_mx_.transpose()).array().colwise() * root;
   yc_ = (Y.rowwise() - block_my_.transpose()).array().colwise() * root;
   block_xx_.setZero(num_features(), num_features());
@@ -85,6 +95,54 @@ void SufficientStatistics::AddRows(const Eigen::Ref<const Eigen::MatrixXd>& X,
   block_xy_.noalias() = xc_.transpose() * yc_;
   block_yy_.noalias() = yc_.transpose() * yc_;
   MergeMoments(nb, wb, block_mx_, block_my_, block_xx_, block_xy_, block_yy_);
+}
+
+void SufficientStatistics::AddLargeBlock(const Eigen::Ref<const Eigen::MatrixXd>& X,
+                                         const Eigen::Ref<const Eigen::MatrixXd>& Y,
+                                         const Eigen::ArrayXd* root, std::int64_t nb, double wb) {
+  // The block's centred rows (times sqrt(w_i)) and one more row, sqrt(w_a w_b / w) d with d
+  // the difference of means: one rank-k update then adds S_b + (w_a w_b / w) d d^T, the
+  // pairwise update of MergeMoments, without a k x k block of its own.
+  const Eigen::Index rows = X.rows();
+  const double n = weight_ + wb;
+  const double root_c = std::sqrt(weight_ * wb / n);
+  xc_.resize(rows + 1, num_features());
+  yc_.resize(rows + 1, num_outputs());
+  if (root == nullptr) {
+    xc_.topRows(rows) = X.rowwise() - block_mx_.transpose();
+    yc_.topRows(rows) = Y.rowwise() - block_my_.transpose();
+  } else {
+    xc_.topRows(rows) = (X.rowwise() - block_mx_.transpose()).array().colwise() * *root;
+    yc_.topRows(rows) = (Y.rowwise() - block_my_.transpose()).array().colwise() * *root;
+  }
+  dx_ = block_mx_ - mean_x_;
+  dy_ = block_my_ - mean_y_;
+  xc_.row(rows) = root_c * dx_.transpose();
+  yc_.row(rows) = root_c * dy_.transpose();
+
+  // Sxx's lower triangle by a rank-k update, then its upper one; Sxy by a matrix product.
+  dense::RankUpdateLower(xc_, sxx_);
+  dense::MirrorLower(sxx_);
+  dense::AddTransposeProduct(xc_, yc_, sxy_);
+  syy_.noalias() += yc_.transpose() * yc_;
+  mean_x_ += (wb / n) * dx_;
+  mean_y_ += (wb / n) * dy_;
+  count_ += nb;
+  weight_ = n;
+}
+
+Eigen::Index SufficientStatistics::block_rows() const {
+  const Eigen::Index row_bytes = Eigen::Index{sizeof(double)} * std::max(num_features(), 1);
+  if (num_features() < dense::kLargeFeatures) {
+    // About 64 KiB of features: a block stays in cache and below malloc's mmap threshold
+    // (128 KiB), so that a new builder takes heap memory already mapped.
+    constexpr Eigen::Index kBlockBytes = 64 << 10;
+    return std::max<Eigen::Index>(16, kBlockBytes / row_bytes);
+  }
+  // About 32 MiB: a rank-k update of hundreds of rows is compute-bound (each one reads and
+  // writes the k x k triangle once), and two such blocks bound the memory of the pass.
+  constexpr Eigen::Index kLargeBlockBytes = 32 << 20;
+  return std::clamp<Eigen::Index>(kLargeBlockBytes / row_bytes, 512, 8192);
 }
 
 void SufficientStatistics::AddRow(const Eigen::Ref<const Eigen::VectorXd>& x,
