@@ -62,6 +62,8 @@ class KnotCriterion {
   // RSS: no knot of the path fits better than least squares, so its RSS is at least ols_rss
   // (less a rounding allowance of 1e-10 yty). Given ols_rss = 0, the RSS floor.
   double LowerBound(int df) const;
+  double penalty() const { return penalty_; }          // per degree of freedom: log N or 2
+  double num_samples() const { return num_samples_; }  // N
 
  private:
   double Value(double rss, int df) const;
@@ -74,6 +76,24 @@ class KnotCriterion {
   double rss_lower_bound_;  // of every knot: max(ols_rss - 1e-10 yty, rss_floor_)
   double noise_variance_ = 0.0;
 };
+
+// Where a lasso path may end when a criterion chooses its knot (KnotChooser::Ends;
+// docs/learning.md, section 5, "Where the path stops").
+enum class PathStop {
+  // The default: kBound, or, for the BICs (a penalty log N >= 4), the first knot with at
+  // least 2 df* + 10 and at most N / 10 nonzero coefficients, df* those of the best knot so
+  // far (the cap: a later choice would be a model more than twice the size of the best one
+  // so far, and ten, far from interpolating the data).
+  kCapped,
+  // At the first knot after which a knot can beat the best so far only with fewer nonzero
+  // coefficients than it has (KnotChooser::Settled): the same choice as the whole path's
+  // unless the path later sheds features again until it has fewer.
+  kBound,
+  kFull,  // at the path's own end (least squares, the sample limit): every knot evaluated
+};
+
+const char* ToString(PathStop s);             // "capped", "bound", "full"
+PathStop ParsePathStop(std::string_view name);  // throws cml::Error naming the rules
 
 // The knot a criterion chooses, knot by knot as a path reaches them: the first of least
 // value, so that on ties the larger alpha (the earlier, smaller model) wins.
@@ -90,10 +110,12 @@ class KnotChooser {
   // beat the best so far: KnotCriterion::LowerBound(knot.df) >= value(). A path that never
   // again falls below knot.df nonzero coefficients can end here without changing the choice.
   bool Settled(const LarsKnot& knot) const;
+  // Whether the path may end at `knot` (just considered) under `rule`.
+  bool Ends(const LarsKnot& knot, PathStop rule) const;
 
  private:
   const KnotCriterion& criterion_;
-  int best_ = -1, count_ = 0;
+  int best_ = -1, count_ = 0, best_df_ = 0;
   double value_ = 0.0, last_ = 0.0;
 };
 

@@ -29,20 +29,6 @@ const char* ToString(FitMethod m);             // "lasso", "ridge"
 FitMethod ParseFitMethod(std::string_view s);  // throws cml::Error naming the methods
 std::vector<std::string> FitMethodNames();     // every method's name, in the order above
 
-// Where each output's lasso path ends when a criterion chooses its knot (docs/learning.md,
-// section 5, "Where the path stops").
-enum class PathStop {
-  // The default: kBound, or the first knot with at least 2 df* + 10 nonzero coefficients,
-  // df* those of the best knot so far (the cap: a later choice would be a model more than
-  // twice the size of the best one so far).
-  kCapped,
-  // At the first knot after which a knot can beat the criterion's best so far only with
-  // fewer nonzero coefficients than it has (KnotChooser::Settled): the same choice as the
-  // whole path's unless the path later sheds features again until it has fewer.
-  kBound,
-  kFull,  // at the path's own end (least squares, the sample limit): every knot evaluated
-};
-
 struct FitOptions {
   // The feature library (basis.h): its specification, such as "poly:2 + trig(pitch):1";
   // empty: the polynomial library of `degree` ("poly:<degree>", the paper's at 2).
@@ -66,7 +52,8 @@ struct FitOptions {
   std::vector<ActionKind> action_kinds;
   LarsOptions lars;
   RidgeOptions ridge;
-  PathStop path_stop = PathStop::kCapped;  // Fit() only: Path(), Paths() keep whole paths
+  // Where each output's path ends (criterion.h); Fit() only: Path(), Paths() keep whole paths.
+  PathStop path_stop = PathStop::kCapped;
   // Outputs solved at once, on as many threads (the caller's among them); 0: one per core.
   // The model does not depend on it.
   int threads = 0;

@@ -586,6 +586,12 @@ void BindForwardModel(py::module_& m) {
           "max_steps", [](const FitOptions& o) { return o.lars.max_steps; },
           [](FitOptions& o, int steps) { o.lars.max_steps = steps; },
           "upper bound on LARS steps per output; 0: 8 k")
+      .def_property(
+          "path_stop", [](const FitOptions& o) { return std::string(ToString(o.path_stop)); },
+          [](FitOptions& o, const std::string& s) { o.path_stop = ParsePathStop(s); },
+          "where each lasso path ends: capped (default), bound or full (criterion.h)")
+      .def_readwrite("threads", &FitOptions::threads,
+                     "outputs solved at once; 0: one per core (the model does not depend on it)")
       .def("validate", &FitOptions::Validate, "Raises ValueError naming the first bad option")
       .def("__repr__", [](const FitOptions& o) {
         return "<cml.FitOptions basis " + o.BasisSpec() + ", criterion " + ToString(o.criterion) +

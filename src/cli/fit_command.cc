@@ -35,6 +35,8 @@ struct FitCommandOptions {
   bool grow = false;
   GrowthOptions growth;
   std::string criterion = "bic";
+  std::string path_stop = "capped";
+  int threads = 0;
   std::vector<std::string> lwpr;  // name=value items
   std::uint64_t seed = 1;
   bool no_standardize = false;
@@ -380,6 +382,8 @@ void RunFit(const FitCommandOptions& o) {
   options.degree = o.degree;
   options.basis = o.basis;
   options.criterion = ParseCriterion(o.criterion);
+  options.path_stop = ParsePathStop(o.path_stop);
+  options.threads = o.threads;
   options.standardize = !o.no_standardize;
   options.keep_constant_inputs = o.keep_constant_inputs;
   options.target_mode = ParseTargetMode(o.target_mode);
@@ -457,6 +461,15 @@ void AddFitCommand(CLI::App& app) {
       cmd->add_option("--criterion", o->criterion, "Model selection criterion (lasso)")
           ->capture_default_str()
           ->check(CLI::IsMember(CriterionNames()));
+  cmd->add_option("--path-stop", o->path_stop,
+                  "Where each lasso path ends: capped (the bound, or 2 df + 10 nonzero "
+                  "coefficients, df those of the best knot so far), bound, full (docs/learning.md)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"capped", "bound", "full"}));
+  cmd->add_option("--threads", o->threads,
+                  "Outputs fitted at once, one thread each (lasso, ridge); 0: one per core")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   const CLI::Option* lwpr =
       cmd->add_option(
              "--lwpr", o->lwpr,

@@ -25,6 +25,14 @@ constexpr double kRssFloorFraction = 1e-12;
 // sufficient statistics (a few k eps yty each; 1e-12 yty at k = 4185), in the lower bound
 // on the RSS of every knot.
 constexpr double kRssRoundingFraction = 1e-10;
+// PathStop::kCapped: a path ends at kCapFactor df* + kCapMargin nonzero coefficients, df*
+// the best knot's so far, where a feature that fits noise costs the criterion at least
+// about 3 (penalty - N / (N - df) with a penalty of at least kCapMinPenalty: the BICs from
+// N = 55 on) and such knots are far from interpolating (df <= kCapMaxSampleFraction N).
+constexpr int kCapFactor = 2;
+constexpr int kCapMargin = 10;
+constexpr double kCapMinPenalty = 4.0;
+constexpr double kCapMaxSampleFraction = 0.1;
 
 constexpr Named<Criterion> kCriterionNames[] = {
     {Criterion::kBic, "bic"}, {Criterion::kBicFixedVariance, "bic-fixed-variance"},
@@ -32,7 +40,16 @@ constexpr Named<Criterion> kCriterionNames[] = {
     {Criterion::kOls, "ols"},
 };
 
+constexpr Named<PathStop> kPathStopNames[] = {
+    {PathStop::kCapped, "capped"},
+    {PathStop::kBound, "bound"},
+    {PathStop::kFull, "full"},
+};
+
 }  // namespace
+
+const char* ToString(PathStop s) { return NameIn(kPathStopNames, s); }
+PathStop ParsePathStop(std::string_view name) { return ParseIn(kPathStopNames, name, "path stop"); }
 
 const char* ToString(Criterion c) { return NameIn(kCriterionNames, c); }
 Criterion ParseCriterion(std::string_view name) {
@@ -112,6 +129,7 @@ bool KnotChooser::Consider(const LarsKnot& knot) {
   const bool best = best_ < 0 || last_ < value_;
   if (best) {
     best_ = count_;
+    best_df_ = knot.df;
     value_ = last_;
   }
   ++count_;
@@ -120,6 +138,20 @@ bool KnotChooser::Consider(const LarsKnot& knot) {
 
 bool KnotChooser::Settled(const LarsKnot& knot) const {
   return best_ >= 0 && criterion_.LowerBound(knot.df) >= value_;
+}
+
+bool KnotChooser::Ends(const LarsKnot& knot, PathStop rule) const {
+  switch (rule) {
+    case PathStop::kFull:
+      return false;
+    case PathStop::kBound:
+      return Settled(knot);
+    case PathStop::kCapped:
+      return Settled(knot) || (criterion_.penalty() >= kCapMinPenalty &&
+                               knot.df <= kCapMaxSampleFraction * criterion_.num_samples() &&
+                               knot.df >= kCapFactor * best_df_ + kCapMargin);
+  }
+  return false;
 }
 
 Selection SelectKnot(const LarsPath& path, Criterion criterion, double num_samples, double yty,

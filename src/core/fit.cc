@@ -28,11 +28,6 @@ constexpr Named<FitMethod> kFitMethodNames[] = {
 
 using Clock = std::chrono::steady_clock;
 
-// PathStop::kCapped: a path ends at kCapFactor df* + kCapMargin nonzero coefficients, df*
-// the best knot's so far.
-constexpr int kCapFactor = 2;
-constexpr int kCapMargin = 10;
-
 double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
@@ -482,12 +477,9 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
       // The stopping rule (docs/learning.md, section 5): end the path at the first knot
       // that settles the choice (KnotChooser::Settled) or, capped, that has more than
       // twice the nonzero coefficients of the best so far, and ten.
-      const PathStop rule = options_.path_stop;
       const auto consider = [&](const LarsKnot& knot) {
         if (chooser.Consider(knot)) chosen = knot;
-        if (rule == PathStop::kFull) return true;
-        if (chooser.Settled(knot)) return false;
-        return !(rule == PathStop::kCapped && knot.df >= kCapFactor * chosen.df + kCapMargin);
+        return !chooser.Ends(knot, options_.path_stop);
       };
       if (paths == nullptr) {
         LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars, consider);

@@ -24,6 +24,9 @@ find_package(nlohmann_json 3.10 REQUIRED)
 cml_add_test(sklearn_parity_test SOURCES sklearn_parity_test.cc
   LIBS cml::cml nlohmann_json::nlohmann_json)
 cml_add_test(ridge_test SOURCES ridge_test.cc LIBS cml::cml nlohmann_json::nlohmann_json)
+# The paths' stopping rule keeps the chosen knot (parity data, wide designs, fits; threads).
+cml_add_test(path_stop_test SOURCES path_stop_test.cc
+  LIBS cml::cml nlohmann_json::nlohmann_json)
 cml_add_test(lars_exact_test SOURCES lars_exact_test.cc
   LIBS cml::cml nlohmann_json::nlohmann_json)
 # Numerical edge cases of the fit and regression tests for fuzz findings (docs/hardening.md).
