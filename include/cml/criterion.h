@@ -92,7 +92,7 @@ enum class PathStop {
   kFull,  // at the path's own end (least squares, the sample limit): every knot evaluated
 };
 
-const char* ToString(PathStop s);             // "capped", "bound", "full"
+const char* ToString(PathStop s);               // "capped", "bound", "full"
 PathStop ParsePathStop(std::string_view name);  // throws cml::Error naming the rules
 
 // The knot a criterion chooses, knot by knot as a path reaches them: the first of least

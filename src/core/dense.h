@@ -21,8 +21,7 @@ bool HaveBlas();
 void RankUpdateLower(const Eigen::Ref<const Eigen::MatrixXd>& a, Eigen::Ref<Eigen::MatrixXd> c);
 // C (n x m) += A^T B, A (rows x n), B (rows x m): dgemm.
 void AddTransposeProduct(const Eigen::Ref<const Eigen::MatrixXd>& a,
-                         const Eigen::Ref<const Eigen::MatrixXd>& b,
-                         Eigen::Ref<Eigen::MatrixXd> c);
+                         const Eigen::Ref<const Eigen::MatrixXd>& b, Eigen::Ref<Eigen::MatrixXd> c);
 // The strict upper triangle of the square s from its lower one, in cache-sized tiles.
 void MirrorLower(Eigen::Ref<Eigen::MatrixXd> s);
 // Solves G X = B for a symmetric positive definite G (n x n) by Cholesky (dpotrf, dpotrs):

@@ -100,8 +100,8 @@ void FitOptions::Validate() const {
                 std::to_string(constant_tolerance));
   }
   if (!basis.empty()) CheckBasisSyntax(basis);
-  if (threads < 0) throw Error("fit: expected threads >= 0 (0: one per core), got " +
-                               std::to_string(threads));
+  if (threads < 0)
+    throw Error("fit: expected threads >= 0 (0: one per core), got " + std::to_string(threads));
   lars.Validate();
   ridge.Validate();
 }

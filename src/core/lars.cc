@@ -483,8 +483,8 @@ class LarsSolver {
   double correlation_scale_ = 0.0;          // rounding scale of c
   double max_diag_ = 0.0;                   // max_j G_jj
   LarsPath path_;
-  LarsKnot pending_;  // the knot a visited path is at
-  int knots_ = 0;     // knots recorded
+  LarsKnot pending_;      // the knot a visited path is at
+  int knots_ = 0;         // knots recorded
   bool stopped_ = false;  // the visitor asked to stop
 };
 

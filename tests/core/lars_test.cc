@@ -192,11 +192,11 @@ TEST(LassoPathTest, VisitedPathHandsOverTheStoredKnotsInOrder) {
                                    std::pair{RandomProblem(20, 30, 7), LarsOptions{}}}) {
     const LarsPath stored = PathOf(p, options);
     std::vector<LarsKnot> visited;
-    const LarsPath streamed = LassoPath(p.gram, p.xty, p.yty, p.num_samples, options,
-                                        [&](const LarsKnot& knot) {
-                                          visited.push_back(knot);
-                                          return true;
-                                        });
+    const LarsPath streamed =
+        LassoPath(p.gram, p.xty, p.yty, p.num_samples, options, [&](const LarsKnot& knot) {
+          visited.push_back(knot);
+          return true;
+        });
     EXPECT_TRUE(streamed.knots.empty());
     ASSERT_EQ(visited.size(), stored.knots.size());
     for (size_t t = 0; t < visited.size(); ++t) {

@@ -49,9 +49,9 @@ Problem RandomProblem(int n, int k, int support, unsigned seed) {
   x.rowwise() -= x.colwise().mean();
   y.array() -= y.mean();
   for (int j = 0; j < k; ++j) x.col(j) /= std::sqrt(x.col(j).squaredNorm() / n);
-  return {"random " + std::to_string(n) + " x " + std::to_string(k) + " seed " +
-              std::to_string(seed),
-          x.transpose() * x, x.transpose() * y, y.squaredNorm(), n};
+  return {
+      "random " + std::to_string(n) + " x " + std::to_string(k) + " seed " + std::to_string(seed),
+      x.transpose() * x, x.transpose() * y, y.squaredNorm(), n};
 }
 
 // For every criterion that applies: the knot chosen on the whole path is the one chosen
@@ -62,8 +62,8 @@ void ExpectRulesKeepTheChoice(const Problem& p) {
   const Eigen::VectorXd beta = cod.solve(p.xty);
   const double ols_rss = std::max(p.yty - beta.dot(p.xty), 0.0);
   const int rank = static_cast<int>(cod.rank());
-  for (const Criterion criterion : {Criterion::kBic, Criterion::kBicFixedVariance,
-                                    Criterion::kAic, Criterion::kAicFixedVariance}) {
+  for (const Criterion criterion : {Criterion::kBic, Criterion::kBicFixedVariance, Criterion::kAic,
+                                    Criterion::kAicFixedVariance}) {
     const bool fixed =
         criterion == Criterion::kBicFixedVariance || criterion == Criterion::kAicFixedVariance;
     if (fixed && p.n - rank - 1 <= 0) continue;
@@ -82,9 +82,9 @@ void ExpectRulesKeepTheChoice(const Problem& p) {
         ++knots;
         if (ended.Ends(knot, rule)) break;
       }
-      EXPECT_EQ(ended.knot(), whole.knot()) << what << ", rule " << static_cast<int>(rule)
-                                            << ", ended at knot " << knots - 1 << " of "
-                                            << path.knots.size();
+      EXPECT_EQ(ended.knot(), whole.knot())
+          << what << ", rule " << static_cast<int>(rule) << ", ended at knot " << knots - 1
+          << " of " << path.knots.size();
       EXPECT_EQ(ended.value(), whole.value()) << what;
     }
   }
@@ -99,9 +99,9 @@ TEST(PathStop, KeepsTheChoiceOnTheSklearnParityData) {
 
 TEST(PathStop, KeepsTheChoiceOnWideAndSmallDesigns) {
   for (unsigned seed = 1; seed <= 5; ++seed) {
-    for (const auto& [n, k] : {std::pair{10, 30}, std::pair{15, 75}, std::pair{30, 30},
-                               std::pair{40, 120}, std::pair{200, 150}, std::pair{400, 300},
-                               std::pair{1000, 60}, std::pair{2000, 150}}) {
+    for (const auto& [n, k] :
+         {std::pair{10, 30}, std::pair{15, 75}, std::pair{30, 30}, std::pair{40, 120},
+          std::pair{200, 150}, std::pair{400, 300}, std::pair{1000, 60}, std::pair{2000, 150}}) {
       for (const int support : {2, 8}) ExpectRulesKeepTheChoice(RandomProblem(n, k, support, seed));
     }
   }
@@ -124,9 +124,10 @@ Log MakeLog(int inputs, int rows, unsigned seed) {
   log.Z.col(1) += 0.6 * log.Z.col(0);
   log.Y.resize(rows, 4);
   for (int i = 0; i < 4; ++i) {
-    log.Y.col(i) = 0.9 * log.Z.col(i) + 0.3 * log.Z.col(inputs - 1 - i % 2) +
-                   0.2 * log.Z.col(i + 1).cwiseProduct(log.Z.col(inputs - 1)) +
-                   (0.02 + 0.1 * i) * Eigen::VectorXd::NullaryExpr(rows, [&] { return normal(rng); });
+    log.Y.col(i) =
+        0.9 * log.Z.col(i) + 0.3 * log.Z.col(inputs - 1 - i % 2) +
+        0.2 * log.Z.col(i + 1).cwiseProduct(log.Z.col(inputs - 1)) +
+        (0.02 + 0.1 * i) * Eigen::VectorXd::NullaryExpr(rows, [&] { return normal(rng); });
   }
   return log;
 }
@@ -154,10 +155,12 @@ TEST(PathStop, FitsChooseTheSameModelsAsWholePathsOnAnyNumberOfThreads) {
     EXPECT_EQ(bound.W(), whole.W()) << inputs << " inputs";
     EXPECT_EQ(threaded.W(), capped.W()) << inputs << " inputs";
     EXPECT_EQ(threaded.b(), capped.b()) << inputs << " inputs";
-    EXPECT_EQ(threaded.data().noise_covariance, capped.data().noise_covariance) << inputs << " inputs";
+    EXPECT_EQ(threaded.data().noise_covariance, capped.data().noise_covariance)
+        << inputs << " inputs";
     int whole_knots = 0, capped_knots = 0;
     for (size_t i = 0; i < whole_summary.outputs.size(); ++i) {
-      EXPECT_EQ(capped_summary.outputs[i].criterion_value, whole_summary.outputs[i].criterion_value);
+      EXPECT_EQ(capped_summary.outputs[i].criterion_value,
+                whole_summary.outputs[i].criterion_value);
       whole_knots += whole_summary.outputs[i].knots;
       capped_knots += capped_summary.outputs[i].knots;
     }

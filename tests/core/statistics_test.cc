@@ -65,9 +65,8 @@ TEST(SufficientStatistics, LargeBlocksEqualBatch) {
   std::normal_distribution<double> normal;
   Eigen::MatrixXd X = Eigen::MatrixXd::NullaryExpr(kRows, kFeatures, [&] { return normal(rng); });
   X.array() += 1e3;
-  const Eigen::MatrixXd Y = X.leftCols(3) * 0.5 + Eigen::MatrixXd::NullaryExpr(kRows, 3, [&] {
-                              return normal(rng);
-                            });
+  const Eigen::MatrixXd Y =
+      X.leftCols(3) * 0.5 + Eigen::MatrixXd::NullaryExpr(kRows, 3, [&] { return normal(rng); });
   Eigen::VectorXd w = Eigen::VectorXd::NullaryExpr(kRows, [&] { return std::abs(normal(rng)); });
   w.head(10).setZero();
   for (const bool weighted : {false, true}) {
