@@ -46,7 +46,7 @@ class SufficientStatistics {
   void Clear();
 
   // Rows per AddRows call that use the rank update well: about 64 KiB of features below 256
-  // features (in cache), about 32 MiB (512 to 8192 rows) from 256 on. Callers that stream
+  // features (in cache), about 4 MiB from 256 on (512 to 8192 rows). Callers that stream
   // rows may cut them into blocks of this size.
   Eigen::Index block_rows() const;
 

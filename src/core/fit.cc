@@ -184,7 +184,7 @@ void ModelBuilder::AddBlocks(const Eigen::Ref<const Eigen::MatrixXd>& Z,
   // Blocks of the statistics' size (statistics.h): about 64 KiB of features for a small
   // library, which stay in cache and reuse the same buffers below malloc's mmap threshold
   // (a new builder takes heap memory already mapped rather than faulting in fresh pages);
-  // about 32 MiB for a large one, where the Gram's rank-k update needs many rows.
+  // about 4 MiB for a large one, where the Gram's rank-k update needs many rows.
   const Eigen::Index block_rows = stats_.block_rows();
   for (Eigen::Index begin = 0; begin < Z.rows(); begin += block_rows) {
     const Eigen::Index rows = std::min(block_rows, Z.rows() - begin);

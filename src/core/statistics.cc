@@ -139,9 +139,10 @@ Eigen::Index SufficientStatistics::block_rows() const {
     constexpr Eigen::Index kBlockBytes = 64 << 10;
     return std::max<Eigen::Index>(16, kBlockBytes / row_bytes);
   }
-  // About 32 MiB: a rank-k update of hundreds of rows is compute-bound (each one reads and
-  // writes the k x k triangle once), and two such blocks bound the memory of the pass.
-  constexpr Eigen::Index kLargeBlockBytes = 32 << 20;
+  // About 4 MiB (in the last-level cache) and at least 512 rows: a rank-k update of
+  // hundreds of rows is compute-bound (it reads and writes the k x k triangle once, and the
+  // upper one is mirrored once per block), and two such blocks bound the pass's memory.
+  constexpr Eigen::Index kLargeBlockBytes = 4 << 20;
   return std::clamp<Eigen::Index>(kLargeBlockBytes / row_bytes, 512, 8192);
 }
 

@@ -106,7 +106,8 @@ TEST(SufficientStatistics, LargeBlocksEqualBatch) {
       EXPECT_TRUE(MatrixNear(s->sxx(), s->sxx().transpose(), 0.0));
     }
   }
-  EXPECT_EQ(SufficientStatistics(kFeatures, 3).block_rows(), 8192);
+  EXPECT_EQ(SufficientStatistics(kFeatures, 3).block_rows(), (4 << 20) / (8 * kFeatures));
+  EXPECT_EQ(SufficientStatistics(4185, 3).block_rows(), 512);
   EXPECT_EQ(SufficientStatistics(90, 3).block_rows(), 91);
 }
 
