@@ -43,6 +43,9 @@ struct KnotCriterionOptions {
   // The noise variance s2 of the fixed-variance criteria when known (> 0); unset: estimated
   // from the least-squares fit. Ignored by the others.
   std::optional<double> noise_variance;
+  // The rounding error of ols_rss (>= 0; +inf: unknown), which LowerBound subtracts: about
+  // cond(G) eps y^T y for a least-squares fit from the Gram G.
+  double ols_rss_error = 0.0;
 };
 
 // The criterion of one output's knots. ols_rss is the residual sum of squares of the
@@ -60,7 +63,7 @@ class KnotCriterion {
   double noise_variance() const { return noise_variance_; }  // s2 (0 unless fixed variance)
   // A lower bound on the value of any lasso knot with df nonzero coefficients, whatever its
   // RSS: no knot of the path fits better than least squares, so its RSS is at least ols_rss
-  // (less a rounding allowance of 1e-10 yty). Given ols_rss = 0, the RSS floor.
+  // less its rounding (1e-10 yty and options.ols_rss_error), and at least the RSS floor.
   double LowerBound(int df) const;
   double penalty() const { return penalty_; }          // per degree of freedom: log N or 2
   double num_samples() const { return num_samples_; }  // N
@@ -80,7 +83,11 @@ class KnotCriterion {
 // Where a lasso path may end when a criterion chooses its knot (KnotChooser::Ends;
 // docs/learning.md, section 5, "Where the path stops").
 enum class PathStop {
-  // The default: kBound, or, for the BICs (a penalty log N >= 4), the first knot with at
+  // The fit's default (FitOptions::path_stop): kFull below 256 features (dense.h's
+  // kLargeFeatures: the paper's models stay exactly those of whole paths), kCapped from 256
+  // on. KnotChooser::Ends, which does not know k, takes it as kCapped.
+  kAuto,
+  // kBound, or, for the BICs (a penalty log N >= 4), the first knot with at
   // least 2 df* + 10 and at most N / 10 nonzero coefficients, df* those of the best knot so
   // far (the cap: a later choice would be a model more than twice the size of the best one
   // so far, and ten, far from interpolating the data).

@@ -52,8 +52,9 @@ struct FitOptions {
   std::vector<ActionKind> action_kinds;
   LarsOptions lars;
   RidgeOptions ridge;
-  // Where each output's path ends (criterion.h); Fit() only: Path(), Paths() keep whole paths.
-  PathStop path_stop = PathStop::kCapped;
+  // Where each output's path ends (criterion.h): by default whole paths below 256 features,
+  // capped from 256 on. Fit() only: Path(), Paths() keep whole paths.
+  PathStop path_stop = PathStop::kAuto;
   // Outputs solved at once, on as many threads (the caller's among them); 0: one per core.
   // The model does not depend on it.
   int threads = 0;

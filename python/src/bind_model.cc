@@ -589,7 +589,7 @@ void BindForwardModel(py::module_& m) {
       .def_property(
           "path_stop", [](const FitOptions& o) { return std::string(ToString(o.path_stop)); },
           [](FitOptions& o, const std::string& s) { o.path_stop = ParsePathStop(s); },
-          "where each lasso path ends: capped (default), bound or full (criterion.h)")
+          "where each lasso path ends: auto (default), capped, bound or full (criterion.h)")
       .def_readwrite("threads", &FitOptions::threads,
                      "outputs solved at once; 0: one per core (the model does not depend on it)")
       .def("validate", &FitOptions::Validate, "Raises ValueError naming the first bad option")

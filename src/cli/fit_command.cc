@@ -35,7 +35,7 @@ struct FitCommandOptions {
   bool grow = false;
   GrowthOptions growth;
   std::string criterion = "bic";
-  std::string path_stop = "capped";
+  std::string path_stop = "auto";
   int threads = 0;
   std::vector<std::string> lwpr;  // name=value items
   std::uint64_t seed = 1;
@@ -462,10 +462,11 @@ void AddFitCommand(CLI::App& app) {
           ->capture_default_str()
           ->check(CLI::IsMember(CriterionNames()));
   cmd->add_option("--path-stop", o->path_stop,
-                  "Where each lasso path ends: capped (the bound, or 2 df + 10 nonzero "
-                  "coefficients, df those of the best knot so far), bound, full (docs/learning.md)")
+                  "Where each lasso path ends: auto (full below 256 features, capped from 256), "
+                  "capped (the bound, or 2 df + 10 nonzero coefficients for the BICs, df those of "
+                  "the best knot so far), bound, full (docs/learning.md)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"capped", "bound", "full"}));
+      ->check(CLI::IsMember({"auto", "capped", "bound", "full"}));
   cmd->add_option("--threads", o->threads,
                   "Outputs fitted at once, one thread each (lasso, ridge); 0: one per core")
       ->capture_default_str()

@@ -41,6 +41,7 @@ constexpr Named<Criterion> kCriterionNames[] = {
 };
 
 constexpr Named<PathStop> kPathStopNames[] = {
+    {PathStop::kAuto, "auto"},
     {PathStop::kCapped, "capped"},
     {PathStop::kBound, "bound"},
     {PathStop::kFull, "full"},
@@ -76,8 +77,13 @@ KnotCriterion::KnotCriterion(Criterion criterion, double num_samples, double yty
   fixed_variance_ =
       criterion == Criterion::kBicFixedVariance || criterion == Criterion::kAicFixedVariance;
   rss_floor_ = std::max(kRssFloorFraction * yty, std::numeric_limits<double>::min());
-  rss_lower_bound_ = std::isfinite(ols_rss)
-                         ? std::max(ols_rss - kRssRoundingFraction * yty, rss_floor_)
+  if (!(options.ols_rss_error >= 0.0)) {
+    throw Error("criterion: expected a least-squares RSS error >= 0, got " +
+                std::to_string(options.ols_rss_error));
+  }
+  const double rounding = kRssRoundingFraction * yty + options.ols_rss_error;
+  rss_lower_bound_ = std::isfinite(ols_rss) && std::isfinite(rounding)
+                         ? std::max(ols_rss - rounding, rss_floor_)
                          : rss_floor_;
 
   // Fixed variance: s2 as given, or from the full least-squares fit, as scikit-learn's
@@ -146,6 +152,7 @@ bool KnotChooser::Ends(const LarsKnot& knot, PathStop rule) const {
       return false;
     case PathStop::kBound:
       return Settled(knot);
+    case PathStop::kAuto:
     case PathStop::kCapped:
       return Settled(knot) || (criterion_.penalty() >= kCapMinPenalty &&
                                knot.df <= kCapMaxSampleFraction * criterion_.num_samples() &&

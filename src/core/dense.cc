@@ -80,8 +80,19 @@ void MirrorLower(Eigen::Ref<Eigen::MatrixXd> s) {
   }
 }
 
+namespace {
+
+// max L_ii^2 / min L_ii^2 of a Cholesky factor's diagonal.
+double ConditionEstimate(const Eigen::Ref<const Eigen::VectorXd>& diagonal) {
+  const Eigen::ArrayXd squares = diagonal.array().square();
+  return squares.maxCoeff() / squares.minCoeff();
+}
+
+}  // namespace
+
 bool CholeskySolve(const Eigen::Ref<const Eigen::MatrixXd>& g,
-                   const Eigen::Ref<const Eigen::MatrixXd>& b, Eigen::MatrixXd* x) {
+                   const Eigen::Ref<const Eigen::MatrixXd>& b, Eigen::MatrixXd* x,
+                   double* condition) {
   assert(g.rows() == g.cols() && b.rows() == g.rows());
 #ifdef CML_HAVE_BLAS
   const int n = static_cast<int>(g.rows()), nrhs = static_cast<int>(b.cols());
@@ -94,6 +105,7 @@ bool CholeskySolve(const Eigen::Ref<const Eigen::MatrixXd>& g,
   for (int i = 0; i < n; ++i) {
     if (!(factor(i, i) * factor(i, i) > kSingularFraction * g(i, i))) return false;
   }
+  *condition = ConditionEstimate(factor.diagonal());
   *x = b;
   dpotrs_("L", &n, &nrhs, factor.data(), &n, x->data(), &n, &info);
   return info == 0;
@@ -104,6 +116,7 @@ bool CholeskySolve(const Eigen::Ref<const Eigen::MatrixXd>& g,
   for (Eigen::Index i = 0; i < g.rows(); ++i) {
     if (!(factor(i, i) * factor(i, i) > kSingularFraction * g(i, i))) return false;
   }
+  *condition = ConditionEstimate(factor.diagonal());
   *x = llt.solve(b);
   return true;
 #endif

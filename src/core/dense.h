@@ -24,9 +24,11 @@ void AddTransposeProduct(const Eigen::Ref<const Eigen::MatrixXd>& a,
                          const Eigen::Ref<const Eigen::MatrixXd>& b, Eigen::Ref<Eigen::MatrixXd> c);
 // The strict upper triangle of the square s from its lower one, in cache-sized tiles.
 void MirrorLower(Eigen::Ref<Eigen::MatrixXd> s);
-// Solves G X = B for a symmetric positive definite G (n x n) by Cholesky (dpotrf, dpotrs):
-// false when G is not numerically positive definite (X is then undefined).
+// Solves G X = B for a symmetric positive definite G (n x n) by Cholesky (dpotrf, dpotrs),
+// with an estimate of cond(G), max_i L_ii^2 / min_i L_ii^2 (a lower bound on it): false when
+// G is not numerically positive definite (X and the estimate are then undefined).
 bool CholeskySolve(const Eigen::Ref<const Eigen::MatrixXd>& g,
-                   const Eigen::Ref<const Eigen::MatrixXd>& b, Eigen::MatrixXd* x);
+                   const Eigen::Ref<const Eigen::MatrixXd>& b, Eigen::MatrixXd* x,
+                   double* condition);
 
 }  // namespace cml::dense

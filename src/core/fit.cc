@@ -47,16 +47,35 @@ bool IsConstant(double spread, double magnitude, double tolerance) {
 
 // The full least-squares fit of every output from one factorization of the shared Gram:
 // the "ols" criterion's answer, the noise variance of the fixed-variance criteria and the
-// lower bound on every knot's RSS of the path's stopping rule. A complete orthogonal
-// decomposition below dense::kLargeFeatures; from there on a Cholesky factorization (in
-// LAPACK when built with one: a third of the work, in level-3 kernels), and the
-// decomposition only for a Gram that is not numerically positive definite.
-Eigen::MatrixXd LeastSquares(const Eigen::MatrixXd& gram, const Eigen::MatrixXd& xty) {
+// lower bound on every knot's RSS of the path's stopping rule, with an estimate of cond(G)
+// for that bound's rounding. A complete orthogonal decomposition below
+// dense::kLargeFeatures (and the ratio of an LDLT's pivots as the estimate); from there on
+// a Cholesky factorization (in LAPACK when built with one: a third of the work, in level-3
+// kernels), and the decomposition only for a Gram that is not numerically positive definite
+// (no estimate: infinite).
+struct LeastSquaresFit {
+  Eigen::MatrixXd beta;  // (k x n_y)
+  double condition = std::numeric_limits<double>::infinity();
+};
+
+LeastSquaresFit LeastSquares(const Eigen::MatrixXd& gram, const Eigen::MatrixXd& xty) {
+  LeastSquaresFit fit;
   if (gram.rows() >= dense::kLargeFeatures) {
-    Eigen::MatrixXd beta;
-    if (dense::CholeskySolve(gram, xty, &beta)) return beta;
+    if (dense::CholeskySolve(gram, xty, &fit.beta, &fit.condition)) return fit;
+    fit.condition = std::numeric_limits<double>::infinity();
+  } else if (gram.rows() > 0) {
+    const Eigen::VectorXd pivots = Eigen::LDLT<Eigen::MatrixXd>(gram).vectorD();
+    if (pivots.minCoeff() > 0.0) fit.condition = pivots.maxCoeff() / pivots.minCoeff();
   }
-  return Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(gram).solve(xty);
+  fit.beta = Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(gram).solve(xty);
+  return fit;
+}
+
+// The rounding error of an RSS from the Gram's least squares, yty - b^T X^T y: about
+// cond(G) eps yty to first order, times a safety of 10 k for the estimate of cond(G) (a
+// lower bound) and the accumulation over k terms.
+double LeastSquaresRssError(const LeastSquaresFit& fit, int k, double yty) {
+  return 10.0 * k * std::numeric_limits<double>::epsilon() * fit.condition * yty;
 }
 
 // Runs solve(i) for i = 0 .. count - 1 on `threads` threads (the caller's among them),
@@ -425,11 +444,11 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
   const double alpha_scale = static_cast<double>(p.n) / p.weight;
   // Ridge: one eigendecomposition of the Gram for every output; the lasso: least squares.
   std::optional<RidgeGcv> gcv;
-  Eigen::MatrixXd beta_ols;
+  LeastSquaresFit ols;
   if (ridge) {
     gcv.emplace(p.gram, p.weight, options_.ridge, p.n);
   } else {
-    beta_ols = LeastSquares(p.gram, p.xty);
+    ols = LeastSquares(p.gram, p.xty);
   }
 
   FeatureModelData data;
@@ -446,6 +465,10 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
   fit.samples = p.n;
   Eigen::MatrixXd beta_chosen(k, n_y);
   std::vector<OutputFit> outs(n_y);
+  // The paths' stopping rule; by default whole paths for a small library.
+  PathStop rule = options_.path_stop;
+  if (rule == PathStop::kAuto)
+    rule = k >= dense::kLargeFeatures ? PathStop::kCapped : PathStop::kFull;
   // Every output's model from the shared statistics alone: on several threads unless the
   // paths are kept (in order), each output computed exactly as on one.
   const auto solve = [&](int i) {
@@ -461,17 +484,20 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
       out.df = chosen.df;
       out.rss = chosen.rss;
     } else if (options_.criterion == Criterion::kOls) {
-      const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
+      const double ols_rss = ResidualSumOfSquares(yty, ols.beta.col(i), p.xty.col(i));
       // No selection: every usable feature, and no criterion value.
-      beta_chosen.col(i) = beta_ols.col(i);
+      beta_chosen.col(i) = ols.beta.col(i);
       out.rss = ols_rss;
       out.criterion_value = std::numeric_limits<double>::quiet_NaN();
       out.knots = 1;
       if (paths != nullptr) paths->push_back(Describe(p, LassoPathOf(p, i), ols_rss, i));
     } else {
       // The criterion's knot, knot by knot as LARS reaches them unless the path is kept.
-      const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
-      const KnotCriterion score(options_.criterion, p.weight, yty, ols_rss, p.usable_features);
+      const double ols_rss = ResidualSumOfSquares(yty, ols.beta.col(i), p.xty.col(i));
+      KnotCriterionOptions criterion_options;
+      criterion_options.ols_rss_error = LeastSquaresRssError(ols, k, yty);
+      const KnotCriterion score(options_.criterion, p.weight, yty, ols_rss, p.usable_features,
+                                criterion_options);
       KnotChooser chooser(score);
       LarsKnot chosen;
       // The stopping rule (docs/learning.md, section 5): end the path at the first knot
@@ -479,7 +505,7 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
       // twice the nonzero coefficients of the best so far, and ten.
       const auto consider = [&](const LarsKnot& knot) {
         if (chooser.Consider(knot)) chosen = knot;
-        return !chooser.Ends(knot, options_.path_stop);
+        return !chooser.Ends(knot, rule);
       };
       if (paths == nullptr) {
         LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars, consider);
@@ -549,7 +575,7 @@ OutputPath ModelBuilder::Path(int target) const {
   // All targets' least squares at once, as Fit() solves them, so that the criterion
   // values agree to the last bit.
   const int i = static_cast<int>(it - p.kept_targets.begin());
-  const Eigen::MatrixXd beta_ols = LeastSquares(p.gram, p.xty);
+  const Eigen::MatrixXd beta_ols = LeastSquares(p.gram, p.xty).beta;
   const double ols_rss = ResidualSumOfSquares(p.syy(i, i), beta_ols.col(i), p.xty.col(i));
   return Describe(p, LassoPathOf(p, i), ols_rss, i);
 }

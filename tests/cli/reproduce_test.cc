@@ -129,6 +129,40 @@ std::map<std::string, std::string> ReadFolder(const fs::path& folder) {
 // A run that fails part way leaves the earlier results exactly as they were. The failure:
 // a 100 KiB file size limit (as a full disk would), which the short log and the models
 // pass and the 30 s ramp time series do not.
+// The paths' stopping rule and the paper's models: on the study's own log (240 s, seed 1:
+// 90 features, 10 outputs), the default (auto: whole paths below 256 features) is the whole
+// paths' model; `capped` keeps the choice on the noisy outputs (wheel and shoulder
+// velocities) and ends paths earlier, but on a nearly noiseless one (shoulder_right_pos)
+// the path sheds features after the bound and finds a better knot: why auto keeps whole
+// paths for small libraries (docs/learning.md, section 5).
+TEST(ReproduceTest, PathStopRulesOnThePapersLog) {
+  const fs::path out = TempFolder("path_stop");
+  const std::string log = (out / "log.csv").string();
+  ASSERT_EQ(RunCml("explore --seconds 240 --seed 1 -q --out " + log), 0);
+  std::map<std::string, nlohmann::json> models;
+  for (const char* rule : {"full", "auto", "capped"}) {
+    const fs::path model = out / (std::string(rule) + ".json");
+    ASSERT_EQ(RunCml("fit --data " + log +
+                     " --state pitch,pitch_rate,wheel_left_pos,wheel_right_pos,wheel_left_vel,"
+                     "wheel_right_vel,shoulder_left_pos,shoulder_right_pos,shoulder_left_vel,"
+                     "shoulder_right_vel --action shoulder_left_vel_ref,shoulder_right_vel_ref "
+                     "--criterion bic -q --path-stop " +
+                     rule + " --out " + model.string()),
+              0);
+    std::ifstream in(model);
+    models[rule] = nlohmann::json::parse(in);
+  }
+  EXPECT_EQ(models["auto"]["outputs"], models["full"]["outputs"]);
+  const nlohmann::json& full = models["full"]["outputs"];
+  const nlohmann::json& capped = models["capped"]["outputs"];
+  ASSERT_EQ(capped.size(), full.size());
+  for (size_t i = 0; i < full.size(); ++i) {
+    const std::string target = full[i]["target"];
+    if (target.ends_with("_vel")) EXPECT_EQ(capped[i], full[i]) << target;
+  }
+  fs::remove_all(out);
+}
+
 TEST(ReproduceTest, FailurePartWayLeavesTheEarlierResultsIntact) {
   const fs::path out = TempFolder("part_way");
   ASSERT_EQ(
