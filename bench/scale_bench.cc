@@ -50,6 +50,10 @@ void BM_LargeFit(benchmark::State& state) {
   const int rows = static_cast<int>(state.range(1));
   const int outputs = static_cast<int>(state.range(2));
   const Log log = MakeLog(inputs, rows, outputs);
+  if (outputs > static_cast<int>(log.state.size())) {
+    state.SkipWithError("more outputs than states");
+    return;
+  }
   std::vector<std::string> targets(log.state.begin(), log.state.begin() + outputs);
   cml::FitOptions options;
   const cml::PathStop rules[] = {cml::PathStop::kCapped, cml::PathStop::kFull,
@@ -102,14 +106,14 @@ BENCHMARK(BM_LargeFit)
     ->UseRealTime()
     ->MeasureProcessCPUTime();
 BENCHMARK(BM_LargeFit)
-    ->ArgsProduct({{10, 20, 30, 45, 60, 90}, {10000}, {10}, {0}})
+    ->ArgsProduct({{15, 20, 30, 45, 60, 90}, {10000}, {10}, {0}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MeasureProcessCPUTime();
 // Whole paths (to their least-squares end) up to 1080 features: beyond, hours.
 BENCHMARK(BM_LargeFit)
-    ->ArgsProduct({{10, 20, 30, 45}, {10000}, {10}, {1}})
+    ->ArgsProduct({{15, 20, 30, 45}, {10000}, {10}, {1}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()

@@ -8,7 +8,8 @@ Issue 19's second size target (docs/benchmarks.md, "Large fits"): 30 inputs, deg
 features), 10 outputs, 60000 rows of a seeded synthetic log like bench/scale_bench.cc's
 (correlated Gaussian inputs; next states sparse in the degree-2 library, with noise).
 cml: `cml.fit` from the raw inputs (features, Gram, least squares, paths, BIC), with the
-default stopping rule and with whole paths (path_stop "full"). scikit-learn:
+default stopping rule (path_stop "auto": capped at 495 features) and with whole paths
+("full"). scikit-learn:
 PolynomialFeatures + StandardScaler + one LassoLarsIC(criterion="bic") per output (its
 defaults: max_iter=500, precompute="auto"). The two alternate; medians of the repeats. It
 prints the BLAS numpy loaded, the path lengths (cml's knots per output, scikit-learn's
@@ -23,7 +24,7 @@ from sklearn.linear_model import LassoLarsIC
 from sklearn.preprocessing import PolynomialFeatures, StandardScaler
 from threadpoolctl import threadpool_info
 
-import cml
+from cml import _cml
 
 
 def log(inputs, rows, outputs, seed=7):
@@ -56,18 +57,19 @@ def main():
               lib.get("num_threads"), "threads")
 
     def ours(rule):
-        options = cml.FitOptions()
+        # The binding of ModelBuilder (cml._cml.fit): features, Gram, least squares, paths.
+        options = _cml.FitOptions()
         options.criterion = "bic"
         options.path_stop = rule
-        return cml.fit(z[:, :n_s], z[:, n_s:], y, state, action, targets, options,
-                       with_paths=False)
+        return _cml.fit(np.ascontiguousarray(z[:, :n_s]), np.ascontiguousarray(z[:, n_s:]), y,
+                        state, action, targets, options, False)
 
     def theirs():
         x = StandardScaler().fit_transform(
             PolynomialFeatures(degree=2, include_bias=False).fit_transform(z))
         return x.shape[1], [LassoLarsIC(criterion="bic").fit(x, y[:, i]) for i in range(y.shape[1])]
 
-    runs = {"cml (stopping rule)": lambda: ours("capped"), "cml (whole paths)": lambda: ours("full"),
+    runs = {"cml (stopping rule)": lambda: ours("auto"), "cml (whole paths)": lambda: ours("full"),
             "scikit-learn": theirs}
     times = {name: [] for name in runs}
     results = {}

@@ -137,6 +137,7 @@ std::map<std::string, std::string> ReadFolder(const fs::path& folder) {
 // paths for small libraries (docs/learning.md, section 5).
 TEST(ReproduceTest, PathStopRulesOnThePapersLog) {
   const fs::path out = TempFolder("path_stop");
+  fs::create_directories(out);
   const std::string log = (out / "log.csv").string();
   ASSERT_EQ(RunCml("explore --seconds 240 --seed 1 -q --out " + log), 0);
   std::map<std::string, nlohmann::json> models;
@@ -158,7 +159,9 @@ TEST(ReproduceTest, PathStopRulesOnThePapersLog) {
   ASSERT_EQ(capped.size(), full.size());
   for (size_t i = 0; i < full.size(); ++i) {
     const std::string target = full[i]["target"];
-    if (target.ends_with("_vel")) EXPECT_EQ(capped[i], full[i]) << target;
+    if (target.ends_with("_vel")) {
+      EXPECT_EQ(capped[i], full[i]) << target;
+    }
   }
   fs::remove_all(out);
 }

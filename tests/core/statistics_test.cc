@@ -103,8 +103,10 @@ TEST(SufficientStatistics, LargeBlocksEqualBatch) {
       EXPECT_TRUE(MatrixNear(s->sxx(), Xc.transpose() * Xc, 1e-7));
       EXPECT_TRUE(MatrixNear(s->sxy(), Xc.transpose() * Yc, 1e-7));
       EXPECT_TRUE(MatrixNear(s->syy(), Yc.transpose() * Yc, 1e-7));
-      EXPECT_TRUE(MatrixNear(s->sxx(), s->sxx().transpose(), 0.0));
     }
+    // Mirrored after every block: exactly symmetric (a merge adds w d d^T, symmetric to
+    // rounding only).
+    EXPECT_TRUE(streamed.sxx() == streamed.sxx().transpose());
   }
   EXPECT_EQ(SufficientStatistics(kFeatures, 3).block_rows(), (4 << 20) / (8 * kFeatures));
   EXPECT_EQ(SufficientStatistics(4185, 3).block_rows(), 512);
