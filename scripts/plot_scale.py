@@ -76,7 +76,7 @@ def main():
         p["k"] = p["features"]
     save(plot(plt, by_rows, "rows", "rows", "30 inputs, degree 2 (495 features), 10 outputs"),
          folder, "fit_time_rows.png")
-    save(plot(plt, by_features, "k", "features (degree 2 of 10 to 90 inputs)",
+    save(plot(plt, by_features, "k", "features (degree 2 of 15 to 90 inputs)",
               "10000 rows, 10 outputs"), folder, "fit_time_features.png")
 
 
