@@ -55,8 +55,8 @@ struct FitOptions {
   // Where each output's path ends (criterion.h): by default whole paths below 256 features,
   // capped from 256 on. Fit() only: Path(), Paths() keep whole paths.
   PathStop path_stop = PathStop::kAuto;
-  // Outputs solved at once, on as many threads (the caller's among them); 0: one per core.
-  // The model does not depend on it.
+  // Outputs solved at once, on as many threads (the caller's among them); 0: one per core
+  // from 256 features on, one below. The model does not depend on it.
   int threads = 0;
 
   void Validate() const;  // throws cml::Error (BasisError for the library's syntax)

@@ -590,8 +590,10 @@ void BindForwardModel(py::module_& m) {
           "path_stop", [](const FitOptions& o) { return std::string(ToString(o.path_stop)); },
           [](FitOptions& o, const std::string& s) { o.path_stop = ParsePathStop(s); },
           "where each lasso path ends: auto (default), capped, bound or full (criterion.h)")
-      .def_readwrite("threads", &FitOptions::threads,
-                     "outputs solved at once; 0: one per core (the model does not depend on it)")
+      .def_readwrite(
+          "threads", &FitOptions::threads,
+          "outputs solved at once; 0: one per core from 256 features on, one below (the model "
+          "does not depend on it)")
       .def("validate", &FitOptions::Validate, "Raises ValueError naming the first bad option")
       .def("__repr__", [](const FitOptions& o) {
         return "<cml.FitOptions basis " + o.BasisSpec() + ", criterion " + ToString(o.criterion) +

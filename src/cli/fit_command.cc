@@ -467,8 +467,10 @@ void AddFitCommand(CLI::App& app) {
                   "the best knot so far), bound, full (docs/learning.md)")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "capped", "bound", "full"}));
-  cmd->add_option("--threads", o->threads,
-                  "Outputs fitted at once, one thread each (lasso, ridge); 0: one per core")
+  cmd->add_option(
+         "--threads", o->threads,
+         "Outputs fitted at once, one thread each (lasso, ridge); 0: one per core from 256 "
+         "features on, one below")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   const CLI::Option* lwpr =

@@ -527,8 +527,12 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
   if (paths != nullptr) {
     for (int i = 0; i < n_y; ++i) solve(i);
   } else {
+    // By default one thread per core for a large library; for a small one (the paper's ten
+    // paths take about 10 ms) the caller's thread alone, so that a refit beside a control
+    // loop (online_learner.h) keeps to one core.
     const int cores = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
-    ForEachIndex(n_y, options_.threads > 0 ? options_.threads : cores, solve);
+    const int automatic = k >= dense::kLargeFeatures ? cores : 1;
+    ForEachIndex(n_y, options_.threads > 0 ? options_.threads : automatic, solve);
   }
   for (int i = 0; i < n_y; ++i) {
     OutputModel model;
