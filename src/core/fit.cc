@@ -75,6 +75,7 @@ LeastSquaresFit LeastSquares(const Eigen::MatrixXd& gram, const Eigen::MatrixXd&
 // cond(G) eps yty to first order, times a safety of 10 k for the estimate of cond(G) (a
 // lower bound) and the accumulation over k terms.
 double LeastSquaresRssError(const LeastSquaresFit& fit, int k, double yty) {
+  if (yty == 0.0) return 0.0;  // a constant target: no rounding (and no inf * 0)
   return 10.0 * k * std::numeric_limits<double>::epsilon() * fit.condition * yty;
 }
 
