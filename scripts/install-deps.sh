@@ -10,6 +10,8 @@ build_packages=(
   # ninja: the generator of new build trees (Makefile, .ci/run)
   cmake g++ make ninja-build
   libeigen3-dev nlohmann-json3-dev libcli11-dev
+  # OpenBLAS and its LAPACK for large fits (CMake option CML_USE_BLAS, src/core/dense.h)
+  libopenblas-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libmujoco-dev libqhull-dev libgl1-mesa-dev libglvnd-dev
   # MuJoCo's sample models: plants/arm26.json and plants/humanoid.json run on them

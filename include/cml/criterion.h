@@ -43,6 +43,9 @@ struct KnotCriterionOptions {
   // The noise variance s2 of the fixed-variance criteria when known (> 0); unset: estimated
   // from the least-squares fit. Ignored by the others.
   std::optional<double> noise_variance;
+  // The rounding error of ols_rss (>= 0; +inf: unknown), which LowerBound subtracts: about
+  // cond(G) eps y^T y for a least-squares fit from the Gram G.
+  double ols_rss_error = 0.0;
 };
 
 // The criterion of one output's knots. ols_rss is the residual sum of squares of the
@@ -58,15 +61,46 @@ class KnotCriterion {
                 const KnotCriterionOptions& options = {});
   double operator()(const LarsKnot& knot) const;
   double noise_variance() const { return noise_variance_; }  // s2 (0 unless fixed variance)
+  // A lower bound on the value of any lasso knot with df nonzero coefficients, whatever its
+  // RSS: no knot of the path fits better than least squares, so its RSS is at least ols_rss
+  // less its rounding (1e-10 yty and options.ols_rss_error), and at least the RSS floor.
+  double LowerBound(int df) const;
+  double penalty() const { return penalty_; }          // per degree of freedom: log N or 2
+  double num_samples() const { return num_samples_; }  // N
 
  private:
+  double Value(double rss, int df) const;
+
   double num_samples_;
   double max_df_;   // knots with df >= this score +inf (ML variance only)
   double penalty_;  // per degree of freedom: log N or 2
   bool fixed_variance_;
   double rss_floor_;
+  double rss_lower_bound_;  // of every knot: max(ols_rss - 1e-10 yty, rss_floor_)
   double noise_variance_ = 0.0;
 };
+
+// Where a lasso path may end when a criterion chooses its knot (KnotChooser::Ends;
+// docs/learning.md, section 5, "Where the path stops").
+enum class PathStop {
+  // The fit's default (FitOptions::path_stop): kFull below 256 features (dense.h's
+  // kLargeFeatures: the paper's models stay exactly those of whole paths), kCapped from 256
+  // on. KnotChooser::Ends, which does not know k, takes it as kCapped.
+  kAuto,
+  // kBound, or, for the BICs (a penalty log N >= 4), the first knot with at
+  // least 2 df* + 10 and at most N / 10 nonzero coefficients, df* those of the best knot so
+  // far (the cap: a later choice would be a model more than twice the size of the best one
+  // so far, and ten, far from interpolating the data).
+  kCapped,
+  // At the first knot after which a knot can beat the best so far only with fewer nonzero
+  // coefficients than it has (KnotChooser::Settled): the same choice as the whole path's
+  // unless the path later sheds features again until it has fewer.
+  kBound,
+  kFull,  // at the path's own end (least squares, the sample limit): every knot evaluated
+};
+
+const char* ToString(PathStop s);               // "capped", "bound", "full"
+PathStop ParsePathStop(std::string_view name);  // throws cml::Error naming the rules
 
 // The knot a criterion chooses, knot by knot as a path reaches them: the first of least
 // value, so that on ties the larger alpha (the earlier, smaller model) wins.
@@ -79,10 +113,16 @@ class KnotChooser {
   double value() const { return value_; }  // its criterion value
   int count() const { return count_; }     // knots considered
   double last() const { return last_; }    // the last knot's value
+  // Whether neither `knot` nor any later knot with at least its df nonzero coefficients can
+  // beat the best so far: KnotCriterion::LowerBound(knot.df) >= value(). A path that never
+  // again falls below knot.df nonzero coefficients can end here without changing the choice.
+  bool Settled(const LarsKnot& knot) const;
+  // Whether the path may end at `knot` (just considered) under `rule`.
+  bool Ends(const LarsKnot& knot, PathStop rule) const;
 
  private:
   const KnotCriterion& criterion_;
-  int best_ = -1, count_ = 0;
+  int best_ = -1, count_ = 0, best_df_ = 0;
   double value_ = 0.0, last_ = 0.0;
 };
 

@@ -527,6 +527,8 @@ FitOptions FitOptionsOf(const FitCommandOptions& o, std::size_t num_actions) {
   options.degree = o.degree;
   options.basis = o.basis;
   options.criterion = ParseCriterion(o.criterion);
+  options.path_stop = ParsePathStop(o.path_stop);
+  options.threads = o.threads;
   options.standardize = !o.no_standardize;
   options.keep_constant_inputs = o.keep_constant_inputs;
   options.target_mode = ParseTargetMode(o.target_mode);
@@ -625,6 +627,18 @@ void AddFitFlags(CLI::App* cmd, FitCommandOptions& o_ref, bool with_stats) {
       cmd->add_option("--criterion", o->criterion, "Model selection criterion (lasso)")
           ->capture_default_str()
           ->check(CLI::IsMember(CriterionNames()));
+  cmd->add_option("--path-stop", o->path_stop,
+                  "Where each lasso path ends: auto (full below 256 features, capped from 256), "
+                  "capped (the bound, or 2 df + 10 nonzero coefficients for the BICs, df those of "
+                  "the best knot so far), bound, full (docs/learning.md)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "capped", "bound", "full"}));
+  cmd->add_option(
+         "--threads", o->threads,
+         "Outputs fitted at once, one thread each (lasso, ridge); 0: one per core from 256 "
+         "features on, one below")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   const CLI::Option* lwpr =
       cmd->add_option(
              "--lwpr", o->lwpr,

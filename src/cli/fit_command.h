@@ -27,6 +27,8 @@ struct FitCommandOptions {
   bool grow = false;
   GrowthOptions growth;
   std::string criterion = "bic";
+  std::string path_stop = "auto";
+  int threads = 0;
   std::vector<std::string> lwpr;  // name=value items
   std::uint64_t seed = 1;
   bool no_standardize = false;

@@ -21,6 +21,18 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 // 2e-14 yty for k = 90); below this fraction of yty an RSS is treated as an exact fit,
 // so that every exact fit scores the same RSS and the smallest one wins on df.
 constexpr double kRssFloorFraction = 1e-12;
+// Allowance for the rounding of a knot's RSS and of the least-squares RSS, both from
+// sufficient statistics (a few k eps yty each; 1e-12 yty at k = 4185), in the lower bound
+// on the RSS of every knot.
+constexpr double kRssRoundingFraction = 1e-10;
+// PathStop::kCapped: a path ends at kCapFactor df* + kCapMargin nonzero coefficients, df*
+// the best knot's so far, where a feature that fits noise costs the criterion at least
+// about 3 (penalty - N / (N - df) with a penalty of at least kCapMinPenalty: the BICs from
+// N = 55 on) and such knots are far from interpolating (df <= kCapMaxSampleFraction N).
+constexpr int kCapFactor = 2;
+constexpr int kCapMargin = 10;
+constexpr double kCapMinPenalty = 4.0;
+constexpr double kCapMaxSampleFraction = 0.1;
 
 constexpr Named<Criterion> kCriterionNames[] = {
     {Criterion::kBic, "bic"}, {Criterion::kBicFixedVariance, "bic-fixed-variance"},
@@ -28,7 +40,17 @@ constexpr Named<Criterion> kCriterionNames[] = {
     {Criterion::kOls, "ols"},
 };
 
+constexpr Named<PathStop> kPathStopNames[] = {
+    {PathStop::kAuto, "auto"},
+    {PathStop::kCapped, "capped"},
+    {PathStop::kBound, "bound"},
+    {PathStop::kFull, "full"},
+};
+
 }  // namespace
+
+const char* ToString(PathStop s) { return NameIn(kPathStopNames, s); }
+PathStop ParsePathStop(std::string_view name) { return ParseIn(kPathStopNames, name, "path stop"); }
 
 const char* ToString(Criterion c) { return NameIn(kCriterionNames, c); }
 Criterion ParseCriterion(std::string_view name) {
@@ -55,6 +77,14 @@ KnotCriterion::KnotCriterion(Criterion criterion, double num_samples, double yty
   fixed_variance_ =
       criterion == Criterion::kBicFixedVariance || criterion == Criterion::kAicFixedVariance;
   rss_floor_ = std::max(kRssFloorFraction * yty, std::numeric_limits<double>::min());
+  if (!(options.ols_rss_error >= 0.0)) {
+    throw Error("criterion: expected a least-squares RSS error >= 0, got " +
+                std::to_string(options.ols_rss_error));
+  }
+  const double rounding = kRssRoundingFraction * yty + options.ols_rss_error;
+  rss_lower_bound_ = std::isfinite(ols_rss) && std::isfinite(rounding)
+                         ? std::max(ols_rss - rounding, rss_floor_)
+                         : rss_floor_;
 
   // Fixed variance: s2 as given, or from the full least-squares fit, as scikit-learn's
   // LassoLarsIC (there N - n_features - fit_intercept; here the rank, equal to it for a
@@ -84,16 +114,20 @@ KnotCriterion::KnotCriterion(Criterion criterion, double num_samples, double yty
   }
 }
 
-double KnotCriterion::operator()(const LarsKnot& knot) const {
+double KnotCriterion::operator()(const LarsKnot& knot) const { return Value(knot.rss, knot.df); }
+
+double KnotCriterion::LowerBound(int df) const { return Value(rss_lower_bound_, df); }
+
+double KnotCriterion::Value(double rss_in, int df) const {
   const double n = num_samples_;
-  const double rss = std::max(knot.rss, rss_floor_);
+  const double rss = std::max(rss_in, rss_floor_);
   if (fixed_variance_) {
     const double s2 = noise_variance_;
-    return n * std::log(2.0 * std::numbers::pi * s2) + rss / s2 + penalty_ * knot.df;
+    return n * std::log(2.0 * std::numbers::pi * s2) + rss / s2 + penalty_ * df;
   }
   // +inf where the model leaves no residual degree of freedom for its own variance.
-  if (knot.df >= max_df_) return kInfinity;
-  return n * std::log(rss / n) + penalty_ * knot.df;
+  if (df >= max_df_) return kInfinity;
+  return n * std::log(rss / n) + penalty_ * df;
 }
 
 bool KnotChooser::Consider(const LarsKnot& knot) {
@@ -101,10 +135,30 @@ bool KnotChooser::Consider(const LarsKnot& knot) {
   const bool best = best_ < 0 || last_ < value_;
   if (best) {
     best_ = count_;
+    best_df_ = knot.df;
     value_ = last_;
   }
   ++count_;
   return best;
+}
+
+bool KnotChooser::Settled(const LarsKnot& knot) const {
+  return best_ >= 0 && criterion_.LowerBound(knot.df) >= value_;
+}
+
+bool KnotChooser::Ends(const LarsKnot& knot, PathStop rule) const {
+  switch (rule) {
+    case PathStop::kFull:
+      return false;
+    case PathStop::kBound:
+      return Settled(knot);
+    case PathStop::kAuto:
+    case PathStop::kCapped:
+      return Settled(knot) || (criterion_.penalty() >= kCapMinPenalty &&
+                               knot.df <= kCapMaxSampleFraction * criterion_.num_samples() &&
+                               knot.df >= kCapFactor * best_df_ + kCapMargin);
+  }
+  return false;
 }
 
 Selection SelectKnot(const LarsPath& path, Criterion criterion, double num_samples, double yty,

@@ -1,16 +1,22 @@
 #include "cml/fit.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <exception>
+#include <functional>
 #include <limits>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "cml/error.h"
 #include "cml/names.h"
+#include "dense.h"
 
 namespace cml {
 namespace {
@@ -40,9 +46,61 @@ bool IsConstant(double spread, double magnitude, double tolerance) {
 }
 
 // The full least-squares fit of every output from one factorization of the shared Gram:
-// the "ols" criterion's answer and the noise variance of the fixed-variance criteria.
-Eigen::MatrixXd LeastSquares(const Eigen::MatrixXd& gram, const Eigen::MatrixXd& xty) {
-  return Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(gram).solve(xty);
+// the "ols" criterion's answer, the noise variance of the fixed-variance criteria and the
+// lower bound on every knot's RSS of the path's stopping rule, with an estimate of cond(G)
+// for that bound's rounding. A complete orthogonal decomposition below
+// dense::kLargeFeatures (and the ratio of an LDLT's pivots as the estimate); from there on
+// a Cholesky factorization (in LAPACK when built with one: a third of the work, in level-3
+// kernels), and the decomposition only for a Gram that is not numerically positive definite
+// (no estimate: infinite).
+struct LeastSquaresFit {
+  Eigen::MatrixXd beta;  // (k x n_y)
+  double condition = std::numeric_limits<double>::infinity();
+};
+
+LeastSquaresFit LeastSquares(const Eigen::MatrixXd& gram, const Eigen::MatrixXd& xty) {
+  LeastSquaresFit fit;
+  if (gram.rows() >= dense::kLargeFeatures) {
+    if (dense::CholeskySolve(gram, xty, &fit.beta, &fit.condition)) return fit;
+    fit.condition = std::numeric_limits<double>::infinity();
+  } else if (gram.rows() > 0) {
+    const Eigen::VectorXd pivots = Eigen::LDLT<Eigen::MatrixXd>(gram).vectorD();
+    if (pivots.minCoeff() > 0.0) fit.condition = pivots.maxCoeff() / pivots.minCoeff();
+  }
+  fit.beta = Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(gram).solve(xty);
+  return fit;
+}
+
+// The rounding error of an RSS from the Gram's least squares, yty - b^T X^T y: about
+// cond(G) eps yty to first order, times a safety of 10 k for the estimate of cond(G) (a
+// lower bound) and the accumulation over k terms.
+double LeastSquaresRssError(const LeastSquaresFit& fit, int k, double yty) {
+  if (yty == 0.0) return 0.0;  // a constant target: no rounding (and no inf * 0)
+  return 10.0 * k * std::numeric_limits<double>::epsilon() * fit.condition * yty;
+}
+
+// Runs solve(i) for i = 0 .. count - 1 on `threads` threads (the caller's among them),
+// each taking the next index; rethrows the first exception on the caller's thread.
+void ForEachIndex(int count, int threads, const std::function<void(int)>& solve) {
+  std::atomic<int> next{0};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  const auto work = [&] {
+    for (int i = next++; i < count; i = next++) {
+      try {
+        solve(i);
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+        next = count;
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::min(threads, count); ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& thread : pool) thread.join();
+  if (error) std::rethrow_exception(error);
 }
 
 double ResidualSumOfSquares(double yty, const Eigen::VectorXd& beta, const Eigen::VectorXd& xty) {
@@ -62,6 +120,8 @@ void FitOptions::Validate() const {
                 std::to_string(constant_tolerance));
   }
   if (!basis.empty()) CheckBasisSyntax(basis);
+  if (threads < 0)
+    throw Error("fit: expected threads >= 0 (0: one per core), got " + std::to_string(threads));
   lars.Validate();
   ridge.Validate();
 }
@@ -141,12 +201,11 @@ void ModelBuilder::AddBlocks(const Eigen::Ref<const Eigen::MatrixXd>& Z,
   if (!Z.allFinite() || !Y.allFinite()) throw Error("fit: inputs and targets must be finite");
   if (Z.rows() == 0) return;
 
-  // Blocks of about 64 KiB of features stay in cache and reuse the same buffers, below
-  // malloc's mmap threshold (128 KiB): a new builder takes heap memory already mapped
-  // rather than faulting in fresh pages (about 300 faults per fit of 6000 rows at 512).
-  constexpr Eigen::Index kBlockBytes = 64 << 10;
-  const Eigen::Index block_rows = std::max<Eigen::Index>(
-      16, kBlockBytes / (Eigen::Index{sizeof(double)} * basis_.num_features()));
+  // Blocks of the statistics' size (statistics.h): about 64 KiB of features for a small
+  // library, which stay in cache and reuse the same buffers below malloc's mmap threshold
+  // (a new builder takes heap memory already mapped rather than faulting in fresh pages);
+  // about 4 MiB for a large one, where the Gram's rank-k update needs many rows.
+  const Eigen::Index block_rows = stats_.block_rows();
   for (Eigen::Index begin = 0; begin < Z.rows(); begin += block_rows) {
     const Eigen::Index rows = std::min(block_rows, Z.rows() - begin);
     const auto z = Z.middleRows(begin, rows);
@@ -350,9 +409,12 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
   p.xty.resize(k, n_y);
   p.mean_y.resize(n_y);
   p.syy.resize(n_y, n_y);
+  // Column by column: contiguous reads and writes of the k x k Gram.
+  for (int b = 0; b < k; ++b) {
+    for (int a = 0; a < k; ++a) p.gram(a, b) = stats_.sxx()(full_index[a], full_index[b]);
+  }
   for (int a = 0; a < k; ++a) {
     p.mean_x[a] = stats_.mean_x()[full_index[a]];
-    for (int b = 0; b < k; ++b) p.gram(a, b) = stats_.sxx()(full_index[a], full_index[b]);
     for (int i = 0; i < n_y; ++i) p.xty(a, i) = stats_.sxy()(full_index[a], p.kept_targets[i]);
   }
   for (int i = 0; i < n_y; ++i) {
@@ -396,11 +458,11 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
   const double alpha_scale = static_cast<double>(p.n) / p.weight;
   // Ridge: one eigendecomposition of the Gram for every output; the lasso: least squares.
   std::optional<RidgeGcv> gcv;
-  Eigen::MatrixXd beta_ols;
+  LeastSquaresFit ols;
   if (ridge) {
     gcv.emplace(p.gram, p.weight, options_.ridge, p.n);
   } else {
-    beta_ols = LeastSquares(p.gram, p.xty);
+    ols = LeastSquares(p.gram, p.xty);
   }
 
   FeatureModelData data;
@@ -416,9 +478,16 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
   fit.dropped = p.dropped;
   fit.samples = p.n;
   Eigen::MatrixXd beta_chosen(k, n_y);
-  for (int i = 0; i < n_y; ++i) {
+  std::vector<OutputFit> outs(n_y);
+  // The paths' stopping rule; by default whole paths for a small library.
+  PathStop rule = options_.path_stop;
+  if (rule == PathStop::kAuto)
+    rule = k >= dense::kLargeFeatures ? PathStop::kCapped : PathStop::kFull;
+  // Every output's model from the shared statistics alone: on several threads unless the
+  // paths are kept (in order), each output computed exactly as on one.
+  const auto solve = [&](int i) {
     const double yty = p.syy(i, i);
-    OutputFit out;
+    OutputFit& out = outs[i];
     out.target = targets_[p.kept_targets[i]];
     if (ridge) {
       // The penalty of least GCV, and its coefficients.
@@ -429,27 +498,36 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
       out.df = chosen.df;
       out.rss = chosen.rss;
     } else if (options_.criterion == Criterion::kOls) {
-      const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
+      const double ols_rss = ResidualSumOfSquares(yty, ols.beta.col(i), p.xty.col(i));
       // No selection: every usable feature, and no criterion value.
-      beta_chosen.col(i) = beta_ols.col(i);
+      beta_chosen.col(i) = ols.beta.col(i);
       out.rss = ols_rss;
       out.criterion_value = std::numeric_limits<double>::quiet_NaN();
       out.knots = 1;
       if (paths != nullptr) paths->push_back(Describe(p, LassoPathOf(p, i), ols_rss, i));
     } else {
       // The criterion's knot, knot by knot as LARS reaches them unless the path is kept.
-      const double ols_rss = ResidualSumOfSquares(yty, beta_ols.col(i), p.xty.col(i));
-      const KnotCriterion score(options_.criterion, p.weight, yty, ols_rss, p.usable_features);
+      const double ols_rss = ResidualSumOfSquares(yty, ols.beta.col(i), p.xty.col(i));
+      KnotCriterionOptions criterion_options;
+      criterion_options.ols_rss_error = LeastSquaresRssError(ols, k, yty);
+      const KnotCriterion score(options_.criterion, p.weight, yty, ols_rss, p.usable_features,
+                                criterion_options);
       KnotChooser chooser(score);
       LarsKnot chosen;
+      // The stopping rule (docs/learning.md, section 5): end the path at the first knot
+      // that settles the choice (KnotChooser::Settled) or, capped, that has more than
+      // twice the nonzero coefficients of the best so far, and ten.
       const auto consider = [&](const LarsKnot& knot) {
         if (chooser.Consider(knot)) chosen = knot;
+        return !chooser.Ends(knot, rule);
       };
       if (paths == nullptr) {
         LassoPath(p.gram, p.xty.col(i), yty, p.n, options_.lars, consider);
       } else {
         LarsPath path = LassoPathOf(p, i);
-        for (const LarsKnot& knot : path.knots) consider(knot);
+        for (const LarsKnot& knot : path.knots) {
+          if (chooser.Consider(knot)) chosen = knot;
+        }
         paths->push_back(Describe(p, std::move(path), ols_rss, i));
       }
       beta_chosen.col(i) = chosen.coefficients;
@@ -458,13 +536,25 @@ FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* pat
       out.rss = chosen.rss;
       out.alpha = chosen.alpha * alpha_scale;
     }
+    out.r2 = yty > 0.0 ? 1.0 - out.rss / yty : 1.0;
+  };
+  if (paths != nullptr) {
+    for (int i = 0; i < n_y; ++i) solve(i);
+  } else {
+    // By default one thread per core for a large library; for a small one (the paper's ten
+    // paths take about 10 ms) the caller's thread alone, so that a refit beside a control
+    // loop (online_learner.h) keeps to one core.
+    const int cores = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
+    const int automatic = k >= dense::kLargeFeatures ? cores : 1;
+    ForEachIndex(n_y, options_.threads > 0 ? options_.threads : automatic, solve);
+  }
+  for (int i = 0; i < n_y; ++i) {
     OutputModel model;
-    model.target = out.target;
+    model.target = outs[i].target;
     model.coefficients = p.Unscale(beta_chosen.col(i));
     model.intercept = p.Intercept(i, model.coefficients);
-    out.r2 = yty > 0.0 ? 1.0 - out.rss / yty : 1.0;
     data.outputs.push_back(std::move(model));
-    fit.outputs.push_back(std::move(out));
+    fit.outputs.push_back(std::move(outs[i]));
   }
 
   // Noise covariance of the chosen models' residuals, from the moments alone:
@@ -503,7 +593,7 @@ OutputPath ModelBuilder::Path(int target) const {
   // All targets' least squares at once, as Fit() solves them, so that the criterion
   // values agree to the last bit.
   const int i = static_cast<int>(it - p.kept_targets.begin());
-  const Eigen::MatrixXd beta_ols = LeastSquares(p.gram, p.xty);
+  const Eigen::MatrixXd beta_ols = LeastSquares(p.gram, p.xty).beta;
   const double ols_rss = ResidualSumOfSquares(p.syy(i, i), beta_ols.col(i), p.xty.col(i));
   return Describe(p, LassoPathOf(p, i), ols_rss, i);
 }
