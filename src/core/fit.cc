@@ -186,7 +186,7 @@ void ModelBuilder::Transform(
     const Eigen::Ref<const Eigen::VectorXd>& z, const Eigen::Ref<const Eigen::VectorXd>& y,
     Eigen::Ref<Eigen::VectorXd> psi,  // NOLINT(performance-unnecessary-value-param): a writable
                                       // view, by value as Eigen's Ref is meant
-    Eigen::Ref<Eigen::VectorXd> y_fit) const {
+    Eigen::Ref<Eigen::VectorXd> y_fit) const {  // NOLINT(performance-unnecessary-value-param)
   assert(z.size() == num_inputs() && y.size() == num_targets());
   assert(psi.size() == basis_.num_features() && y_fit.size() == num_targets());
   Eigen::VectorXd scratch(basis_.scratch_size());
