@@ -275,6 +275,25 @@ FeatureModel FitNamingTheLog(const ModelBuilder& builder, const std::string& log
   }
 }
 
+// Every transition of the log, in blocks appended to Z and Y (sized to the inputs and
+// targets, no rows), with the read's progress unless quiet.
+io::TransitionStats ReadAllTransitions(const FitCommandOptions& o, Eigen::MatrixXd& Z,
+                                       Eigen::MatrixXd& Y) {
+  ReadProgress progress(o.data, !o.quiet);
+  const io::TransitionStats stats = io::ReadTransitions(
+      o.data, o.spec,
+      [&](const Eigen::Ref<const Eigen::MatrixXd>& z, const Eigen::Ref<const Eigen::MatrixXd>& y) {
+        const Eigen::Index rows = Z.rows();
+        Z.conservativeResize(rows + z.rows(), Eigen::NoChange);
+        Y.conservativeResize(rows + y.rows(), Eigen::NoChange);
+        Z.bottomRows(z.rows()) = z;
+        Y.bottomRows(y.rows()) = y;
+      },
+      [&](std::uint64_t bytes, std::uint64_t total) { progress.Update(bytes, total); });
+  progress.Finish();
+  return stats;
+}
+
 // LWPR on the log's transitions, kept in memory (LWPR learns from samples, not moments).
 void RunLwprFit(const FitCommandOptions& o, std::chrono::steady_clock::time_point start) {
   const LwprSettings settings = ParseLwprSettings(o.lwpr);
@@ -290,20 +309,8 @@ void RunLwprFit(const FitCommandOptions& o, std::chrono::steady_clock::time_poin
     throw Error(std::string("--lwpr: ") + e.what());
   }
 
-  // Every transition, in blocks appended to Z and Y.
   Eigen::MatrixXd Z(0, n_z), Y(0, n_y);
-  ReadProgress progress(o.data, !o.quiet);
-  const io::TransitionStats stats = io::ReadTransitions(
-      o.data, o.spec,
-      [&](const Eigen::Ref<const Eigen::MatrixXd>& z, const Eigen::Ref<const Eigen::MatrixXd>& y) {
-        const Eigen::Index rows = Z.rows();
-        Z.conservativeResize(rows + z.rows(), Eigen::NoChange);
-        Y.conservativeResize(rows + y.rows(), Eigen::NoChange);
-        Z.bottomRows(z.rows()) = z;
-        Y.bottomRows(y.rows()) = y;
-      },
-      [&](std::uint64_t bytes, std::uint64_t total) { progress.Update(bytes, total); });
-  progress.Finish();
+  const io::TransitionStats stats = ReadAllTransitions(o, Z, Y);
 
   // Inputs normalized by their range in the log (1 where an input is constant), or one scale.
   const Eigen::VectorXd range = Z.colwise().maxCoeff() - Z.colwise().minCoeff();
@@ -337,18 +344,7 @@ void RunGrowFit(const FitCommandOptions& o, const FitOptions& options,
   const std::vector<std::string> targets = o.spec.TargetNames();
   const int n_z = static_cast<int>(o.spec.state.size() + o.spec.action.size());
   Eigen::MatrixXd Z(0, n_z), Y(0, static_cast<Eigen::Index>(targets.size()));
-  ReadProgress progress(o.data, !o.quiet);
-  const io::TransitionStats stats = io::ReadTransitions(
-      o.data, o.spec,
-      [&](const Eigen::Ref<const Eigen::MatrixXd>& z, const Eigen::Ref<const Eigen::MatrixXd>& y) {
-        const Eigen::Index rows = Z.rows();
-        Z.conservativeResize(rows + z.rows(), Eigen::NoChange);
-        Y.conservativeResize(rows + y.rows(), Eigen::NoChange);
-        Z.bottomRows(z.rows()) = z;
-        Y.bottomRows(y.rows()) = y;
-      },
-      [&](std::uint64_t bytes, std::uint64_t total) { progress.Update(bytes, total); });
-  progress.Finish();
+  const io::TransitionStats stats = ReadAllTransitions(o, Z, Y);
   const double read = SecondsSince(start);
   GrowthResult grown = [&] {
     try {
