@@ -280,7 +280,7 @@ FeatureModel FitNamingTheLog(const ModelBuilder& builder, const std::string& log
 io::TransitionStats ReadAllTransitions(const FitCommandOptions& o, Eigen::MatrixXd& Z,
                                        Eigen::MatrixXd& Y) {
   ReadProgress progress(o.data, !o.quiet);
-  const io::TransitionStats stats = io::ReadTransitions(
+  io::TransitionStats stats = io::ReadTransitions(
       o.data, o.spec,
       [&](const Eigen::Ref<const Eigen::MatrixXd>& z, const Eigen::Ref<const Eigen::MatrixXd>& y) {
         const Eigen::Index rows = Z.rows();
