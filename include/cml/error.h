@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -34,6 +35,9 @@ std::string Printable(std::string_view text, std::size_t max_chars = kQuotedChar
 std::string Quoted(std::string_view text);
 // "a, b, c", each name as Printable text; "none" for no names.
 std::string JoinNames(const std::vector<std::string>& names);
+
+// A size in memory as a message gives it: "512 bytes", "3.2 MB", "67.6 GB" (powers of 1000).
+std::string ByteSize(std::uint64_t bytes);
 
 // Throws "<path>: cannot open: <reason for err>", a MissingFileError when err is ENOENT.
 [[noreturn]] void ThrowCannotOpen(const std::string& path, int err);

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <cstdint>
 #include <limits>
 #include <string>
 #include <string_view>
@@ -58,11 +59,22 @@ struct FitOptions {
   // Outputs solved at once, on as many threads (the caller's among them); 0: one per core
   // from 256 features on, one below. The model does not depend on it.
   int threads = 0;
+  // Bytes a fit may need at most (FitBytes); 0: no limit. A builder whose fit would need
+  // more throws cml::Error, saying how much, before it allocates its statistics (`cml fit`
+  // sets the machine's physical memory).
+  std::uint64_t memory_limit = 0;
 
   void Validate() const;  // throws cml::Error (BasisError for the library's syntax)
   // The library's specification: basis, or "poly:<degree>" when it is empty.
   std::string BasisSpec() const;
 };
+
+// About the most memory a fit of k features and n_y outputs holds at once, its statistics
+// included: 4 k^2 doubles (the statistics' Gram, its standardized copy, the least squares'
+// factorization, the paths' working matrices) and the outputs' share. 565 MB at k = 4185
+// and 60 outputs, where the benchmark's process peaks at 566 MB with a 120 MB log in memory
+// (docs/benchmarks.md, "Large fits"): an upper estimate.
+std::uint64_t FitBytes(int num_features, int num_outputs);
 
 // An input set aside before fitting, and why ("constant").
 struct DroppedInput {
@@ -194,7 +206,7 @@ class ModelBuilder {
   // than needed (the message says how many: the lasso needs k + 1, ridge 2) or every input
   // is constant. With `summary`, what the fit chose and measured; with `paths` (lasso only),
   // every fitted output's whole path (as Paths() gives them) from the same LARS runs;
-  // without, no path is kept.
+  // without, no path is kept. Out of memory, a cml::Error that says what FitBytes is.
   FeatureModel Fit(FitSummary* summary = nullptr, std::vector<OutputPath>* paths = nullptr) const;
 
   // The whole lasso path of one target (index into the constructor's targets), original
@@ -211,6 +223,7 @@ class ModelBuilder {
                  const Eigen::Ref<const Eigen::MatrixXd>& Y,
                  const Eigen::Ref<const Eigen::VectorXd>* weights);
   Problem Prepare() const;
+  FeatureModel FitWithinMemory(FitSummary* summary, std::vector<OutputPath>* paths) const;
   ActionKind action_kind(int j) const {
     return options_.action_kinds.empty() ? ActionKind::kVelocity : options_.action_kinds[j];
   }

@@ -21,7 +21,11 @@ namespace cml {
 
 class SufficientStatistics {
  public:
+  // Throws cml::Error, naming the memory they need (Bytes), where it cannot be allocated.
   SufficientStatistics(int num_features, int num_outputs);
+  // The memory statistics of k features and n_y outputs hold: (k + n_y)^2 + 2 (k + n_y)
+  // doubles, the k x k Gram most of it.
+  static std::uint64_t Bytes(int num_features, int num_outputs);
 
   // Add a block of rows: X (rows x k), Y (rows x n_y).
   void AddRows(const Eigen::Ref<const Eigen::MatrixXd>& X,

@@ -4,6 +4,7 @@
 #include "fit_command.h"
 
 #include <glob.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -271,6 +272,13 @@ FeatureModel FitNamingTheLog(const ModelBuilder& builder, const std::string& log
   }
 }
 
+// The machine's physical memory (0 where unknown): a fit may not need more.
+std::uint64_t PhysicalMemory() {
+  const long pages = sysconf(_SC_PHYS_PAGES), page_size = sysconf(_SC_PAGESIZE);
+  if (pages <= 0 || page_size <= 0) return 0;
+  return static_cast<std::uint64_t>(pages) * static_cast<std::uint64_t>(page_size);
+}
+
 // Every transition of the log, in blocks appended to Z and Y (sized to the inputs and
 // targets, no rows), with the read's progress unless quiet.
 io::TransitionStats ReadAllTransitions(const FitCommandOptions& o, const std::string& log,
@@ -529,6 +537,7 @@ FitOptions FitOptionsOf(const FitCommandOptions& o, std::size_t num_actions) {
   options.keep_constant_inputs = o.keep_constant_inputs;
   options.target_mode = ParseTargetMode(o.target_mode);
   options.action_kinds = ActionKinds(o, num_actions);
+  options.memory_limit = PhysicalMemory();
   options.Validate();
   return options;
 }

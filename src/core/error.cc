@@ -1,6 +1,7 @@
 #include "cml/error.h"
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 
 namespace cml {
@@ -59,6 +60,20 @@ std::string JoinNames(const std::vector<std::string>& names) {
   std::string out;
   for (const std::string& name : names) out += (out.empty() ? "" : ", ") + Printable(name);
   return out;
+}
+
+std::string ByteSize(std::uint64_t bytes) {
+  if (bytes < 1000) return std::to_string(bytes) + " bytes";
+  const char* const units[] = {"kB", "MB", "GB", "TB", "PB"};
+  double size = static_cast<double>(bytes) / 1000.0;
+  int unit = 0;
+  while (size >= 1000.0 && unit + 1 < 5) {
+    size /= 1000.0;
+    ++unit;
+  }
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f %s", size, units[unit]);
+  return text;
 }
 
 std::string Where(const std::string& file, long line, long column) {

@@ -9,6 +9,7 @@
 #include <functional>
 #include <limits>
 #include <mutex>
+#include <new>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -126,6 +127,34 @@ void FitOptions::Validate() const {
   ridge.Validate();
 }
 
+std::uint64_t FitBytes(int num_features, int num_outputs) {
+  const auto k = static_cast<std::uint64_t>(std::max(num_features, 0));
+  return 3 * sizeof(double) * k * k + SufficientStatistics::Bytes(num_features, num_outputs);
+}
+
+namespace {
+
+// "a fit of 4185 features and 60 outputs needs about 564.6 MB".
+std::string FitSize(int num_features, int num_outputs) {
+  return "a fit of " + std::to_string(num_features) + " features and " +
+         std::to_string(num_outputs) + " outputs needs about " +
+         ByteSize(FitBytes(num_features, num_outputs));
+}
+
+// The builder's statistics, unless its fit would need more than options.memory_limit.
+SufficientStatistics StatisticsWithin(const Basis& basis, int num_outputs,
+                                      const FitOptions& options) {
+  const int k = basis.num_features();
+  if (options.memory_limit > 0 && FitBytes(k, num_outputs) > options.memory_limit) {
+    throw Error("fit: " + FitSize(k, num_outputs) + ", more than the memory limit of " +
+                ByteSize(options.memory_limit) +
+                "; use a smaller library (basis, degree) or fewer inputs");
+  }
+  return {k, num_outputs};
+}
+
+}  // namespace
+
 std::string FitOptions::BasisSpec() const { return basis.empty() ? PolynomialSpec(degree) : basis; }
 
 ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::string> action,
@@ -135,7 +164,7 @@ ModelBuilder::ModelBuilder(std::vector<std::string> state, std::vector<std::stri
       targets_(std::move(targets)),
       options_((options.Validate(), options)),
       basis_(Concat(state_, action_), options_.BasisSpec()),
-      stats_(basis_.num_features(), static_cast<int>(targets_.size())),
+      stats_(StatisticsWithin(basis_, static_cast<int>(targets_.size()), options_)),
       input_min_(
           Eigen::VectorXd::Constant(basis_.num_inputs(), std::numeric_limits<double>::infinity())),
       input_max_(Eigen::VectorXd::Constant(basis_.num_inputs(),
@@ -445,6 +474,15 @@ ModelBuilder::Problem ModelBuilder::Prepare() const {
 }
 
 FeatureModel ModelBuilder::Fit(FitSummary* summary, std::vector<OutputPath>* paths) const {
+  try {
+    return FitWithinMemory(summary, paths);
+  } catch (const std::bad_alloc&) {
+    throw Error("fit: out of memory: " + FitSize(num_features(), num_targets()));
+  }
+}
+
+FeatureModel ModelBuilder::FitWithinMemory(FitSummary* summary,
+                                           std::vector<OutputPath>* paths) const {
   const auto start = Clock::now();
   const bool ridge = options_.method == FitMethod::kRidge;
   if (ridge && paths != nullptr) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <new>
 #include <string>
 
 #include "cml/error.h"
@@ -10,7 +11,7 @@
 
 namespace cml {
 
-SufficientStatistics::SufficientStatistics(int num_features, int num_outputs)
+SufficientStatistics::SufficientStatistics(int num_features, int num_outputs) try
     : mean_x_(Eigen::VectorXd::Zero(num_features)),
       mean_y_(Eigen::VectorXd::Zero(num_outputs)),
       sxx_(Eigen::MatrixXd::Zero(num_features, num_features)),
@@ -21,6 +22,16 @@ SufficientStatistics::SufficientStatistics(int num_features, int num_outputs)
       scaled_dx_(num_features),
       scaled_dy_(num_outputs) {
   if (num_features < 0 || num_outputs < 0) throw Error("sufficient statistics: negative size");
+} catch (const std::bad_alloc&) {
+  throw Error("sufficient statistics of " + std::to_string(num_features) + " features and " +
+              std::to_string(num_outputs) + " outputs need " +
+              ByteSize(Bytes(num_features, num_outputs)) + ", which could not be allocated");
+}
+
+std::uint64_t SufficientStatistics::Bytes(int num_features, int num_outputs) {
+  const std::uint64_t n = static_cast<std::uint64_t>(std::max(num_features, 0)) +
+                          static_cast<std::uint64_t>(std::max(num_outputs, 0));
+  return sizeof(double) * (n * n + 2 * n);
 }
 
 namespace {

@@ -150,6 +150,22 @@ TEST(CliTest, FewerTransitionsThanFeaturesSaysHowManyAreNeeded) {
   EXPECT_FALSE(std::filesystem::exists(dir.File("model.json")));
 }
 
+// Degree 16 of the six inputs: 74612 features, whose fit would need about 178 GB; refused
+// against the machine's memory before anything of that size is allocated or the log read.
+TEST(CliTest, AFitLargerThanTheMachinesMemoryIsRefusedBeforeReading) {
+  ScratchDir dir;
+  WriteFile(dir.File("log.csv"), PlantedLog(2, 10));
+  std::vector<std::string> args = FitArgs(dir.File("log.csv"), dir.File("model.json"));
+  args.insert(args.end(), {"--basis", "poly:16"});
+  const RunResult r = RunCml(dir, args);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("cml: error: fit: a fit of 74612 features and 4 outputs needs about "
+                       "178.1 GB, more than the memory limit of "),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("model.json")));
+}
+
 TEST(CliTest, AllInputsConstant) {
   ScratchDir dir;
   WriteFile(dir.File("flat.csv"), "x,u\n1,2\n1,2\n1,2\n1,2\n");

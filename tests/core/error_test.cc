@@ -32,6 +32,15 @@ TEST(PrintableTest, LongTextIsCutWithAMark) {
   EXPECT_EQ(Printable(wide), wide);
 }
 
+TEST(ByteSizeTest, PowersOfAThousandToOneDecimal) {
+  EXPECT_EQ(ByteSize(0), "0 bytes");
+  EXPECT_EQ(ByteSize(999), "999 bytes");
+  EXPECT_EQ(ByteSize(1500), "1.5 kB");
+  EXPECT_EQ(ByteSize(564569520), "564.6 MB");
+  EXPECT_EQ(ByteSize(67'560'000'000), "67.6 GB");
+  EXPECT_EQ(ByteSize(3'000'000'000'000'000'000u), "3000.0 PB");
+}
+
 TEST(PrintableTest, QuotedJoinedAndWhere) {
   EXPECT_EQ(Quoted("a\nb"), "'a\\x0ab'");
   EXPECT_EQ(JoinNames({}), "none");

@@ -206,6 +206,24 @@ TEST(Fit, TooFewSamplesSaysHowManyAreNeeded) {
   }
 }
 
+// 4 k^2 doubles and the outputs' share: 3 k^2 beside the statistics' (k + n_y)^2 + 2 (k + n_y).
+TEST(Fit, AFitOverItsMemoryLimitSaysHowMuchItNeedsBeforeAllocating) {
+  EXPECT_EQ(FitBytes(4185, 60), 564569520u);
+  EXPECT_EQ(FitBytes(20, 2), 13824u);
+  FitOptions options;
+  options.memory_limit = 13823;
+  const std::string e = testing::ErrorOf([&] { Builder(options); });
+  EXPECT_NE(e.find("fit: a fit of 20 features and 2 outputs needs about 13.8 kB, more than the "
+                   "memory limit of 13.8 kB; use a smaller library"),
+            std::string::npos)
+      << e;
+  options.memory_limit = 13824;
+  const Planted p = MakePlanted(100, 0.1);
+  ModelBuilder builder = Builder(options);
+  builder.AddRows(p.Z, p.Y);
+  EXPECT_NO_THROW(builder.Fit());
+}
+
 TEST(Fit, AllStatesConstantIsAnError) {
   Planted p = MakePlanted(100, 0.1);
   p.Z.leftCols(4).setZero();
