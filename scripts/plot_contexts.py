@@ -8,7 +8,8 @@ FOLDER/prediction_error.png: per context, the one-step prediction error of the w
 velocities over time (RMS, rad/s, log scale) of the frozen, online and bootstrapped models
 for every seed, the change dashed; and FOLDER/learning_curve.png: per context, the held-out
 error against the samples of the new context, from scratch and bootstrapped, every seed, the
-batch reference dotted.
+batch reference dotted; with humanoid_push, FOLDER/humanoid_push.png: the largest push survived
+per controller, one dot a seed, the median a bar.
 Exit codes: 0 done, 2 bad input, 3 matplotlib missing.
 """
 import csv
@@ -30,6 +31,26 @@ def read_series(path, columns):
     return {k: [float(r[k]) if r[k] != "" else float("nan") for r in rows] for k in columns}
 
 
+def plot_push(plt, push, folder):
+    """humanoid_push.png: the largest push survived (N s) per controller and seed."""
+    names = push["controllers"]
+    fig, ax = plt.subplots(figsize=(1.2 * len(names) + 2.0, 3.4))
+    for i, name in enumerate(names):
+        values = [r["largest_push_survived_ns"] for r in push[name]["runs"]]
+        values = [v if v is not None else -push["push_step_ns"] for v in values]
+        median = push[name]["summary"]["median_largest_push_survived_ns"]
+        ax.bar(i, median if median is not None else 0.0, color="tab:blue", alpha=0.4)
+        ax.plot([i] * len(values), values, "o", color="black", markersize=3)
+    ax.set_xticks(range(len(names)))
+    ax.set_xticklabels(names)
+    ax.set_ylabel("largest push survived (N s)")
+    ax.set_title(f"humanoid_push: floor friction {push['slippery_friction']}, "
+                 f"push at {push['push_s']} s", fontsize=8)
+    fig.tight_layout()
+    save(fig, folder, "humanoid_push.png")
+    plt.close(fig)
+
+
 def main(argv):
     if len(argv) != 2:
         print(__doc__, file=sys.stderr)
@@ -41,8 +62,13 @@ def main(argv):
     try:
         with open(os.path.join(folder, "summary.json")) as f:
             summary = json.load(f)
-        contexts = summary["contexts"]
+        push = summary["contexts"].get("humanoid_push")
+        contexts = {k: v for k, v in summary["contexts"].items() if k != "humanoid_push"}
         n = len(contexts)
+        if push is not None:
+            plot_push(plt, push, folder)
+        if n == 0:
+            return 0
         fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.4), squeeze=False)
         for ax, (name, context) in zip(axes[0], contexts.items()):
             for controller, color in COLORS.items():

@@ -80,7 +80,8 @@ def _options(options):
 
 def run_episode(run, seconds=_DEFAULTS["seconds"], model=None, objective=None,
                 controller_options=None, settle_tolerance=_DEFAULTS["settle_tolerance"],
-                settle_fraction=_DEFAULTS["settle_fraction"]):
+                settle_fraction=_DEFAULTS["settle_fraction"], adapt=None, refit_hz=2.0,
+                prior=None, prior_weight=0.0, adapt_thread=False):
     """One episode of a plant as `cml run` runs it: from the run's current state (reset it, set
     its knobs and variant first; a Plant gets a new run at its start pose), for `seconds` of
     simulated time, under the controller made from `model` and `objective` with
@@ -94,6 +95,14 @@ def run_episode(run, seconds=_DEFAULTS["seconds"], model=None, objective=None,
     keywords). settle_tolerance, settle_fraction: the settle threshold on phi, max(tolerance,
     fraction x phi at the start).
 
+    Learning while acting, as `cml run --adapt ... --refit-hz --prior --prior-weight
+    --adapt-thread` (docs/contexts.md): adapt "forgetting=SECONDS" or
+    "window=SECONDS[,blocks=B]" refits the model (a cml.Model or model file of kind
+    "features") while it acts, refit_hz refits per second of samples (within the tick unless
+    adapt_thread), from the rows of the statistics file prior (cml fit --save-stats) at
+    prior_weight samples (0: the memory's settled weight). The episode then has the columns
+    model_version and prediction_error, its refits (Episode.refits) and run.json's adapt.
+
     Returns a cml.sim.Episode: columns, values, controller_status per row, the metrics (fell,
     status, status_message, seconds, final, objective_start, objective_end, settle_threshold,
     settle_time_s, final_error, controller_status_steps, horizon), to_csv() and to_json() (run.csv
@@ -103,7 +112,9 @@ def run_episode(run, seconds=_DEFAULTS["seconds"], model=None, objective=None,
     core_model, model_file = _model(model)
     return _core._run_episode(run, core_model, model_file, _objective(objective),
                               _options(controller_options), float(seconds), float(settle_tolerance),
-                              float(settle_fraction))
+                              float(settle_fraction), adapt or "", float(refit_hz),
+                              os.fspath(prior) if prior is not None else "", float(prior_weight),
+                              bool(adapt_thread))
 
 
 def OracleModel(plant, like, relative_step=1e-4, horizon=1):

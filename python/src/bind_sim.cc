@@ -24,7 +24,10 @@
 #include "cml/controller.h"
 #include "cml/error.h"
 #include "cml/forward_model.h"
+#include "cml/feature_model.h"
 #include "cml/io/model_json.h"
+#include "cml/io/statistics_file.h"
+#include "cml/online_learner.h"
 #include "cml/objective.h"
 #include "cml/sim/oracle.h"
 #include "cml/sim/paper_plant.h"
@@ -176,9 +179,21 @@ py::dict ExploreRun(BoundRun& r, double seconds, std::uint64_t seed, const py::o
 // One episode as `cml run` runs it: the objective parsed, the model loaded (or given), the
 // controller made from it, the names checked, the episode run, run.json formatted. A model
 // error is prefixed with the model's file (or "<python>"), as the command line does.
+std::string ShortNumber(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4g", v);
+  return text;
+}
+
+// With adapt (`cml run --adapt`'s text), a learner refits the model while it acts: its memory,
+// refit rate, prior statistics file and weight, and thread as `cml run --adapt --refit-hz
+// --prior --prior-weight --adapt-thread` take them, with the same checks and messages (the
+// flags' names without "--").
 Episode RunBoundEpisode(BoundRun& r, const ForwardModel* model, const std::string& model_file,
                         const std::optional<ObjectiveSpec>& objective, ControllerOptions control,
-                        double seconds, double settle_tolerance, double settle_fraction) {
+                        double seconds, double settle_tolerance, double settle_fraction,
+                        const std::string& adapt, double refit_hz, const std::string& prior_file,
+                        double prior_weight, bool adapt_thread) {
   sim::EpisodeOptions episode;
   episode.seconds = seconds;
   episode.settle_tolerance = settle_tolerance;
@@ -192,6 +207,15 @@ Episode RunBoundEpisode(BoundRun& r, const ForwardModel* model, const std::strin
   }
   episode.Validate();
   control.Validate();
+  if (adapt.empty()) {
+    if (!prior_file.empty()) throw Error("prior: applies to adapt only");
+    if (prior_weight != 0.0) throw Error("prior_weight: applies to adapt with a prior only");
+  } else if (!has_model) {
+    throw Error("adapt: expected a model, the one the controller starts with");
+  }
+  if (prior_file.empty() && prior_weight != 0.0) {
+    throw Error("prior_weight: applies to a prior only");
+  }
   // The model from its file, as `cml run --model` reads it.
   std::unique_ptr<ForwardModel> loaded;
   if (model == nullptr && !model_file.empty()) {
@@ -200,6 +224,48 @@ Episode RunBoundEpisode(BoundRun& r, const ForwardModel* model, const std::strin
   }
   const std::string label = model_file.empty() ? (model ? kModelInMemory : "") : model_file;
   const sim::Plant& plant = r.run.plant();
+  // The learner, as cml run --adapt makes it: the model's shape, from the prior's rows if any.
+  std::unique_ptr<OnlineLearner> learner;
+  double weight = 0.0;
+  if (!adapt.empty()) {
+    const MemoryOptions memory = sim::ParseMemorySpec(adapt, plant.action_period_s(), "adapt");
+    const auto* features = dynamic_cast<const FeatureModel*>(model);
+    if (!features) {
+      throw Error("adapt: " + Where(label) + ": expected a model of kind \"" +
+                  FeatureModel::kKind + "\" (refitted by the lasso), got \"" + model->kind() +
+                  "\"");
+    }
+    OnlineLearnerOptions options = LearnerOptionsFor(*features, memory, refit_hz, adapt_thread);
+    try {
+      options.Validate();
+    } catch (const Error& e) {
+      throw Error(std::string(std::string_view(e.what()).starts_with("refit_hz") ? "" : "adapt: ") +
+                  e.what());
+    }
+    std::optional<OnlinePrior> prior;
+    if (!prior_file.empty()) {
+      if (prior_weight < 0.0 || !std::isfinite(prior_weight)) {
+        throw Error("prior_weight: expected a number of samples > 0 (0: the memory's), got " +
+                    ShortNumber(prior_weight));
+      }
+      weight = prior_weight > 0.0 ? prior_weight : memory.SettledWeight();
+      if (!std::isfinite(weight)) {
+        throw Error("prior_weight: a memory of every sample has no settled weight: give one");
+      }
+      prior = io::PriorFromStatistics(io::LoadStatistics(prior_file), prior_file,
+                                      model->state_names(), model->action_names(),
+                                      model->output_names(), options.fit, weight);
+    }
+    try {
+      learner = std::make_unique<OnlineLearner>(model->state_names(), model->action_names(),
+                                                model->output_names(), options,
+                                                prior ? &*prior : nullptr);
+    } catch (const Error& e) {
+      throw Error("adapt: " + std::string(e.what()));
+    }
+    episode.learner = learner.get();
+    episode.record_prediction_error = true;
+  }
   std::unique_ptr<Controller> controller;
   if (model == nullptr) {
     sim::CheckEpisode(plant, episode);
@@ -221,6 +287,9 @@ Episode RunBoundEpisode(BoundRun& r, const ForwardModel* model, const std::strin
   description.controller = controller.get();
   description.knobs = r.knobs;
   description.start = r.start;
+  description.learner = learner.get();
+  description.prior = prior_file;
+  description.prior_weight = weight;
   out.json = sim::FormatRunJson(out.result, description);
   return out;
 }
@@ -228,11 +297,6 @@ Episode RunBoundEpisode(BoundRun& r, const ForwardModel* model, const std::strin
 // 'file' for a repr: the whole name, printable.
 std::string QuotedFile(const std::string& file) { return "'" + Printable(file, 0) + "'"; }
 
-std::string ShortNumber(double v) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.4g", v);
-  return text;
-}
 
 void BindPlant(py::module_& s) {
   // Loading settles the start pose and designs the inner loop: without the GIL.
@@ -422,6 +486,27 @@ void BindEpisode(py::module_& s) {
           },
           "the controller's status per row (CONTROL_STATUSES; 'none' without a controller), "
           "run.csv's status column")
+      .def_property_readonly(
+          "refits",
+          [](const Episode& e) {
+            py::list refits;
+            for (const sim::EpisodeRefit& f : e.result.refits) {
+              py::dict d;
+              d["attempt"] = f.record.attempt;
+              d["version"] = f.record.version;
+              d["ok"] = f.record.ok;
+              d["reason"] = f.record.ok ? py::object(py::none()) : py::object(py::str(f.record.reason));
+              d["t_s"] = f.t_s;
+              d["samples"] = f.record.samples;
+              d["rows"] = f.record.rows;
+              d["weight"] = f.record.weight;
+              d["duration_s"] = f.record.duration_s;
+              refits.append(d);
+            }
+            return refits;
+          },
+          "with adapt: the learner's refits (attempt, version, ok, reason: None when ok, t_s, "
+          "samples, rows, weight, duration_s), as run.json's adapt.refits; [] without")
       .def_property_readonly("fell", [](const Episode& e) { return e.result.metrics.fell; })
       .def_property_readonly(
           "status",
@@ -503,6 +588,8 @@ void BindEpisode(py::module_& s) {
   // Everything after the arguments' conversion is C++: the whole call runs without the GIL.
   s.def("_run_episode", &RunBoundEpisode, "run"_a, "model"_a, "model_file"_a, "objective"_a,
         "controller_options"_a, "seconds"_a, "settle_tolerance"_a, "settle_fraction"_a,
+        "adapt"_a = "", "refit_hz"_a = 2.0, "prior"_a = "", "prior_weight"_a = 0.0,
+        "adapt_thread"_a = false,
         py::call_guard<py::gil_scoped_release>(),
         "run_episode's C++ part (cml.sim.run_episode converts its arguments)");
 }

@@ -443,3 +443,76 @@ def test_exploration_and_episodes_release_the_gil():
         thread.join()
     assert elapsed > 0.1, f"the runs took {elapsed:.3f} s, too short to tell"
     assert during >= max(20, 0.1 * elapsed / 0.001), f"{during} ticks in {elapsed:.3f} s"
+
+
+def _without_wall_times(run_json):
+    """run.json without its refits' wall-clock durations (the rest is deterministic)."""
+    summary = json.loads(run_json)
+    for refit in summary["adapt"]["refits"]:
+        refit.pop("duration_s")
+    return summary
+
+
+def test_run_episode_adapts_as_cml_run_adapt_does(cml_binary, pendulum, pendulum_path, tmp_path):
+    # A model and its statistics from 9 s of exploration; then 3 s at 70 % motor strength with
+    # the learner refitting it at 4 Hz from the prior's rows: the same rows and run.json as
+    # `cml run --adapt --refit-hz --prior --prior-weight`.
+    log, model, stats = tmp_path / "log.csv", tmp_path / "model.json", tmp_path / "stats.json"
+    run_cli(cml_binary, "explore", "--plant", pendulum_path, "--seconds", "9", "--seed", "1",
+            "--out", str(log), "--quiet")
+    run_cli(cml_binary, "fit", "--data", str(log), "--state", "angle,rate", "--action", "torque",
+            "--action-kinds", "torque", "--out", str(model), "--save-stats", str(stats), "--quiet")
+    out = tmp_path / "run"
+    run_cli(cml_binary, "run", "--plant", pendulum_path, "--model", str(model), "--objective",
+            "angle=0.5", "--horizon", "3", "--seconds", "3", "--set", "strength=0.7", "--adapt",
+            "forgetting=2", "--refit-hz", "4", "--prior", str(stats), "--prior-weight", "30",
+            "--out", str(out), "--quiet")
+    run = cml.sim.PlantRun(pendulum)
+    run.set_knob("strength", 0.7)
+    run.reset()
+    episode = cml.sim.run_episode(run, seconds=3, model=model, objective="angle=0.5",
+                                  controller_options={"horizon": 3}, adapt="forgetting=2",
+                                  refit_hz=4, prior=stats, prior_weight=30)
+    assert episode.to_csv() == (out / "run.csv").read_text()
+    summary = _without_wall_times(episode.to_json())
+    assert summary == _without_wall_times((out / "run.json").read_text())
+    adapt = summary["adapt"]
+    assert adapt["memory"] == "forgetting" and adapt["refit_hz"] == 4
+    assert adapt["prior_weight"] == 30 and adapt["prior"] == str(stats)
+    # 59 samples (one per step after the first) at a refit every 5: 11 refits, every one ok from
+    # the prior's rows; the rows' model version climbs to the last refit's.
+    refits = episode.refits
+    assert len(refits) == len(adapt["refits"]) == 11
+    assert all(r["ok"] and r["reason"] is None for r in refits)
+    assert [r["version"] for r in refits] == list(range(1, 12))
+    assert [r["samples"] for r in refits] == list(range(5, 60, 5))
+    versions = episode.values[:, episode.columns.index("model_version")]
+    assert versions[0] == 0 and versions[-1] == 11 and np.all(np.diff(versions) >= 0)
+    assert "prediction_error" in episode.columns
+    # The first refit had the prior's rows besides its 5 samples (weighing 30, faded by the
+    # forgetting); without a prior the first refit (at 2 Hz: 10 samples) has its samples only.
+    assert refits[0]["rows"] > 5 and 30 < refits[0]["weight"] < 35
+    run.reset()
+    scratch = cml.sim.run_episode(run, seconds=3, model=model, objective="angle=0.5",
+                                  controller_options={"horizon": 3}, adapt="window=2")
+    assert scratch.refits[0]["rows"] == 10 and scratch.refits[0]["weight"] == 10
+    summary = json.loads(scratch.to_json())
+    assert summary["adapt"]["prior"] is None and summary["adapt"]["memory"] == "window"
+
+
+def test_bad_adapt_input_raises_errors_naming_it(pendulum, tmp_path):
+    model = fit_pendulum(pendulum)
+    episode = dict(seconds=1, model=model, objective="angle=0")
+    with pytest.raises(ValueError, match="adapt 'forever=3': expected forgetting=SECONDS"):
+        cml.sim.run_episode(pendulum, adapt="forever=3", **episode)
+    with pytest.raises(ValueError, match="adapt: "):
+        cml.sim.run_episode(pendulum, adapt="forgetting=-1", **episode)
+    with pytest.raises(ValueError, match="refit_hz"):
+        cml.sim.run_episode(pendulum, adapt="forgetting=2", refit_hz=1000, **episode)
+    with pytest.raises(ValueError, match="prior: applies to adapt only"):
+        cml.sim.run_episode(pendulum, prior=tmp_path / "stats.json", **episode)
+    with pytest.raises(ValueError, match="adapt: expected a model"):
+        cml.sim.run_episode(pendulum, seconds=1, objective="angle=0", adapt="forgetting=2")
+    with pytest.raises(FileNotFoundError, match="stats.json"):
+        cml.sim.run_episode(pendulum, adapt="forgetting=2", prior=tmp_path / "stats.json",
+                            **episode)

@@ -49,6 +49,7 @@ if(TARGET cml_sim)
   target_include_directories(cml_sim_cli PRIVATE ${PROJECT_SOURCE_DIR}/src/sim)
   target_compile_definitions(cml_sim_cli PRIVATE CML_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts"
                              CML_STUDIES_DIR="${PROJECT_SOURCE_DIR}/studies"
+                             CML_PLANTS_DIR="${PROJECT_SOURCE_DIR}/plants"
                              CML_DATA_FROM_PROGRAM="${data_from_sim_helper}")
   set_target_properties(cml_sim_cli PROPERTIES OUTPUT_NAME cml-sim
                         RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

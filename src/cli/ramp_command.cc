@@ -5,12 +5,14 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "cli_util.h"
 #include "cml/error.h"
 #include "cml/io/atomic_file.h"
 #include "cml/io/model_json.h"
 #include "cml/sim/ramp.h"
+#include "cml/sim/runner.h"
 #include "commands.h"
 #include "ramp_report.h"
 #include "sim_commands.h"
@@ -22,6 +24,7 @@ struct RampCommandOptions {
   std::string model;
   std::string out;
   RampFlags flags;
+  std::vector<std::string> set_at;  // --set-at SECONDS:knob=value,...
   bool force = false;
   bool video = false;
   bool quiet = false;
@@ -30,7 +33,10 @@ struct RampCommandOptions {
 void RunRamp(const RampCommandOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   // Everything is checked before the folder is touched: options, plant, model, names, folder.
-  const sim::RampOptions ramp = o.flags.Resolve();
+  sim::RampOptions ramp = o.flags.Resolve();
+  for (const auto& [at, knob, value] : sim::ParseKnobChanges(o.set_at, ramp.seconds, "--set-at")) {
+    ramp.changes.push_back({at, knob, value});
+  }
   const sim::Plant plant = o.flags.LoadPlant(ramp);
   const std::unique_ptr<ForwardModel> model = io::LoadModel(o.model);
   try {
@@ -70,10 +76,17 @@ void AddRampCommand(CLI::App& app) {
   cmd->add_option("--out", o->out, "Output folder (created if missing; its parent must exist)")
       ->required();
   o->flags.Register(*cmd, "--seconds");
+  cmd->add_option("--set-at", o->set_at,
+                  "SECONDS:knob=value,...: plant knobs changed at that time of every condition's "
+                  "run (repeatable; as cml run --set-at)");
   cmd->add_flag("--force", o->force, "Replace the results of an earlier run in --out");
   cmd->add_flag("--video", o->video, "Also write one mp4 per condition (needs EGL)");
   cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");
-  cmd->callback([o] { RunInFlagNames(o->flags.Names(), [&] { RunRamp(*o); }); });
+  cmd->callback([o] {
+    FlagNames names = o->flags.Names();
+    names.emplace_back("RampOptions.changes", "--set-at");
+    RunInFlagNames(names, [&] { RunRamp(*o); });
+  });
 }
 
 }  // namespace cml::cli

@@ -169,7 +169,7 @@ nlohmann::json RampToJson(const sim::RampResult& result, const sim::RampOptions&
     conditions[std::string(sim::ToString(run.condition))] = entry;
   }
   const ControllerOptions& c = options.controller;
-  return {
+  nlohmann::json out = {
       {"slope_deg", result.slope_deg},
       {"seconds", result.seconds},
       {"rate_hz", result.rate_hz},
@@ -190,6 +190,15 @@ nlohmann::json RampToJson(const sim::RampResult& result, const sim::RampOptions&
         {"domain_margin", c.domain_margin}}},
       {"conditions", conditions},
   };
+  // cml ramp --set-at: the knobs changed during every condition's run.
+  if (!options.changes.empty()) {
+    nlohmann::json changes = nlohmann::json::array();
+    for (const sim::RampChange& change : options.changes) {
+      changes.push_back({{"t_s", change.t_s}, {"knob", change.knob}, {"value", change.value}});
+    }
+    out["changes"] = changes;
+  }
+  return out;
 }
 
 void WriteRampFiles(const sim::RampResult& result, const sim::RampOptions& options,

@@ -60,71 +60,6 @@ std::string Value(double v) {
   return text;
 }
 
-// "--adapt forgetting=SECONDS" or "window=SECONDS[,blocks=B]" as a memory of the plant's
-// action period. Throws cml::Error naming the flag.
-MemoryOptions ParseAdapt(const std::string& text, double sample_period) {
-  const auto values = sim::ParseNamedValues(text, "--adapt");
-  MemoryOptions memory;
-  memory.sample_period = sample_period;
-  const auto fail = [&] {
-    throw Error("--adapt " + Quoted(text) +
-                ": expected forgetting=SECONDS or window=SECONDS[,blocks=B]");
-  };
-  if (values.empty() || values.size() > 2) fail();
-  if (values[0].first == "forgetting" && values.size() == 1) {
-    memory.kind = MemoryKind::kForgetting;
-    memory.forgetting_s = values[0].second;
-  } else if (values[0].first == "window") {
-    memory.kind = MemoryKind::kWindow;
-    memory.window_s = values[0].second;
-    if (values.size() == 2) {
-      if (values[1].first != "blocks" || values[1].second != std::round(values[1].second) ||
-          std::abs(values[1].second) > 1e6) {
-        fail();
-      }
-      memory.window_blocks = static_cast<int>(values[1].second);
-    }
-  } else {
-    fail();
-  }
-  try {
-    memory.Validate();
-  } catch (const Error& e) {
-    throw Error("--adapt: " + std::string(e.what()));
-  }
-  return memory;
-}
-
-// "SECONDS:knob=value,...": the knobs set at the first action period at or after SECONDS.
-std::vector<std::tuple<double, std::string, double>> ParseChanges(
-    const std::vector<std::string>& texts, double seconds) {
-  std::vector<std::tuple<double, std::string, double>> changes;
-  for (const std::string& text : texts) {
-    const auto colon = text.find(':');
-    double at = std::nan("");
-    if (colon != std::string::npos) {
-      try {
-        std::size_t used = 0;
-        at = std::stod(text.substr(0, colon), &used);
-        if (used != colon) at = std::nan("");
-      } catch (const std::exception&) {
-        at = std::nan("");
-      }
-    }
-    if (!std::isfinite(at) || at < 0.0 || at >= seconds) {
-      throw Error("--set-at " + Quoted(text) +
-                  ": expected SECONDS:knob=value,... with SECONDS in [0, --seconds " +
-                  Value(seconds) + ")");
-    }
-    for (const auto& [knob, value] : sim::ParseNamedValues(text.substr(colon + 1), "--set-at")) {
-      changes.emplace_back(at, knob, value);
-    }
-  }
-  std::stable_sort(changes.begin(), changes.end(),
-                   [](const auto& a, const auto& b) { return std::get<0>(a) < std::get<0>(b); });
-  return changes;
-}
-
 void RunRun(RunCommandOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   // Everything is checked before the folder is touched: flags, plant, model, names, folder.
@@ -143,7 +78,7 @@ void RunRun(RunCommandOptions& o) {
   for (const std::string& text : o.targets) {
     for (auto& target : sim::ParseTargets(text, "--target")) targets.push_back(std::move(target));
   }
-  const auto changes = ParseChanges(o.set_at, o.episode.seconds);
+  const auto changes = sim::ParseKnobChanges(o.set_at, o.episode.seconds, "--set-at");
   if (o.adapt.empty()) {
     if (!o.prior.empty()) throw Error("--prior: applies to --adapt only");
     if (o.prior_weight != 0.0) throw Error("--prior-weight: applies to --adapt --prior only");
@@ -156,7 +91,7 @@ void RunRun(RunCommandOptions& o) {
   const sim::Plant plant(sim::ReadPlantFileOrPaper(o.plant));
   const double period = 1.0 / plant.spec().action_rate_hz;
   const std::optional<MemoryOptions> memory =
-      o.adapt.empty() ? std::nullopt : std::optional(ParseAdapt(o.adapt, period));
+      o.adapt.empty() ? std::nullopt : std::optional(sim::ParseMemorySpec(o.adapt, period, "--adapt"));
   sim::PlantRun run(plant);
   try {
     for (const auto& [name, value] : knobs) run.SetKnob(name, value);

@@ -6,9 +6,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -49,6 +51,9 @@ struct StudyCommandOptions {
   // controllers, and shorter runs for tests.
   std::string contexts, controllers;
   double explore_seconds = 0.0, seconds = 0.0, change_at = 0.0, curve_seconds = 0.0;
+  // humanoid_push's ladder of pushes (its defaults: HumanoidPushOptions').
+  double push_step = 0.0, push_max = 0.0;
+  std::string humanoid_plant = std::string(CML_PLANTS_DIR) + "/humanoid.json";
 };
 
 std::string CsvName(const std::string& task, const std::string& controller, int seed) {
@@ -198,10 +203,11 @@ class TaskVideo {
 void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
   const auto start = std::chrono::steady_clock::now();
   if (!o.contexts.empty() || !o.controllers.empty() || o.explore_seconds != 0.0 ||
+      o.push_step != 0.0 || o.push_max != 0.0 ||
       o.seconds != 0.0 || o.change_at != 0.0 || o.curve_seconds != 0.0) {
     throw Error(
         "--contexts, --controllers, --explore-seconds, --seconds, --change-at, "
-        "--curve-seconds: apply to cml study contexts only");
+        "--curve-seconds, --push-step, --push-max: apply to cml study contexts only");
   }
   // Every check before the folder is touched: flags, the study file, the plant, the names.
   if (o.seeds < 1 || o.seeds > 1000) {
@@ -469,6 +475,10 @@ Json CurveToJson(const sim::LearningCurve& c, int seed) {
   return {{"seed", seed},
           {"stream_samples", c.stream_samples},
           {"heldout_samples", c.heldout_samples},
+          {"stream_falls", c.stream_falls},
+          {"heldout_falls", c.heldout_falls},
+          {"stream_dropped_rows", c.stream_dropped_rows},
+          {"heldout_dropped_rows", c.heldout_dropped_rows},
           {"reference_error", c.reference_error},
           {"frozen_error", c.frozen_error},
           {"levels", levels},
@@ -504,6 +514,81 @@ Json CurveSummaryToJson(const Json& runs) {
   return {{"levels", levels}};
 }
 
+// --- humanoid_push (docs/contexts.md) ---
+
+constexpr const char* kHumanoidPush = "humanoid_push";
+// Its controllers, in this order: the arms held, then the ramp contexts' four.
+constexpr sim::ContextArms kPushArms[] = {sim::ContextArms::kNone, sim::ContextArms::kFrozen,
+                                          sim::ContextArms::kOnline,
+                                          sim::ContextArms::kBootstrapped,
+                                          sim::ContextArms::kOracle};
+
+std::string HumanoidModelName(int seed) {
+  return "humanoid_model_seed" + std::to_string(seed) + ".json";
+}
+
+Json PushEpisodeToJson(const sim::PushEpisode& e) {
+  return {{"impulse_ns", e.impulse_ns},     {"fell", e.fell},
+          {"end_status", e.end_status},     {"seconds", e.seconds},
+          {"max_tilt_rad", e.max_tilt_rad}, {"refits", e.refits},
+          {"failed_refits", e.failed_refits}};
+}
+
+Json PushRunToJson(const sim::HumanoidPushResult& r, int seed) {
+  Json ladder = Json::array();
+  for (const sim::PushEpisode& e : r.episodes) ladder.push_back(PushEpisodeToJson(e));
+  return {{"seed", seed},
+          {"largest_push_survived_ns", r.largest_push_survived_ns < 0.0
+                                           ? Json(nullptr)
+                                           : Json(r.largest_push_survived_ns)},
+          {"first_fall_ns", Number(r.first_fall_ns)},
+          {"fell", r.fell},
+          {"nominal", PushEpisodeToJson(r.nominal)},
+          {"ladder", ladder}};
+}
+
+Json PushSummaryToJson(const std::vector<sim::HumanoidPushResult>& runs) {
+  std::vector<double> survived;
+  int falls = 0;
+  double low = std::numeric_limits<double>::infinity(), high = -low;
+  for (const sim::HumanoidPushResult& r : runs) {
+    falls += r.fell ? 1 : 0;
+    survived.push_back(r.largest_push_survived_ns);
+    low = std::min(low, r.largest_push_survived_ns);
+    high = std::max(high, r.largest_push_survived_ns);
+  }
+  const auto pushed = [](double v) { return !std::isfinite(v) || v < 0.0 ? Json(nullptr) : Json(v); };
+  return {{"runs", runs.size()},
+          {"falls", falls},
+          {"median_largest_push_survived_ns", pushed(Median(survived))},
+          {"min_largest_push_survived_ns", pushed(low)},
+          {"max_largest_push_survived_ns", pushed(high)}};
+}
+
+std::string PushMarkdown(const Json& push) {
+  const auto cell = [](const Json& j) {
+    return j.is_null() ? std::string("none") : Fixed(j.get<double>(), 1);
+  };
+  std::string md =
+      "## humanoid_push\n\n" + push["description"].get<std::string>() +
+      " Largest push survived: the largest impulse of the ladder (" +
+      Fixed(push["push_step_ns"].get<double>(), 1) + " N s steps up to " +
+      Fixed(push["push_max_ns"].get<double>(), 1) +
+      " N s) before the first fall (none: fell without a push); falls: seeds that fell under the "
+      "nominal push of " +
+      Fixed(push["push_ns"].get<double>(), 1) + " N s.\n\n| controller | largest push survived (median, min, max; N s) | falls |\n"
+      "|---|---|---|\n";
+  for (const auto& controller : push["controllers"]) {
+    const Json& s = push[controller.get<std::string>()]["summary"];
+    md += "| " + controller.get<std::string>() + " | " +
+          cell(s["median_largest_push_survived_ns"]) + ", " +
+          cell(s["min_largest_push_survived_ns"]) + ", " +
+          cell(s["max_largest_push_survived_ns"]) + " | " + std::to_string(s["falls"].get<int>()) +
+          "/" + std::to_string(s["runs"].get<int>()) + " |\n";
+  }
+  return md + "\n";
+}
+
 std::string ContextsMarkdown(const Json& summary, const std::vector<std::string>& figures,
                              const std::string& note) {
   const auto num = [](const Json& j) { return j.is_null() ? std::nan("") : j.get<double>(); };
@@ -523,6 +608,7 @@ std::string ContextsMarkdown(const Json& summary, const std::vector<std::string>
       "| context | controller | rolled (median, max abs) | recovery (median) | recovered | falls "
       "|\n|---|---|---|---|---|---|\n";
   for (const auto& [name, context] : summary["contexts"].items()) {
+    if (name == kHumanoidPush) continue;
     for (const auto& controller : summary["controllers"]) {
       const Json& s = context[controller.get<std::string>()]["summary"];
       md += "| " + name + " | " + controller.get<std::string>() + " | " +
@@ -552,6 +638,9 @@ std::string ContextsMarkdown(const Json& summary, const std::vector<std::string>
     }
   }
   md += "\n";
+  if (summary["contexts"].contains(kHumanoidPush)) {
+    md += PushMarkdown(summary["contexts"][kHumanoidPush]);
+  }
   if (figures.empty()) {
     md += "Figures skipped: " + note + ".\n";
   } else {
@@ -583,24 +672,61 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
   std::vector<sim::RampContext> all = sim::UbotContexts(options.change_s);
   std::vector<std::string> known, known_arms;
   for (const auto& c : all) known.push_back(c.name);
+  known.emplace_back(kHumanoidPush);
   for (sim::ContextArms a : sim::kAllContextArms) known_arms.emplace_back(sim::ToString(a));
+  known_arms.emplace_back(sim::ToString(sim::ContextArms::kNone));
   const std::vector<std::string> picked = PickNames(o.contexts, known, "--contexts");
-  const std::vector<std::string> arms_names = PickNames(o.controllers, known_arms, "--controllers");
+  const std::vector<std::string> picked_arms =
+      PickNames(o.controllers, known_arms, "--controllers");
+  const auto is_picked = [&](std::string_view arm) {
+    return std::find(picked_arms.begin(), picked_arms.end(), arm) != picked_arms.end();
+  };
   std::vector<sim::RampContext> contexts;
   for (const auto& c : all) {
     if (std::find(picked.begin(), picked.end(), c.name) != picked.end()) contexts.push_back(c);
   }
+  // The ramp's contexts take the four controllers ("none" is humanoid_push's alone).
   std::vector<sim::ContextArms> arms;
+  std::vector<std::string> arms_names;
   for (sim::ContextArms a : sim::kAllContextArms) {
-    if (std::find(arms_names.begin(), arms_names.end(), sim::ToString(a)) != arms_names.end())
-      arms.push_back(a);
+    if (!is_picked(sim::ToString(a))) continue;
+    arms.push_back(a);
+    arms_names.emplace_back(sim::ToString(a));
   }
   const sim::Plant plant(sim::PaperPlantSpec());
   sim::CheckContexts(plant, contexts, options);
   const sim::StudySpec spec = sim::PaperModelSpec(plant, options.explore_seconds);
+  // humanoid_push: its plant, options and controllers, checked here too.
+  const bool push_study =
+      std::find(picked.begin(), picked.end(), kHumanoidPush) != picked.end();
+  sim::HumanoidPushOptions push;
+  if (o.explore_seconds != 0.0) push.explore_seconds = o.explore_seconds;
+  if (o.push_step != 0.0) push.push_step_ns = o.push_step;
+  if (o.push_max != 0.0) push.push_max_ns = o.push_max;
+  if (o.push_step != 0.0 && o.push_max == 0.0) push.push_max_ns = std::max(push.push_max_ns, o.push_step);
+  std::vector<sim::ContextArms> push_arms;
+  std::unique_ptr<sim::Plant> humanoid;
+  if (push_study) {
+    try {
+      push.Validate();
+    } catch (const Error& e) {
+      throw Error(std::string("--explore-seconds, --push-step, --push-max: ") + e.what());
+    }
+    for (sim::ContextArms a : kPushArms) {
+      if (is_picked(sim::ToString(a))) push_arms.push_back(a);
+    }
+    humanoid = std::make_unique<sim::Plant>(o.humanoid_plant);
+    sim::CheckHumanoidPush(*humanoid, push);
+  }
+  const bool push_needs_model =
+      std::any_of(push_arms.begin(), push_arms.end(),
+                  [](sim::ContextArms a) { return a != sim::ContextArms::kNone; });
   std::vector<std::string> files = {"summary.json", "summary.md", "prediction_error.png",
-                                    "learning_curve.png"};
-  for (int seed = 1; seed <= o.seeds; ++seed) files.push_back(ModelName(seed));
+                                    "learning_curve.png", "humanoid_push.png"};
+  for (int seed = 1; seed <= o.seeds; ++seed) {
+    if (!contexts.empty()) files.push_back(ModelName(seed));
+    if (push_needs_model) files.push_back(HumanoidModelName(seed));
+  }
   for (const auto& c : contexts) {
     for (sim::ContextArms a : arms) {
       for (int seed = 1; seed <= o.seeds; ++seed)
@@ -621,7 +747,7 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
   Json runs = Json::object(), curves = Json::object(), fit_runs = Json::array();
   int features = 0;
   double fit_sum = 0.0, contexts_s = 0.0, curves_s = 0.0;
-  for (int seed = 1; seed <= o.seeds; ++seed) {
+  for (int seed = 1; seed <= o.seeds && !contexts.empty(); ++seed) {
     say("cml study contexts: seed %d: exploring %g s, fitting...\n", seed, options.explore_seconds);
     const sim::StudyModel model = sim::ExploreAndFit(plant, spec, static_cast<std::uint64_t>(seed));
     io::SaveModel(*model.model, InFolder(folder, ModelName(seed)), &model.fit);
@@ -656,6 +782,40 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
     }
   }
 
+  // humanoid_push: per seed a model of the arms (when a controller needs one), then the ladder
+  // under each controller.
+  std::map<std::string, std::vector<sim::HumanoidPushResult>> push_results;
+  Json push_runs = Json::object(), push_fits = Json::array();
+  double push_s = 0.0;
+  for (int seed = 1; seed <= o.seeds && push_study; ++seed) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::optional<sim::StudyModel> model;
+    if (push_needs_model) {
+      say("cml study contexts: humanoid_push: seed %d: exploring %g s, fitting...\n", seed,
+          push.explore_seconds);
+      model = sim::ExploreAndFit(*humanoid, sim::HumanoidPushModelSpec(*humanoid, push),
+                                 static_cast<std::uint64_t>(seed));
+      io::SaveModel(*model->model, InFolder(folder, HumanoidModelName(seed)), &model->fit);
+      push_fits.push_back({{"seed", seed},
+                           {"samples", model->fit.samples},
+                           {"inputs", model->model->num_inputs()},
+                           {"features", model->model->num_features()},
+                           {"fit_s", model->fit_s},
+                           {"exploration_falls", model->log.falls}});
+    }
+    say("  humanoid_push:");
+    for (sim::ContextArms a : push_arms) {
+      sim::HumanoidPushResult r =
+          sim::RunHumanoidPush(*humanoid, model ? &*model : nullptr, a, push);
+      const std::string controller(sim::ToString(a));
+      push_runs[controller].push_back(PushRunToJson(r, seed));
+      say(" %s %g N s", controller.c_str(), r.largest_push_survived_ns);
+      push_results[controller].push_back(std::move(r));
+    }
+    push_s += SecondsSince(t0);
+    say("\n");
+  }
+
   Json contexts_json = Json::object();
   for (const sim::RampContext& context : contexts) {
     Json changes = Json::array();
@@ -671,6 +831,49 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
     c["learning_curve"] = {{"runs", curves[context.name]},
                            {"summary", CurveSummaryToJson(curves[context.name])}};
     contexts_json[context.name] = c;
+  }
+  if (push_study) {
+    Json names = Json::array();
+    for (sim::ContextArms a : push_arms) names.push_back(sim::ToString(a));
+    Json c = {
+        {"description",
+         "The humanoid (" + humanoid->source() + ") standing under its LQR; its floor's friction to " +
+             Fixed(push.slippery_friction, 2) + " at " + Fixed(push.change_s, 1) +
+             " s, its torso pushed (" + push.push_knob + ", " +
+             Fixed(humanoid->spec().knobs[static_cast<std::size_t>(
+                                              std::find(humanoid->knob_names().begin(),
+                                                        humanoid->knob_names().end(),
+                                                        push.push_knob) -
+                                              humanoid->knob_names().begin())]
+                       .duration_s,
+                   2) +
+             " s) at " + Fixed(push.push_s, 1) + " s, each episode " + Fixed(push.seconds, 1) +
+             " s."},
+        {"plant", humanoid->source()},
+        {"friction_knob", push.friction_knob},
+        {"slippery_friction", push.slippery_friction},
+        {"change_s", push.change_s},
+        {"push_knob", push.push_knob},
+        {"push_s", push.push_s},
+        {"seconds", push.seconds},
+        {"push_step_ns", push.push_step_ns},
+        {"push_max_ns", push.push_max_ns},
+        {"push_ns", push.push_ns},
+        {"objective", push.objective},
+        {"horizon", push.controller.horizon},
+        {"model",
+         {{"degree", push.degree},
+          {"state", push.state},
+          {"action", humanoid->action_names()},
+          {"explore_seconds", push.explore_seconds},
+          {"runs", push_fits}}},
+        {"controllers", names}};
+    for (sim::ContextArms a : push_arms) {
+      const std::string controller(sim::ToString(a));
+      c[controller] = {{"runs", push_runs[controller]},
+                       {"summary", PushSummaryToJson(push_results[controller])}};
+    }
+    contexts_json[kHumanoidPush] = c;
   }
   const MemoryOptions memory = [&] {
     MemoryOptions m = options.memory;
@@ -711,6 +914,7 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
        {{"stream_seconds", options.curve_seconds},
         {"heldout_seconds", options.heldout_seconds},
         {"refit_hz", options.curve_refit_hz},
+        {"fall_margin_s", options.fall_margin_s},
         {"memory", "all"},
         {"levels_times_reference", kCurveLevels}}},
       {"contexts", contexts_json},
@@ -719,7 +923,7 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
   const auto t0 = std::chrono::steady_clock::now();
   const std::string note = RunPlotScript(o.python, "plot_contexts.py", folder);
   std::vector<std::string> figures;
-  for (const char* name : {"prediction_error.png", "learning_curve.png"}) {
+  for (const char* name : {"prediction_error.png", "learning_curve.png", "humanoid_push.png"}) {
     if (note.empty() && IsFile(InFolder(folder, name))) figures.emplace_back(name);
   }
   summary["figures"] = figures;
@@ -727,6 +931,7 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
   summary["timing_s"] = {{"fit", fit_sum},
                          {"contexts", contexts_s},
                          {"learning_curves", curves_s},
+                         {"humanoid_push", push_s},
                          {"figures", SecondsSince(t0)},
                          {"total", SecondsSince(start)}};
   io::WriteFileAtomically(InFolder(folder, "summary.json"), summary.dump(2) + "\n");
@@ -766,10 +971,10 @@ void AddStudyCommand(CLI::App& app) {
   cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success");
   cmd->add_option("--contexts", o->contexts,
                   "contexts only: the contexts to run, comma-separated (default: payload, "
-                  "slippery, steeper, weak_motor)");
+                  "slippery, steeper, weak_motor, humanoid_push)");
   cmd->add_option("--controllers", o->controllers,
                   "contexts only: the controllers, comma-separated (default: frozen, online, "
-                  "bootstrapped, oracle)");
+                  "bootstrapped, oracle, none; none: humanoid_push's arms held)");
   cmd->add_option("--explore-seconds", o->explore_seconds,
                   "contexts only: exploration per seed in s (default 240)");
   cmd->add_option("--seconds", o->seconds, "contexts only: each ramp run in s (default 30)");
@@ -778,6 +983,10 @@ void AddStudyCommand(CLI::App& app) {
   cmd->add_option("--curve-seconds", o->curve_seconds,
                   "contexts only: the learning curve's stream and held-out log in s each "
                   "(default 60)");
+  cmd->add_option("--push-step", o->push_step,
+                  "contexts only: humanoid_push's ladder step in N s (default 0.5)");
+  cmd->add_option("--push-max", o->push_max,
+                  "contexts only: humanoid_push's largest push in N s (default 30)");
   cmd->callback([o, cmd] {
     std::string command_line = "cml study " + o->study;
     for (const auto* opt : cmd->get_options()) {

@@ -2,6 +2,7 @@
 // under four arm controllers, and the learning curve of a new context.
 #include "cml/sim/contexts.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -11,6 +12,7 @@
 #include "cml/error.h"
 #include "cml/feature_model.h"
 #include "cml/online_learner.h"
+#include "cml/sim/oracle.h"
 #include "cml/sim/plant_exploration.h"
 
 namespace cml::sim {
@@ -80,6 +82,35 @@ ExplorationLog ExploreContext(const Plant& plant, const RampContext& context,
   return ExplorePlant(run, exploration);
 }
 
+// The log without the last `rows` rows of every episode that ended in a failure (every
+// episode but the last, and the last too when all of them failed): a fall's lead-up, where
+// the wheels of a slipping robot spin up (docs/contexts.md). Counts what it dropped.
+ExplorationLog WithoutFallLeadUps(const ExplorationLog& log, long rows, long& dropped) {
+  dropped = 0;
+  if (log.falls == 0 || rows <= 0) return log;
+  const std::size_t width = log.columns.size();
+  const std::size_t episode = static_cast<std::size_t>(
+      std::find(log.columns.begin(), log.columns.end(), "episode") - log.columns.begin());
+  const std::size_t n = log.rows();
+  const double last_episode = n > 0 ? log.at(n - 1, episode) : 0.0;
+  const bool last_failed = log.falls >= log.episodes;
+  ExplorationLog out = log;
+  out.values.clear();
+  for (std::size_t begin = 0; begin < n;) {
+    std::size_t end = begin;
+    while (end < n && log.at(end, episode) == log.at(begin, episode)) ++end;
+    const bool failed = log.at(begin, episode) != last_episode || last_failed;
+    const std::size_t keep =
+        failed ? (end - begin > static_cast<std::size_t>(rows) ? end - begin - rows : 0)
+               : end - begin;
+    out.values.insert(out.values.end(), log.values.begin() + static_cast<std::ptrdiff_t>(begin * width),
+                      log.values.begin() + static_cast<std::ptrdiff_t>((begin + keep) * width));
+    dropped += static_cast<long>(end - begin - keep);
+    begin = end;
+  }
+  return out;
+}
+
 // RMS over the rows and the given outputs of y - f(z).
 double HeldOutError(const ForwardModel& model, const Transitions& heldout,
                     const std::vector<int>& outputs) {
@@ -127,6 +158,8 @@ std::string_view ToString(ContextArms arms) {
       return "bootstrapped";
     case ContextArms::kOracle:
       return "oracle";
+    case ContextArms::kNone:
+      return "none";
   }
   return "unknown";
 }
@@ -151,6 +184,8 @@ void ContextStudyOptions::Validate() const {
           "heldout_seconds: expected (0, 1e5] s, got " + Text(heldout_seconds));
   Require(std::isfinite(curve_refit_hz) && curve_refit_hz > 0.0,
           "curve_refit_hz: expected > 0 Hz, got " + Text(curve_refit_hz));
+  Require(std::isfinite(fall_margin_s) && fall_margin_s >= 0.0 && fall_margin_s <= 60.0,
+          "fall_margin_s: expected [0, 60] s, got " + Text(fall_margin_s));
 }
 
 StudySpec PaperModelSpec(const Plant& plant, double explore_seconds) {
@@ -181,6 +216,9 @@ void CheckContexts(const Plant& plant, const std::vector<RampContext>& contexts,
 
 RampRun RunContext(const Plant& plant, const StudyModel& model, const RampContext& context,
                    ContextArms arms, const ContextStudyOptions& options) {
+  if (arms == ContextArms::kNone) {
+    throw Error("RunContext: the ramp's contexts have no controller 'none' (humanoid_push's)");
+  }
   const RampOptions ramp = ContextRamp(context, options);
   const MemoryOptions memory = MemoryFor(plant, options.memory);
   std::optional<OnlinePrior> prior;
@@ -202,10 +240,19 @@ LearningCurve MeasureLearningCurve(const Plant& plant, const StudyModel& model,
                                    const RampContext& context, const ContextStudyOptions& options,
                                    std::uint64_t seed) {
   const FeatureModel& frozen = *model.model;
+  // Both explorations without the last fall_margin_s before each fall.
+  const long margin = std::lround(options.fall_margin_s / plant.action_period_s());
+  LearningCurve curve;
+  const ExplorationLog stream_log =
+      ExploreContext(plant, context, options, options.curve_seconds, 1000 + seed);
+  const ExplorationLog heldout_log =
+      ExploreContext(plant, context, options, options.heldout_seconds, 2000 + seed);
+  curve.stream_falls = stream_log.falls;
+  curve.heldout_falls = heldout_log.falls;
   const Transitions stream = ModelTransitions(
-      ExploreContext(plant, context, options, options.curve_seconds, 1000 + seed), plant, frozen);
+      WithoutFallLeadUps(stream_log, margin, curve.stream_dropped_rows), plant, frozen);
   const Transitions heldout = ModelTransitions(
-      ExploreContext(plant, context, options, options.heldout_seconds, 2000 + seed), plant, frozen);
+      WithoutFallLeadUps(heldout_log, margin, curve.heldout_dropped_rows), plant, frozen);
   // The error is measured on the ramp objective's variables.
   std::vector<int> outputs;
   for (const ObjectiveTerm& term : options.ramp.objective.terms) {
@@ -224,7 +271,6 @@ LearningCurve MeasureLearningCurve(const Plant& plant, const StudyModel& model,
   const std::unique_ptr<OnlineLearner> bootstrapped =
       MakeLearner(frozen, memory, options.curve_refit_hz, &prior);
 
-  LearningCurve curve;
   curve.stream_samples = stream.z.rows();
   curve.heldout_samples = heldout.z.rows();
   curve.frozen_error = HeldOutError(frozen, heldout, outputs);
@@ -256,6 +302,176 @@ long SamplesToReach(const std::vector<long>& samples, const std::vector<double>&
     if (error[i] <= level) return samples[i];
   }
   return -1;
+}
+
+// --- humanoid_push ---
+
+void HumanoidPushOptions::Validate() const {
+  const auto require = [](bool ok, const std::string& message) {
+    if (!ok) throw Error("HumanoidPushOptions." + message);
+  };
+  require(std::isfinite(explore_seconds) && explore_seconds > 0.0 && explore_seconds <= 1e5,
+          "explore_seconds: expected (0, 1e5] s, got " + Text(explore_seconds));
+  require(degree >= 1 && degree <= 3, "degree: expected 1 to 3, got " + std::to_string(degree));
+  require(!state.empty(), "state: expected at least one state input");
+  require(std::isfinite(seconds) && seconds > 0.0 && seconds <= 1e4,
+          "seconds: expected (0, 1e4] s, got " + Text(seconds));
+  require(std::isfinite(change_s) && change_s >= 0.0 && change_s < seconds,
+          "change_s: expected a time in [0, seconds) s, got " + Text(change_s));
+  require(std::isfinite(push_s) && push_s >= 0.0 && push_s < seconds,
+          "push_s: expected a time in [0, seconds) s, got " + Text(push_s));
+  require(std::isfinite(slippery_friction) && slippery_friction >= 0.0,
+          "slippery_friction: expected >= 0, got " + Text(slippery_friction));
+  require(std::isfinite(push_step_ns) && push_step_ns > 0.0,
+          "push_step_ns: expected > 0 N s, got " + Text(push_step_ns));
+  require(std::isfinite(push_ns) && push_ns >= 0.0,
+          "push_ns: expected an impulse >= 0 N s, got " + Text(push_ns));
+  require(std::isfinite(push_max_ns) && push_max_ns >= push_step_ns &&
+              push_max_ns / push_step_ns <= 1000.0,
+          "push_max_ns: expected from push_step_ns to 1000 push_step_ns, got " + Text(push_max_ns));
+  memory.Validate();
+  require(std::isfinite(refit_hz) && refit_hz > 0.0,
+          "refit_hz: expected > 0 Hz, got " + Text(refit_hz));
+  require(std::isfinite(prior_weight) && prior_weight >= 0.0,
+          "prior_weight: expected samples >= 0 (0: the memory's settled weight), got " +
+              Text(prior_weight));
+  ParseObjectiveSpec(objective);
+}
+
+StudySpec HumanoidPushModelSpec(const Plant& plant, const HumanoidPushOptions& options) {
+  StudySpec spec;
+  spec.name = "humanoid_push_model";
+  spec.plant = plant.source();
+  spec.explore_seconds = options.explore_seconds;
+  spec.degree = options.degree;
+  spec.state = options.state;
+  spec.action = plant.action_names();
+  return spec;
+}
+
+void CheckHumanoidPush(const Plant& plant, const HumanoidPushOptions& options) {
+  options.Validate();
+  MemoryOptions memory = options.memory;
+  memory.sample_period = plant.action_period_s();
+  memory.Validate();
+  const std::vector<std::string>& knobs = plant.knob_names();
+  for (const std::string& knob : {options.friction_knob, options.push_knob}) {
+    if (std::find(knobs.begin(), knobs.end(), knob) == knobs.end()) {
+      throw Error("humanoid_push: the plant " + Quoted(plant.source()) + " has no knob " +
+                  Quoted(knob));
+    }
+  }
+  if (plant.spec().knobs[static_cast<std::size_t>(
+                             std::find(knobs.begin(), knobs.end(), options.push_knob) -
+                             knobs.begin())]
+          .type != KnobType::kImpulse) {
+    throw Error("humanoid_push: knob " + Quoted(options.push_knob) + " is not an impulse knob");
+  }
+  for (const std::string& name : options.state) plant.state_index(name);
+  for (const ObjectiveTerm& term : ParseObjectiveSpec(options.objective).terms) {
+    if (std::find(options.state.begin(), options.state.end(), term.variable) ==
+        options.state.end()) {
+      throw Error("humanoid_push: objective variable " + Quoted(term.variable) +
+                  " is not a model state");
+    }
+  }
+}
+
+PushEpisode RunPushEpisode(const Plant& plant, const StudyModel* model, ContextArms arms,
+                           const HumanoidPushOptions& options, double impulse_ns) {
+  if (!model && arms != ContextArms::kNone) {
+    throw Error("RunPushEpisode: controller " + Quoted(std::string(ToString(arms))) +
+                " needs a model");
+  }
+  const ObjectiveSpec objective = ParseObjectiveSpec(options.objective);
+  const MemoryOptions memory = [&] {
+    MemoryOptions m = options.memory;
+    m.sample_period = plant.action_period_s();
+    return m;
+  }();
+  // The controller: the model's, or the oracle's at horizon 1 looking the model's ahead.
+  std::unique_ptr<OracleModel> oracle;
+  std::unique_ptr<OnlineLearner> learner;
+  std::optional<OnlinePrior> prior;
+  std::optional<Controller> controller;
+  if (arms != ContextArms::kNone) {
+    const FeatureModel& learned = *model->model;
+    ControllerOptions c = options.controller;
+    const int n_s = learned.num_state();
+    c.action_min = learned.input_min().segment(n_s, learned.num_action());
+    c.action_max = learned.input_max().segment(n_s, learned.num_action());
+    if (arms == ContextArms::kOracle) {
+      oracle = std::make_unique<OracleModel>(plant, learned.description(),
+                                             OracleModel::kDefaultRelativeStep,
+                                             std::max(1, options.controller.horizon));
+      c.horizon = 1;
+      c.estimate_disturbance = false;
+      controller.emplace(*oracle, objective, c);
+    } else {
+      controller.emplace(learned, objective, c);
+    }
+    if (arms == ContextArms::kBootstrapped) {
+      prior = model->prior;
+      prior->weight = options.prior_weight > 0.0 ? options.prior_weight : memory.SettledWeight();
+    }
+    if (arms == ContextArms::kOnline || arms == ContextArms::kBootstrapped) {
+      learner = MakeLearner(learned, memory, options.refit_hz, prior ? &*prior : nullptr);
+    }
+  }
+  EpisodeOptions episode;
+  episode.seconds = options.seconds;
+  episode.objective = objective;
+  episode.learner = learner.get();
+  const double rate = plant.spec().action_rate_hz;
+  const auto period_of = [rate](double t) { return std::lround(t * rate); };
+  episode.before_step = [&options, impulse_ns, change = period_of(options.change_s),
+                         push = period_of(options.push_s)](PlantRun& r, long k) {
+    if (k == change) r.SetKnob(options.friction_knob, options.slippery_friction);
+    if (k == push && impulse_ns > 0.0) r.SetKnob(options.push_knob, impulse_ns);
+  };
+  if (oracle) episode = WithOracle(std::move(episode), *oracle);
+  PlantRun run(plant);
+  run.Reset();
+  const EpisodeResult e = RunEpisode(run, episode, controller ? &*controller : nullptr);
+
+  PushEpisode out;
+  out.impulse_ns = impulse_ns;
+  out.fell = e.metrics.fell;
+  out.end_status = std::string(StatusName(e.metrics.status));
+  out.seconds = e.metrics.seconds;
+  const int roll = plant.state_index("torso_roll"), pitch = plant.state_index("torso_pitch");
+  const std::size_t states_at = 1;  // record columns: t, then the states
+  for (std::size_t i = 0; i < e.record.rows(); ++i) {
+    const double r = e.record.at(i, states_at + static_cast<std::size_t>(roll));
+    const double p = e.record.at(i, states_at + static_cast<std::size_t>(pitch));
+    if (std::isfinite(r) && std::isfinite(p)) {
+      out.max_tilt_rad = std::max(out.max_tilt_rad, std::hypot(r, p));
+    }
+  }
+  out.refits = static_cast<long>(e.refits.size());
+  for (const EpisodeRefit& refit : e.refits) out.failed_refits += refit.record.ok ? 0 : 1;
+  return out;
+}
+
+HumanoidPushResult RunHumanoidPush(const Plant& plant, const StudyModel* model, ContextArms arms,
+                                   const HumanoidPushOptions& options) {
+  CheckHumanoidPush(plant, options);
+  HumanoidPushResult result;
+  result.largest_push_survived_ns = -1.0;
+  result.first_fall_ns = kNaN;
+  result.nominal = RunPushEpisode(plant, model, arms, options, options.push_ns);
+  result.fell = result.nominal.fell;
+  const auto rungs = static_cast<long>(std::floor(options.push_max_ns / options.push_step_ns + 1e-9));
+  for (long i = 0; i <= rungs; ++i) {
+    const double impulse = static_cast<double>(i) * options.push_step_ns;
+    result.episodes.push_back(RunPushEpisode(plant, model, arms, options, impulse));
+    if (result.episodes.back().fell) {
+      result.first_fall_ns = impulse;
+      break;
+    }
+    result.largest_push_survived_ns = impulse;
+  }
+  return result;
 }
 
 std::string FormatContextCsv(const RampSeries& series) {

@@ -356,6 +356,8 @@ struct Knob {
   double value = 0.0;      // as loaded
   bool has_at = false;     // payload: a point off the body's centre of mass, body frame
   Eigen::Vector3d at = Eigen::Vector3d::Zero();
+  Eigen::Vector3d direction = Eigen::Vector3d::Zero();  // impulse: unit, world frame
+  int steps = 1;  // impulse: the physics steps a push lasts
 };
 
 struct Perturbation {
@@ -379,6 +381,7 @@ struct PlantModel {
   std::vector<Target> targets;
   std::vector<Knob> knobs;
   std::vector<Perturbation> perturbations;
+  bool has_impulse = false;  // an impulse knob: pushes are applied in every physics step
   bool need_kinematics = false, need_velocities = false, need_sensors = false;
 
   int physics_per_sense = 1, senses_per_action = 1;
@@ -681,7 +684,8 @@ void ResolveKnobs(PlantModel& pm, const Names& names) {
   for (const KnobSpec& k : pm.spec.knobs) {
     detail::Knob r;
     r.type = k.type;
-    const bool bodies = k.type == KnobType::kMassScale || k.type == KnobType::kPayload;
+    const bool bodies = k.type == KnobType::kMassScale || k.type == KnobType::kPayload ||
+                        k.type == KnobType::kImpulse;
     const int type = k.type == KnobType::kFriction ? mjOBJ_GEOM
                      : bodies                      ? mjOBJ_XBODY
                                                    : mjOBJ_ACTUATOR;
@@ -744,6 +748,14 @@ void ResolveKnobs(PlantModel& pm, const Names& names) {
         break;
       case KnobType::kSlope:
         r.value = 0.0;
+        break;
+      case KnobType::kImpulse:
+        if (r.ids[0] == 0) names.Fail(k.path + ".bodies[0]", "the world body cannot be pushed");
+        r.direction = k.direction.normalized();
+        // A whole number of physics steps, at least one; the force makes the impulse exact.
+        r.steps = std::max(1, static_cast<int>(std::lround(k.duration_s / m->opt.timestep)));
+        r.value = 0.0;
+        pm.has_impulse = true;
         break;
     }
     pm.knobs.push_back(r);
@@ -1268,6 +1280,9 @@ struct PlantRun::Impl {
   std::vector<Eigen::VectorXd> x, base_reference, reference, integral;  // per variant
   int variant = 0;
   std::vector<double> knobs;
+  // Per knob, an impulse knob's active push: physics steps left and its force (N, world).
+  std::vector<int> push_steps_left;
+  std::vector<Eigen::Vector3d> push_force;
   std::uint64_t model_revision = 0;  // of m: 0 as loaded, renewed by every knob set
   double gravity_magnitude = 0.0, slope_rad = 0.0;
   Eigen::Vector3d gravity_direction = -Eigen::Vector3d::UnitZ();
@@ -1606,13 +1621,30 @@ struct PlantRun::Impl {
     }
   }
 
+  // xfrc_applied for the next physics step: the file's perturbations active now and the
+  // impulse knobs' pushes that have steps left (each then counts one down).
   void ApplyPerturbations() {
     for (const detail::Perturbation& p : pm->perturbations) {
       for (int k = 0; k < 6; ++k) d->xfrc_applied[6 * p.body + k] = 0.0;
     }
+    ClearPushes();
     for (const detail::Perturbation& p : pm->perturbations) {
       if (d->time < p.start || d->time >= p.end) continue;
       for (int k = 0; k < 6; ++k) d->xfrc_applied[6 * p.body + k] += p.wrench[k];
+    }
+    for (std::size_t i = 0; i < pm->knobs.size(); ++i) {
+      if (push_steps_left[i] <= 0) continue;
+      const int body = pm->knobs[i].ids[0];
+      for (int c = 0; c < 3; ++c) d->xfrc_applied[6 * body + c] += push_force[i][c];
+      --push_steps_left[i];
+    }
+  }
+
+  // The impulse knobs' bodies' applied forces to 0.
+  void ClearPushes() {
+    for (const detail::Knob& k : pm->knobs) {
+      if (k.type != KnobType::kImpulse) continue;
+      for (int c = 0; c < 6; ++c) d->xfrc_applied[6 * k.ids[0] + c] = 0.0;
     }
   }
 
@@ -1724,6 +1756,8 @@ PlantRun::PlantRun(const Plant& plant) : impl_(std::make_unique<Impl>(plant)) {
   s.status_message.reserve(kMessageChars);
   // Knobs at their loaded values; gravity from the model.
   for (const detail::Knob& k : pm.knobs) s.knobs.push_back(k.value);
+  s.push_steps_left.assign(pm.knobs.size(), 0);
+  s.push_force.assign(pm.knobs.size(), Eigen::Vector3d::Zero());
   s.gravity_magnitude = mju_norm3(pm.m->opt.gravity);
   if (s.gravity_magnitude > 0.0) {
     s.gravity_direction =
@@ -1757,6 +1791,9 @@ void PlantRun::Reset(const PlantPose& pose) {
   }
   if (pm.inner) s.controls = pm.inner_offset;
   WritePose(pm, s.m, s.d, qpos, s.controls);
+  // A push under way ends.
+  std::fill(s.push_steps_left.begin(), s.push_steps_left.end(), 0);
+  s.ClearPushes();
   CallMujoco(pm.where, "mj_forward", [&] { mj_forward(s.m, s.d); });
   s.status = PlantStatus::kOk;
   s.status_message.clear();
@@ -1815,7 +1852,7 @@ PlantStatus PlantRun::Step(const Eigen::Ref<const Eigen::VectorXd>& action) {
         }
       }
       s.WriteControls();
-      if (!pm.perturbations.empty()) s.ApplyPerturbations();
+      if (!pm.perturbations.empty() || pm.has_impulse) s.ApplyPerturbations();
       const std::string error = GuardMujoco([&] { mj_step(s.m, s.d); });
       if (!error.empty()) {
         s.Fail(PlantStatus::kDiverged, "MuJoCo error '%s' at t = %g s", error.c_str(), s.d->time);
@@ -1862,7 +1899,11 @@ void PlantRun::CopyStateFrom(const PlantRun& other) {
     s.integral[v] = o.integral[v];
   }
   s.variant = o.variant;
-  for (std::size_t i = 0; i < s.knobs.size(); ++i) s.knobs[i] = o.knobs[i];
+  for (std::size_t i = 0; i < s.knobs.size(); ++i) {
+    s.knobs[i] = o.knobs[i];
+    s.push_steps_left[i] = o.push_steps_left[i];
+    s.push_force[i] = o.push_force[i];
+  }
   s.gravity_magnitude = o.gravity_magnitude;
   s.slope_rad = o.slope_rad;
   s.rng = o.rng;
@@ -1925,6 +1966,15 @@ void PlantRun::SetKnob(std::string_view name, double value) {
       s.slope_rad = value * std::numbers::pi / 180.0;
       s.ApplyGravity();
       break;
+    case KnobType::kImpulse: {
+      // A push from now on: value / duration along the direction for the knob's steps; 0 ends
+      // one under way. The model does not change.
+      require(value >= 0.0, "an impulse >= 0 (N s)");
+      s.knobs[index] = value;
+      s.push_steps_left[index] = value > 0.0 ? k.steps : 0;
+      s.push_force[index] = k.direction * (value / (k.steps * m->opt.timestep));
+      return;
+    }
     case KnobType::kActuatorStrength:
       require(value >= 0.0, "a scale >= 0");
       for (int a : k.ids) {

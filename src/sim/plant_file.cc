@@ -431,13 +431,14 @@ FailureSpec ReadFailure(const JsonReader& r, const Json& j, const std::string& p
 }
 
 KnobSpec ReadKnob(const JsonReader& r, const Json& j, const std::string& path) {
-  r.Object(j, path, {"name", "type", "geoms", "bodies", "actuators", "at"});
+  r.Object(j, path, {"name", "type", "geoms", "bodies", "actuators", "at", "direction", "duration_s"});
   KnobSpec k;
   k.path = path;
   k.name = r.String(r.Required(j, path, "name"), JsonReader::Child(path, "name"));
   const std::string type =
       r.Word(r.Required(j, path, "type"), JsonReader::Child(path, "type"),
-             {"friction", "mass_scale", "payload", "gravity", "slope", "actuator_strength"});
+             {"friction", "mass_scale", "payload", "gravity", "slope", "actuator_strength",
+              "impulse"});
   const char* list = nullptr;
   if (type == "friction") {
     k.type = KnobType::kFriction;
@@ -452,6 +453,9 @@ KnobSpec ReadKnob(const JsonReader& r, const Json& j, const std::string& path) {
     k.type = KnobType::kGravity;
   } else if (type == "slope") {
     k.type = KnobType::kSlope;
+  } else if (type == "impulse") {
+    k.type = KnobType::kImpulse;
+    list = "bodies";
   } else {
     k.type = KnobType::kActuatorStrength;
     list = "actuators";
@@ -477,6 +481,22 @@ KnobSpec ReadKnob(const JsonReader& r, const Json& j, const std::string& path) {
     }
     k.has_at = true;
     k.at = r.Numbers(*at, JsonReader::Child(path, "at"), 3);
+  }
+  for (const char* key : {"direction", "duration_s"}) {
+    if (k.type != KnobType::kImpulse && r.Optional(j, key)) {
+      r.Fail(JsonReader::Child(path, key), "not a field of a knob of type " + Quoted(type));
+    }
+  }
+  if (k.type == KnobType::kImpulse) {
+    if (k.names.size() != 1) {
+      r.Fail(JsonReader::Child(path, "bodies"), "an impulse knob names one body (the one pushed)");
+    }
+    const std::string at = JsonReader::Child(path, "direction");
+    k.direction = r.Numbers(r.Required(j, path, "direction"), at, 3);
+    if (!(k.direction.norm() > 0.0)) r.Fail(at, "expected a direction of nonzero length");
+    if (const Json* d = r.Optional(j, "duration_s")) {
+      k.duration_s = r.Positive(*d, JsonReader::Child(path, "duration_s"));
+    }
   }
   return k;
 }
@@ -615,6 +635,8 @@ const char* ToString(KnobType type) {
       return "slope";
     case KnobType::kActuatorStrength:
       return "actuator_strength";
+    case KnobType::kImpulse:
+      return "impulse";
   }
   return "unknown";
 }

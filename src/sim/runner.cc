@@ -460,6 +460,73 @@ std::string FormatRefitsJson(const std::vector<EpisodeRefit>& refits) {
   return list.dump();
 }
 
+// "SECONDS:knob=value,...": the knobs set at the first action period at or after SECONDS.
+std::vector<std::tuple<double, std::string, double>> ParseKnobChanges(
+    const std::vector<std::string>& texts, double seconds, std::string_view what) {
+  const std::string flag(what);
+  std::vector<std::tuple<double, std::string, double>> changes;
+  for (const std::string& text : texts) {
+    const auto colon = text.find(':');
+    double at = std::nan("");
+    if (colon != std::string::npos) {
+      try {
+        std::size_t used = 0;
+        at = std::stod(text.substr(0, colon), &used);
+        if (used != colon) at = std::nan("");
+      } catch (const std::exception&) {
+        at = std::nan("");
+      }
+    }
+    if (!std::isfinite(at) || at < 0.0 || at >= seconds) {
+      char limit[32];
+      std::snprintf(limit, sizeof limit, "%.4g", seconds);
+      throw Error(flag + " " + Quoted(text) +
+                  ": expected SECONDS:knob=value,... with SECONDS in [0, --seconds " + limit +
+                  ")");
+    }
+    for (const auto& [knob, value] : ParseNamedValues(text.substr(colon + 1), flag)) {
+      changes.emplace_back(at, knob, value);
+    }
+  }
+  std::stable_sort(changes.begin(), changes.end(),
+                   [](const auto& a, const auto& b) { return std::get<0>(a) < std::get<0>(b); });
+  return changes;
+}
+
+MemoryOptions ParseMemorySpec(std::string_view text, double sample_period, std::string_view what) {
+  const std::string flag(what);
+  const auto values = ParseNamedValues(text, flag);
+  MemoryOptions memory;
+  memory.sample_period = sample_period;
+  const auto fail = [&] {
+    throw Error(flag + " " + Quoted(text) +
+                ": expected forgetting=SECONDS or window=SECONDS[,blocks=B]");
+  };
+  if (values.empty() || values.size() > 2) fail();
+  if (values[0].first == "forgetting" && values.size() == 1) {
+    memory.kind = MemoryKind::kForgetting;
+    memory.forgetting_s = values[0].second;
+  } else if (values[0].first == "window") {
+    memory.kind = MemoryKind::kWindow;
+    memory.window_s = values[0].second;
+    if (values.size() == 2) {
+      if (values[1].first != "blocks" || values[1].second != std::round(values[1].second) ||
+          std::abs(values[1].second) > 1e6) {
+        fail();
+      }
+      memory.window_blocks = static_cast<int>(values[1].second);
+    }
+  } else {
+    fail();
+  }
+  try {
+    memory.Validate();
+  } catch (const Error& e) {
+    throw Error(flag + ": " + std::string(e.what()));
+  }
+  return memory;
+}
+
 std::vector<std::pair<std::string, double>> ParseNamedValues(std::string_view text,
                                                              std::string_view what) {
   std::vector<std::pair<std::string, double>> values;

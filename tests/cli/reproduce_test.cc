@@ -230,6 +230,43 @@ TEST(RampCommandTest, RejectsModelsThatDoNotMatchTheRobotAndWritesNothing) {
   fs::remove_all(work);
 }
 
+// cml ramp --set-at changes knobs during every condition's run, as cml run --set-at: ramp.json
+// lists the changes; a time outside the run or an unknown knob is refused before anything is
+// written.
+TEST(RampCommandTest, SetAtChangesKnobsDuringTheRuns) {
+  const fs::path work = TempFolder("ramp_set_at");
+  fs::create_directories(work);
+  ASSERT_EQ(RunCml("explore --seconds 4 -q --out " + (work / "log.csv").string()), 0);
+  ASSERT_EQ(RunCml("fit --data " + (work / "log.csv").string() +
+                   " --state pitch,pitch_rate,wheel_left_vel,wheel_right_vel --action "
+                   "shoulder_left_vel_ref,shoulder_right_vel_ref --degree 1 -q --out " +
+                   (work / "m.json").string()),
+            0);
+  const std::string ramp = "ramp -q --model " + (work / "m.json").string() + " --seconds 6 ";
+  std::string err;
+  ASSERT_EQ(RunCml(ramp + "--set-at 1:slope_deg=12 --out " + (work / "r").string(), &err), 0) << err;
+  std::ifstream in(work / "r" / "ramp.json");
+  const auto summary = nlohmann::json::parse(in);
+  ASSERT_EQ(summary["changes"].size(), 1u);
+  EXPECT_EQ(summary["changes"][0]["t_s"], 1.0);
+  EXPECT_EQ(summary["changes"][0]["knob"], "slope_deg");
+  EXPECT_EQ(summary["changes"][0]["value"], 12.0);
+  // The steeper ramp from 1 s on carries the default LQR further down than 10 deg throughout.
+  ASSERT_EQ(RunCml(ramp + "--out " + (work / "r0").string(), &err), 0) << err;
+  std::ifstream in0(work / "r0" / "ramp.json");
+  const auto unchanged = nlohmann::json::parse(in0);
+  EXPECT_FALSE(unchanged.contains("changes"));
+  EXPECT_GT(summary["conditions"]["default_lqr"]["rolled_m"].get<double>(),
+            unchanged["conditions"]["default_lqr"]["rolled_m"].get<double>() + 0.1);
+  EXPECT_EQ(RunCml(ramp + "--set-at 7:slope_deg=12 --out " + (work / "bad").string(), &err), 1);
+  EXPECT_NE(err.find("--set-at '7:slope_deg=12': expected SECONDS:knob=value"), std::string::npos)
+      << err;
+  EXPECT_EQ(RunCml(ramp + "--set-at 1:icy=1 --out " + (work / "bad").string(), &err), 1);
+  EXPECT_NE(err.find("--set-at[0]: unknown knob 'icy'"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(work / "bad"));
+  fs::remove_all(work);
+}
+
 // --robot takes the MJCF from a file: the repository's copy gives the built-in robot's log
 // byte for byte; a missing file is an error of every command before anything is written.
 TEST(RobotFlagTest, ExploreReadsTheMjcfFileAndRejectsAMissingOne) {

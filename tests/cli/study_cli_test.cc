@@ -177,3 +177,64 @@ TEST(StudyCommand, ContextsWritesEveryControllersRunsAndTheLearningCurve) {
 
 }  // namespace
 }  // namespace cml::testing
+
+namespace cml::testing {
+namespace {
+
+// humanoid_push, tiny: 10 s of arm exploration, a ladder of 4 N s steps up to 16 N s, the arms
+// held and the frozen and online models (about 5 s on 2 cores; the oracle is left out, it
+// costs 36 plant steps a tick). The ladder stops at its first fall, the largest push survived
+// is the rung before it, and every seed's result and the summary are where the docs say.
+TEST(StudyCommand, HumanoidPushClimbsALadderOfPushesUnderEachController) {
+  if (!std::filesystem::exists("/usr/share/mujoco/model/humanoid/humanoid.xml")) {
+    GTEST_SKIP() << "libmujoco-samples not installed";
+  }
+  ScratchDir dir;
+  const std::string out = dir.File("push");
+  const RunResult r =
+      RunCml(dir, {"study", "contexts", "--out", out, "--seeds", "1", "--contexts",
+                   "humanoid_push", "--controllers", "none,frozen,online", "--explore-seconds",
+                   "10", "--push-step", "4", "--push-max", "16", "--python",
+                   dir.File("no-python"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
+  ASSERT_EQ(summary["contexts"].size(), 1u);
+  const auto& push = summary["contexts"]["humanoid_push"];
+  EXPECT_EQ(push["controllers"], nlohmann::json::array({"none", "frozen", "online"}));
+  EXPECT_EQ(push["push_step_ns"], 4.0);
+  for (const char* controller : {"none", "frozen", "online"}) {
+    const auto& run = push[controller]["runs"][0];
+    const auto& ladder = run["ladder"];
+    ASSERT_FALSE(ladder.empty()) << controller;
+    // Rungs 0, 4, 8, ...; only the last may be a fall, and the largest survived is the one
+    // before it (16 N s topples the humanoid whatever its arms do: it falls at 10-12 N s).
+    for (std::size_t i = 0; i < ladder.size(); ++i) {
+      EXPECT_EQ(ladder[i]["impulse_ns"], 4.0 * static_cast<double>(i)) << controller;
+      EXPECT_EQ(ladder[i]["fell"], i + 1 == ladder.size()) << controller << " " << i;
+    }
+    EXPECT_EQ(run["first_fall_ns"], ladder.back()["impulse_ns"]) << controller;
+    EXPECT_EQ(run["largest_push_survived_ns"], 4.0 * static_cast<double>(ladder.size() - 2))
+        << controller;
+    EXPECT_TRUE(run["fell"].is_boolean());
+    EXPECT_EQ(run["nominal"]["impulse_ns"], 10.0);
+    EXPECT_EQ(push[controller]["summary"]["runs"], 1);
+    EXPECT_TRUE(push[controller]["summary"].contains("median_largest_push_survived_ns"));
+  }
+  // The online learner refits during every episode (2 Hz); the frozen model does not.
+  EXPECT_GT(push["online"]["runs"][0]["ladder"][0]["refits"].get<int>(), 5);
+  EXPECT_EQ(push["frozen"]["runs"][0]["ladder"][0]["refits"], 0);
+  EXPECT_TRUE(std::filesystem::exists(out + "/humanoid_model_seed1.json"));
+  EXPECT_FALSE(std::filesystem::exists(out + "/model_seed1.json"));  // no uBot context ran
+  EXPECT_NE(ReadFile(out + "/summary.md").find("## humanoid_push"), std::string::npos);
+
+  // Bad input: an error before anything is written.
+  const std::string bad_out = dir.File("bad");
+  const RunResult e = RunCml(dir, {"study", "contexts", "--out", bad_out, "--contexts",
+                                   "humanoid_push", "--push-step", "-1"});
+  EXPECT_EQ(e.exit_code, 1);
+  EXPECT_NE(e.err.find("push_step_ns: expected > 0 N s"), std::string::npos) << e.err;
+  EXPECT_FALSE(std::filesystem::exists(bad_out));
+}
+
+}  // namespace
+}  // namespace cml::testing

@@ -818,6 +818,75 @@ TEST(Plant, APayloadAtAPointIsAPointMassWeldedThere) {
             std::string::npos);
 }
 
+// An impulse knob pushes its body with value / duration for the knob's whole physics steps:
+// a free 1 kg sled without gravity or friction gains exactly value / mass of speed, keeps it
+// after the push, and a copy taken mid-push finishes the push as the original does.
+TEST(Plant, AnImpulseKnobGivesItsBodyThatMomentum) {
+  PlantFolder folder;
+  const std::string knob =
+      "{\"name\": \"kick\", \"type\": \"impulse\", \"bodies\": [\"sled\"], "
+      "\"direction\": [2, 0, 0], \"duration_s\": 0.25}";
+  const std::string json = Replace(fixtures::kSledJson, "\"bodies\": [\"sled\"]}\n",
+                                   "\"bodies\": [\"sled\"]},\n    " + knob + "\n");
+  const Plant plant = LoadPlant(folder, "sled", fixtures::kSledXml, json);
+  PlantRun a(plant), b(plant);
+  for (PlantRun* run : {&a, &b}) {
+    run->SetKnob("gravity", 0.0);
+    run->SetKnob("floor_friction", 0.0);
+    run->Reset();
+  }
+  const Eigen::VectorXd hold = Eigen::VectorXd::Zero(1);
+  a.SetKnob("kick", 0.3);
+  EXPECT_EQ(a.knob("kick"), 0.3);
+  a.Step(hold);  // 0.1 s of the 0.25 s push
+  EXPECT_NEAR(a.state("vx"), 0.3 * 0.1 / 0.25, 1e-12);
+  b.CopyStateFrom(a);
+  for (int t = 0; t < 3; ++t) {
+    a.Step(hold);
+    b.Step(hold);
+    ASSERT_EQ(a.state("vx"), b.state("vx")) << t;
+    ASSERT_EQ(a.state("x"), b.state("x")) << t;
+  }
+  // Impulse / mass, along the direction, and no more after the push.
+  EXPECT_NEAR(a.state("vx"), 0.3, 1e-12);
+  EXPECT_EQ(a.model()->opt.gravity[2], 0.0);
+  // Reset ends a push under way; 0 ends one too.
+  a.SetKnob("kick", 0.3);
+  a.Reset();
+  a.Step(hold);
+  EXPECT_EQ(a.state("vx"), 0.0);
+  a.SetKnob("kick", 0.3);
+  a.SetKnob("kick", 0.0);
+  a.Step(hold);
+  EXPECT_EQ(a.state("vx"), 0.0);
+  EXPECT_NE(testing::ErrorOf([&] { a.SetKnob("kick", -1.0); }).find("expected an impulse >= 0"),
+            std::string::npos);
+  // The file's checks.
+  const auto error_of = [&](const std::string& bad) {
+    return testing::ErrorOf([&] {
+      LoadPlant(folder, "bad", fixtures::kSledXml, Replace(json, knob, bad));
+    });
+  };
+  EXPECT_NE(error_of("{\"name\": \"kick\", \"type\": \"impulse\", \"bodies\": [\"sled\"]}")
+                .find("knobs[6].direction: missing field"),
+            std::string::npos);
+  EXPECT_NE(error_of("{\"name\": \"kick\", \"type\": \"impulse\", \"bodies\": [\"sled\"], "
+                     "\"direction\": [0, 0, 0]}")
+                .find("knobs[6].direction: expected a direction of nonzero length"),
+            std::string::npos);
+  EXPECT_NE(error_of("{\"name\": \"kick\", \"type\": \"impulse\", \"bodies\": [\"world\"], "
+                     "\"direction\": [1, 0, 0]}")
+                .find("knobs[6].bodies[0]: the world body cannot be pushed"),
+            std::string::npos);
+  EXPECT_NE(error_of("{\"name\": \"kick\", \"type\": \"impulse\", \"bodies\": [\"sled\"], "
+                     "\"direction\": [1, 0, 0], \"duration_s\": 0}")
+                .find("knobs[6].duration_s"),
+            std::string::npos);
+  EXPECT_NE(error_of("{\"name\": \"kick\", \"type\": \"gravity\", \"direction\": [1, 0, 0]}")
+                .find("knobs[6].direction: not a field of a knob of type 'gravity'"),
+            std::string::npos);
+}
+
 TEST(Plant, FailureConditionsEndTheRun) {
   PlantFolder folder;
   const auto run_until_failure = [&](const std::string& name, const std::string& failure) {

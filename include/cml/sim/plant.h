@@ -163,8 +163,10 @@ class PlantRun {
   double time_s() const;
 
   // Environment knobs by name (docs/file-formats.md): friction coefficient, mass scale,
-  // gravity magnitude, slope in degrees, actuator strength scale. They act from the next
-  // physics step; Reset() keeps them. Throws cml::Error for an unknown name or a bad value.
+  // gravity magnitude, slope in degrees, actuator strength scale, an impulse (N s: setting it
+  // starts a push of the knob's duration now, 0 ends one; Reset() ends it, CopyStateFrom
+  // copies it). They act from the next physics step; Reset() keeps their values. Throws
+  // cml::Error for an unknown name or a bad value. An impulse allocates nothing.
   void SetKnob(std::string_view name, double value);
   double knob(std::string_view name) const;
 

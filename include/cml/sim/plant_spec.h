@@ -194,8 +194,16 @@ struct FailureSpec {
   std::string path;
 };
 
-enum class KnobType { kFriction, kMassScale, kPayload, kGravity, kSlope, kActuatorStrength };
-// "friction", "mass_scale", "payload", "gravity", "slope", "actuator_strength".
+enum class KnobType {
+  kFriction,
+  kMassScale,
+  kPayload,
+  kGravity,
+  kSlope,
+  kActuatorStrength,
+  kImpulse
+};
+// "friction", "mass_scale", "payload", "gravity", "slope", "actuator_strength", "impulse".
 const char* ToString(KnobType type);
 
 struct KnobSpec {
@@ -207,6 +215,9 @@ struct KnobSpec {
   // centre of mass (it then changes the mass only, not the centre of mass or the inertia)
   bool has_at = false;
   Eigen::Vector3d at = Eigen::Vector3d::Zero();
+  // impulse: the push's world direction (any length but 0) and how long it lasts (s)
+  Eigen::Vector3d direction = Eigen::Vector3d::Zero();
+  double duration_s = 0.1;
 };
 
 struct ExplorationActionSpec {

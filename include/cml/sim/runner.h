@@ -181,6 +181,15 @@ std::string FormatRunJson(const EpisodeResult& result, const RunDescription& des
 // Throws cml::Error "what: ..." naming the 1-based column of the first bad character.
 std::vector<std::pair<std::string, double>> ParseNamedValues(std::string_view text,
                                                              std::string_view what);
+// Knob changes as `cml run --set-at` takes them: each text "SECONDS:knob=value,..." with
+// SECONDS in [0, seconds), as (SECONDS, knob, value) in time order (stable). Throws cml::Error
+// "what 'text': expected ..." naming the text. The knobs themselves are not checked here.
+std::vector<std::tuple<double, std::string, double>> ParseKnobChanges(
+    const std::vector<std::string>& texts, double seconds, std::string_view what);
+// A learner's memory as `cml run --adapt` takes it: "forgetting=SECONDS" or
+// "window=SECONDS[,blocks=B]", with the sample period (the plant's action period). Throws
+// cml::Error "what ...: expected ..." for another form or a memory out of range.
+MemoryOptions ParseMemorySpec(std::string_view text, double sample_period, std::string_view what);
 // Point targets "name=x,y,z" separated by ';' (spaces around tokens ignored; an empty text
 // gives none). Throws cml::Error "what: ..." naming the 1-based column of the first bad
 // character.
