@@ -23,12 +23,12 @@
 #include "bindings.h"
 #include "cml/controller.h"
 #include "cml/error.h"
-#include "cml/forward_model.h"
 #include "cml/feature_model.h"
+#include "cml/forward_model.h"
 #include "cml/io/model_json.h"
 #include "cml/io/statistics_file.h"
-#include "cml/online_learner.h"
 #include "cml/objective.h"
+#include "cml/online_learner.h"
 #include "cml/sim/oracle.h"
 #include "cml/sim/paper_plant.h"
 #include "cml/sim/plant.h"
@@ -231,9 +231,8 @@ Episode RunBoundEpisode(BoundRun& r, const ForwardModel* model, const std::strin
     const MemoryOptions memory = sim::ParseMemorySpec(adapt, plant.action_period_s(), "adapt");
     const auto* features = dynamic_cast<const FeatureModel*>(model);
     if (!features) {
-      throw Error("adapt: " + Where(label) + ": expected a model of kind \"" +
-                  FeatureModel::kKind + "\" (refitted by the lasso), got \"" + model->kind() +
-                  "\"");
+      throw Error("adapt: " + Where(label) + ": expected a model of kind \"" + FeatureModel::kKind +
+                  "\" (refitted by the lasso), got \"" + model->kind() + "\"");
     }
     OnlineLearnerOptions options = LearnerOptionsFor(*features, memory, refit_hz, adapt_thread);
     try {
@@ -296,7 +295,6 @@ Episode RunBoundEpisode(BoundRun& r, const ForwardModel* model, const std::strin
 
 // 'file' for a repr: the whole name, printable.
 std::string QuotedFile(const std::string& file) { return "'" + Printable(file, 0) + "'"; }
-
 
 void BindPlant(py::module_& s) {
   // Loading settles the start pose and designs the inner loop: without the GIL.
@@ -495,7 +493,8 @@ void BindEpisode(py::module_& s) {
               d["attempt"] = f.record.attempt;
               d["version"] = f.record.version;
               d["ok"] = f.record.ok;
-              d["reason"] = f.record.ok ? py::object(py::none()) : py::object(py::str(f.record.reason));
+              d["reason"] =
+                  f.record.ok ? py::object(py::none()) : py::object(py::str(f.record.reason));
               d["t_s"] = f.t_s;
               d["samples"] = f.record.samples;
               d["rows"] = f.record.rows;
@@ -589,8 +588,7 @@ void BindEpisode(py::module_& s) {
   s.def("_run_episode", &RunBoundEpisode, "run"_a, "model"_a, "model_file"_a, "objective"_a,
         "controller_options"_a, "seconds"_a, "settle_tolerance"_a, "settle_fraction"_a,
         "adapt"_a = "", "refit_hz"_a = 2.0, "prior"_a = "", "prior_weight"_a = 0.0,
-        "adapt_thread"_a = false,
-        py::call_guard<py::gil_scoped_release>(),
+        "adapt_thread"_a = false, py::call_guard<py::gil_scoped_release>(),
         "run_episode's C++ part (cml.sim.run_episode converts its arguments)");
 }
 

@@ -91,7 +91,8 @@ void RunRun(RunCommandOptions& o) {
   const sim::Plant plant(sim::ReadPlantFileOrPaper(o.plant));
   const double period = 1.0 / plant.spec().action_rate_hz;
   const std::optional<MemoryOptions> memory =
-      o.adapt.empty() ? std::nullopt : std::optional(sim::ParseMemorySpec(o.adapt, period, "--adapt"));
+      o.adapt.empty() ? std::nullopt
+                      : std::optional(sim::ParseMemorySpec(o.adapt, period, "--adapt"));
   sim::PlantRun run(plant);
   try {
     for (const auto& [name, value] : knobs) run.SetKnob(name, value);

@@ -203,8 +203,8 @@ class TaskVideo {
 void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
   const auto start = std::chrono::steady_clock::now();
   if (!o.contexts.empty() || !o.controllers.empty() || o.explore_seconds != 0.0 ||
-      o.push_step != 0.0 || o.push_max != 0.0 ||
-      o.seconds != 0.0 || o.change_at != 0.0 || o.curve_seconds != 0.0) {
+      o.push_step != 0.0 || o.push_max != 0.0 || o.seconds != 0.0 || o.change_at != 0.0 ||
+      o.curve_seconds != 0.0) {
     throw Error(
         "--contexts, --controllers, --explore-seconds, --seconds, --change-at, "
         "--curve-seconds, --push-step, --push-max: apply to cml study contexts only");
@@ -518,19 +518,18 @@ Json CurveSummaryToJson(const Json& runs) {
 
 constexpr const char* kHumanoidPush = "humanoid_push";
 // Its controllers, in this order: the arms held, then the ramp contexts' four.
-constexpr sim::ContextArms kPushArms[] = {sim::ContextArms::kNone, sim::ContextArms::kFrozen,
-                                          sim::ContextArms::kOnline,
-                                          sim::ContextArms::kBootstrapped,
-                                          sim::ContextArms::kOracle};
+constexpr sim::ContextArms kPushArms[] = {
+    sim::ContextArms::kNone, sim::ContextArms::kFrozen, sim::ContextArms::kOnline,
+    sim::ContextArms::kBootstrapped, sim::ContextArms::kOracle};
 
 std::string HumanoidModelName(int seed) {
   return "humanoid_model_seed" + std::to_string(seed) + ".json";
 }
 
 Json PushEpisodeToJson(const sim::PushEpisode& e) {
-  return {{"impulse_ns", e.impulse_ns},     {"fell", e.fell},
-          {"end_status", e.end_status},     {"seconds", e.seconds},
-          {"max_tilt_rad", e.max_tilt_rad}, {"refits", e.refits},
+  return {{"impulse_ns", e.impulse_ns},      {"fell", e.fell},
+          {"end_status", e.end_status},      {"seconds", e.seconds},
+          {"max_tilt_rad", e.max_tilt_rad},  {"refits", e.refits},
           {"failed_refits", e.failed_refits}};
 }
 
@@ -538,9 +537,8 @@ Json PushRunToJson(const sim::HumanoidPushResult& r, int seed) {
   Json ladder = Json::array();
   for (const sim::PushEpisode& e : r.episodes) ladder.push_back(PushEpisodeToJson(e));
   return {{"seed", seed},
-          {"largest_push_survived_ns", r.largest_push_survived_ns < 0.0
-                                           ? Json(nullptr)
-                                           : Json(r.largest_push_survived_ns)},
+          {"largest_push_survived_ns",
+           r.largest_push_survived_ns < 0.0 ? Json(nullptr) : Json(r.largest_push_survived_ns)},
           {"first_fall_ns", Number(r.first_fall_ns)},
           {"fell", r.fell},
           {"nominal", PushEpisodeToJson(r.nominal)},
@@ -557,7 +555,9 @@ Json PushSummaryToJson(const std::vector<sim::HumanoidPushResult>& runs) {
     low = std::min(low, r.largest_push_survived_ns);
     high = std::max(high, r.largest_push_survived_ns);
   }
-  const auto pushed = [](double v) { return !std::isfinite(v) || v < 0.0 ? Json(nullptr) : Json(v); };
+  const auto pushed = [](double v) {
+    return !std::isfinite(v) || v < 0.0 ? Json(nullptr) : Json(v);
+  };
   return {{"runs", runs.size()},
           {"falls", falls},
           {"median_largest_push_survived_ns", pushed(Median(survived))},
@@ -576,15 +576,16 @@ std::string PushMarkdown(const Json& push) {
       Fixed(push["push_max_ns"].get<double>(), 1) +
       " N s) before the first fall (none: fell without a push); falls: seeds that fell under the "
       "nominal push of " +
-      Fixed(push["push_ns"].get<double>(), 1) + " N s.\n\n| controller | largest push survived (median, min, max; N s) | falls |\n"
+      Fixed(push["push_ns"].get<double>(), 1) +
+      " N s.\n\n| controller | largest push survived (median, min, max; N s) | falls |\n"
       "|---|---|---|\n";
   for (const auto& controller : push["controllers"]) {
     const Json& s = push[controller.get<std::string>()]["summary"];
     md += "| " + controller.get<std::string>() + " | " +
           cell(s["median_largest_push_survived_ns"]) + ", " +
-          cell(s["min_largest_push_survived_ns"]) + ", " +
-          cell(s["max_largest_push_survived_ns"]) + " | " + std::to_string(s["falls"].get<int>()) +
-          "/" + std::to_string(s["runs"].get<int>()) + " |\n";
+          cell(s["min_largest_push_survived_ns"]) + ", " + cell(s["max_largest_push_survived_ns"]) +
+          " | " + std::to_string(s["falls"].get<int>()) + "/" +
+          std::to_string(s["runs"].get<int>()) + " |\n";
   }
   return md + "\n";
 }
@@ -594,50 +595,56 @@ std::string ContextsMarkdown(const Json& summary, const std::vector<std::string>
   const auto num = [](const Json& j) { return j.is_null() ? std::nan("") : j.get<double>(); };
   std::string md = "# cml study contexts: results\n\nCommand: `" +
                    summary["command"].get<std::string>() + "`\n\n";
-  md += "The paper's uBot on the " + Fixed(summary["ramp"]["slope_deg"].get<double>(), 0) +
-        " deg ramp under its learned arm controller, a context's knobs changed at " +
-        Fixed(summary["change_s"].get<double>(), 1) + " s of " +
-        Fixed(summary["ramp"]["seconds"].get<double>(), 0) + " s; " +
-        std::to_string(summary["seeds"].get<int>()) +
-        " seeds (one exploration and fit each). rolled: down the ramp from the change to the "
-        "end (m, > 0 downhill, the root's position); recovery: the time after the change from "
-        "which |ground speed| < " +
-        Fixed(summary["ramp"]["settle_speed_mps"].get<double>() * 100, 0) +
-        " cm/s to the end (never: not within the run).\n\n";
-  md +=
-      "| context | controller | rolled (median, max abs) | recovery (median) | recovered | falls "
-      "|\n|---|---|---|---|---|---|\n";
-  for (const auto& [name, context] : summary["contexts"].items()) {
-    if (name == kHumanoidPush) continue;
-    for (const auto& controller : summary["controllers"]) {
-      const Json& s = context[controller.get<std::string>()]["summary"];
-      md += "| " + name + " | " + controller.get<std::string>() + " | " +
-            Fixed(num(s["median_rolled_m"]), 3) + ", " + Fixed(num(s["max_abs_rolled_m"]), 3) +
-            " | " +
-            (s["median_recovery_s"].is_null() ? std::string("never")
-                                              : Fixed(num(s["median_recovery_s"]), 2) + " s") +
-            " | " + std::to_string(s["recovered"].get<int>()) + "/" +
-            std::to_string(s["runs"].get<int>()) + " | " + std::to_string(s["falls"].get<int>()) +
-            " |\n";
+  // The ramp's contexts, when any ran.
+  bool ramp = false;
+  for (const auto& [name, context] : summary["contexts"].items())
+    ramp = ramp || name != kHumanoidPush;
+  if (ramp) {
+    md += "The paper's uBot on the " + Fixed(summary["ramp"]["slope_deg"].get<double>(), 0) +
+          " deg ramp under its learned arm controller, a context's knobs changed at " +
+          Fixed(summary["change_s"].get<double>(), 1) + " s of " +
+          Fixed(summary["ramp"]["seconds"].get<double>(), 0) + " s; " +
+          std::to_string(summary["seeds"].get<int>()) +
+          " seeds (one exploration and fit each). rolled: down the ramp from the change to the "
+          "end (m, > 0 downhill, the root's position); recovery: the time after the change from "
+          "which |ground speed| < " +
+          Fixed(summary["ramp"]["settle_speed_mps"].get<double>() * 100, 0) +
+          " cm/s to the end (never: not within the run).\n\n";
+    md +=
+        "| context | controller | rolled (median, max abs) | recovery (median) | recovered | falls "
+        "|\n|---|---|---|---|---|---|\n";
+    for (const auto& [name, context] : summary["contexts"].items()) {
+      if (name == kHumanoidPush) continue;
+      for (const auto& controller : summary["controllers"]) {
+        const Json& s = context[controller.get<std::string>()]["summary"];
+        md += "| " + name + " | " + controller.get<std::string>() + " | " +
+              Fixed(num(s["median_rolled_m"]), 3) + ", " + Fixed(num(s["max_abs_rolled_m"]), 3) +
+              " | " +
+              (s["median_recovery_s"].is_null() ? std::string("never")
+                                                : Fixed(num(s["median_recovery_s"]), 2) + " s") +
+              " | " + std::to_string(s["recovered"].get<int>()) + "/" +
+              std::to_string(s["runs"].get<int>()) + " | " + std::to_string(s["falls"].get<int>()) +
+              " |\n";
+      }
     }
-  }
-  md +=
-      "\nSamples of the new context to reach a held-out one-step error (wheel velocities, "
-      "RMS) of a multiple of a batch fit's on the whole stream (median over seeds; never: "
-      "seeds that did not):\n\n| context | level | scratch | bootstrapped |\n|---|---|---|---|\n";
-  for (const auto& [name, context] : summary["contexts"].items()) {
-    if (!context.contains("learning_curve")) continue;
-    for (const Json& level : context["learning_curve"]["summary"]["levels"]) {
-      const auto cell = [&](const char* median, const char* never) {
-        return Fixed(num(level[median]), 0) + " (never " + std::to_string(level[never].get<int>()) +
-               ")";
-      };
-      md += "| " + name + " | " + Fixed(level["times_reference"].get<double>(), 2) + " x | " +
-            cell("median_scratch_samples", "scratch_never") + " | " +
-            cell("median_bootstrapped_samples", "bootstrapped_never") + " |\n";
+    md +=
+        "\nSamples of the new context to reach a held-out one-step error (wheel velocities, "
+        "RMS) of a multiple of a batch fit's on the whole stream (median over seeds; never: "
+        "seeds that did not):\n\n| context | level | scratch | bootstrapped |\n|---|---|---|---|\n";
+    for (const auto& [name, context] : summary["contexts"].items()) {
+      if (!context.contains("learning_curve")) continue;
+      for (const Json& level : context["learning_curve"]["summary"]["levels"]) {
+        const auto cell = [&](const char* median, const char* never) {
+          return Fixed(num(level[median]), 0) + " (never " +
+                 std::to_string(level[never].get<int>()) + ")";
+        };
+        md += "| " + name + " | " + Fixed(level["times_reference"].get<double>(), 2) + " x | " +
+              cell("median_scratch_samples", "scratch_never") + " | " +
+              cell("median_bootstrapped_samples", "bootstrapped_never") + " |\n";
+      }
     }
+    md += "\n";
   }
-  md += "\n";
   if (summary["contexts"].contains(kHumanoidPush)) {
     md += PushMarkdown(summary["contexts"][kHumanoidPush]);
   }
@@ -697,13 +704,13 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
   sim::CheckContexts(plant, contexts, options);
   const sim::StudySpec spec = sim::PaperModelSpec(plant, options.explore_seconds);
   // humanoid_push: its plant, options and controllers, checked here too.
-  const bool push_study =
-      std::find(picked.begin(), picked.end(), kHumanoidPush) != picked.end();
+  const bool push_study = std::find(picked.begin(), picked.end(), kHumanoidPush) != picked.end();
   sim::HumanoidPushOptions push;
   if (o.explore_seconds != 0.0) push.explore_seconds = o.explore_seconds;
   if (o.push_step != 0.0) push.push_step_ns = o.push_step;
   if (o.push_max != 0.0) push.push_max_ns = o.push_max;
-  if (o.push_step != 0.0 && o.push_max == 0.0) push.push_max_ns = std::max(push.push_max_ns, o.push_step);
+  if (o.push_step != 0.0 && o.push_max == 0.0)
+    push.push_max_ns = std::max(push.push_max_ns, o.push_step);
   std::vector<sim::ContextArms> push_arms;
   std::unique_ptr<sim::Plant> humanoid;
   if (push_study) {
@@ -836,19 +843,19 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
     Json names = Json::array();
     for (sim::ContextArms a : push_arms) names.push_back(sim::ToString(a));
     Json c = {
-        {"description",
-         "The humanoid (" + humanoid->source() + ") standing under its LQR; its floor's friction to " +
-             Fixed(push.slippery_friction, 2) + " at " + Fixed(push.change_s, 1) +
-             " s, its torso pushed (" + push.push_knob + ", " +
-             Fixed(humanoid->spec().knobs[static_cast<std::size_t>(
-                                              std::find(humanoid->knob_names().begin(),
-                                                        humanoid->knob_names().end(),
-                                                        push.push_knob) -
-                                              humanoid->knob_names().begin())]
-                       .duration_s,
-                   2) +
-             " s) at " + Fixed(push.push_s, 1) + " s, each episode " + Fixed(push.seconds, 1) +
-             " s."},
+        {"description", "The humanoid (" + humanoid->source() +
+                            ") standing under its LQR; its floor's friction to " +
+                            Fixed(push.slippery_friction, 2) + " at " + Fixed(push.change_s, 1) +
+                            " s, its torso pushed (" + push.push_knob + ", " +
+                            Fixed(humanoid->spec()
+                                      .knobs[static_cast<std::size_t>(
+                                          std::find(humanoid->knob_names().begin(),
+                                                    humanoid->knob_names().end(), push.push_knob) -
+                                          humanoid->knob_names().begin())]
+                                      .duration_s,
+                                  2) +
+                            " s) at " + Fixed(push.push_s, 1) + " s, each episode " +
+                            Fixed(push.seconds, 1) + " s."},
         {"plant", humanoid->source()},
         {"friction_knob", push.friction_knob},
         {"slippery_friction", push.slippery_friction},
@@ -928,12 +935,9 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
   }
   summary["figures"] = figures;
   if (!note.empty()) summary["figures_skipped"] = note;
-  summary["timing_s"] = {{"fit", fit_sum},
-                         {"contexts", contexts_s},
-                         {"learning_curves", curves_s},
-                         {"humanoid_push", push_s},
-                         {"figures", SecondsSince(t0)},
-                         {"total", SecondsSince(start)}};
+  summary["timing_s"] = {
+      {"fit", fit_sum},          {"contexts", contexts_s},      {"learning_curves", curves_s},
+      {"humanoid_push", push_s}, {"figures", SecondsSince(t0)}, {"total", SecondsSince(start)}};
   io::WriteFileAtomically(InFolder(folder, "summary.json"), summary.dump(2) + "\n");
   const std::string md = ContextsMarkdown(summary, figures, note);
   io::WriteFileAtomically(InFolder(folder, "summary.md"), md);

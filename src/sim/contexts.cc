@@ -103,7 +103,8 @@ ExplorationLog WithoutFallLeadUps(const ExplorationLog& log, long rows, long& dr
     const std::size_t keep =
         failed ? (end - begin > static_cast<std::size_t>(rows) ? end - begin - rows : 0)
                : end - begin;
-    out.values.insert(out.values.end(), log.values.begin() + static_cast<std::ptrdiff_t>(begin * width),
+    out.values.insert(out.values.end(),
+                      log.values.begin() + static_cast<std::ptrdiff_t>(begin * width),
                       log.values.begin() + static_cast<std::ptrdiff_t>((begin + keep) * width));
     dropped += static_cast<long>(end - begin - keep);
     begin = end;
@@ -361,9 +362,9 @@ void CheckHumanoidPush(const Plant& plant, const HumanoidPushOptions& options) {
                   Quoted(knob));
     }
   }
-  if (plant.spec().knobs[static_cast<std::size_t>(
-                             std::find(knobs.begin(), knobs.end(), options.push_knob) -
-                             knobs.begin())]
+  if (plant.spec()
+          .knobs[static_cast<std::size_t>(std::find(knobs.begin(), knobs.end(), options.push_knob) -
+                                          knobs.begin())]
           .type != KnobType::kImpulse) {
     throw Error("humanoid_push: knob " + Quoted(options.push_knob) + " is not an impulse knob");
   }
@@ -461,7 +462,8 @@ HumanoidPushResult RunHumanoidPush(const Plant& plant, const StudyModel* model, 
   result.first_fall_ns = kNaN;
   result.nominal = RunPushEpisode(plant, model, arms, options, options.push_ns);
   result.fell = result.nominal.fell;
-  const auto rungs = static_cast<long>(std::floor(options.push_max_ns / options.push_step_ns + 1e-9));
+  const auto rungs =
+      static_cast<long>(std::floor(options.push_max_ns / options.push_step_ns + 1e-9));
   for (long i = 0; i <= rungs; ++i) {
     const double impulse = static_cast<double>(i) * options.push_step_ns;
     result.episodes.push_back(RunPushEpisode(plant, model, arms, options, impulse));

@@ -357,7 +357,7 @@ struct Knob {
   bool has_at = false;     // payload: a point off the body's centre of mass, body frame
   Eigen::Vector3d at = Eigen::Vector3d::Zero();
   Eigen::Vector3d direction = Eigen::Vector3d::Zero();  // impulse: unit, world frame
-  int steps = 1;  // impulse: the physics steps a push lasts
+  int steps = 1;                                        // impulse: the physics steps a push lasts
 };
 
 struct Perturbation {

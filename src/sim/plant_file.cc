@@ -431,14 +431,14 @@ FailureSpec ReadFailure(const JsonReader& r, const Json& j, const std::string& p
 }
 
 KnobSpec ReadKnob(const JsonReader& r, const Json& j, const std::string& path) {
-  r.Object(j, path, {"name", "type", "geoms", "bodies", "actuators", "at", "direction", "duration_s"});
+  r.Object(j, path,
+           {"name", "type", "geoms", "bodies", "actuators", "at", "direction", "duration_s"});
   KnobSpec k;
   k.path = path;
   k.name = r.String(r.Required(j, path, "name"), JsonReader::Child(path, "name"));
-  const std::string type =
-      r.Word(r.Required(j, path, "type"), JsonReader::Child(path, "type"),
-             {"friction", "mass_scale", "payload", "gravity", "slope", "actuator_strength",
-              "impulse"});
+  const std::string type = r.Word(
+      r.Required(j, path, "type"), JsonReader::Child(path, "type"),
+      {"friction", "mass_scale", "payload", "gravity", "slope", "actuator_strength", "impulse"});
   const char* list = nullptr;
   if (type == "friction") {
     k.type = KnobType::kFriction;

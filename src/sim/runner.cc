@@ -481,8 +481,7 @@ std::vector<std::tuple<double, std::string, double>> ParseKnobChanges(
       char limit[32];
       std::snprintf(limit, sizeof limit, "%.4g", seconds);
       throw Error(flag + " " + Quoted(text) +
-                  ": expected SECONDS:knob=value,... with SECONDS in [0, --seconds " + limit +
-                  ")");
+                  ": expected SECONDS:knob=value,... with SECONDS in [0, --seconds " + limit + ")");
     }
     for (const auto& [knob, value] : ParseNamedValues(text.substr(colon + 1), flag)) {
       changes.emplace_back(at, knob, value);

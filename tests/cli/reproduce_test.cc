@@ -244,7 +244,8 @@ TEST(RampCommandTest, SetAtChangesKnobsDuringTheRuns) {
             0);
   const std::string ramp = "ramp -q --model " + (work / "m.json").string() + " --seconds 6 ";
   std::string err;
-  ASSERT_EQ(RunCml(ramp + "--set-at 1:slope_deg=12 --out " + (work / "r").string(), &err), 0) << err;
+  ASSERT_EQ(RunCml(ramp + "--set-at 1:slope_deg=12 --out " + (work / "r").string(), &err), 0)
+      << err;
   std::ifstream in(work / "r" / "ramp.json");
   const auto summary = nlohmann::json::parse(in);
   ASSERT_EQ(summary["changes"].size(), 1u);

@@ -192,10 +192,9 @@ TEST(StudyCommand, HumanoidPushClimbsALadderOfPushesUnderEachController) {
   ScratchDir dir;
   const std::string out = dir.File("push");
   const RunResult r =
-      RunCml(dir, {"study", "contexts", "--out", out, "--seeds", "1", "--contexts",
-                   "humanoid_push", "--controllers", "none,frozen,online", "--explore-seconds",
-                   "10", "--push-step", "4", "--push-max", "16", "--python",
-                   dir.File("no-python"), "-q"});
+      RunCml(dir, {"study", "contexts", "--out", out, "--seeds", "1", "--contexts", "humanoid_push",
+                   "--controllers", "none,frozen,online", "--explore-seconds", "10", "--push-step",
+                   "4", "--push-max", "16", "--python", dir.File("no-python"), "-q"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto summary = nlohmann::json::parse(ReadFile(out + "/summary.json"));
   ASSERT_EQ(summary["contexts"].size(), 1u);

@@ -863,9 +863,8 @@ TEST(Plant, AnImpulseKnobGivesItsBodyThatMomentum) {
             std::string::npos);
   // The file's checks.
   const auto error_of = [&](const std::string& bad) {
-    return testing::ErrorOf([&] {
-      LoadPlant(folder, "bad", fixtures::kSledXml, Replace(json, knob, bad));
-    });
+    return testing::ErrorOf(
+        [&] { LoadPlant(folder, "bad", fixtures::kSledXml, Replace(json, knob, bad)); });
   };
   EXPECT_NE(error_of("{\"name\": \"kick\", \"type\": \"impulse\", \"bodies\": [\"sled\"]}")
                 .find("knobs[6].direction: missing field"),

@@ -125,12 +125,24 @@ struct HumanoidPushOptions {
   double explore_seconds = 60.0;  // the arms explored on a normal floor, per seed
   int degree = 1;                 // the model's library (docs/contexts.md says why 1)
   // The model's state inputs (outputs the same); its actions are the plant's six.
-  std::vector<std::string> state = {
-      "torso_roll",          "torso_pitch",         "root_vx",          "root_vy",
-      "root_vrx",            "root_vry",            "right_shoulder1",  "right_shoulder2",
-      "right_elbow",         "left_shoulder1",      "left_shoulder2",   "left_elbow",
-      "right_shoulder1_vel", "right_shoulder2_vel", "right_elbow_vel",  "left_shoulder1_vel",
-      "left_shoulder2_vel",  "left_elbow_vel"};
+  std::vector<std::string> state = {"torso_roll",
+                                    "torso_pitch",
+                                    "root_vx",
+                                    "root_vy",
+                                    "root_vrx",
+                                    "root_vry",
+                                    "right_shoulder1",
+                                    "right_shoulder2",
+                                    "right_elbow",
+                                    "left_shoulder1",
+                                    "left_shoulder2",
+                                    "left_elbow",
+                                    "right_shoulder1_vel",
+                                    "right_shoulder2_vel",
+                                    "right_elbow_vel",
+                                    "left_shoulder1_vel",
+                                    "left_shoulder2_vel",
+                                    "left_elbow_vel"};
   std::string objective = "torso_pitch=0,torso_roll=0,root_vrx=0,root_vry=0";
   // The controller (its defaults, horizon 3 as for the humanoid's reaching, no domain check:
   // a push takes the torso far beyond the explored box, where the controller would otherwise
@@ -171,8 +183,8 @@ void CheckHumanoidPush(const Plant& plant, const HumanoidPushOptions& options);
 struct PushEpisode {
   double impulse_ns = 0.0;
   bool fell = false;
-  std::string end_status;  // StatusName
-  double seconds = 0.0;    // simulated (the fall's time when it fell)
+  std::string end_status;     // StatusName
+  double seconds = 0.0;       // simulated (the fall's time when it fell)
   double max_tilt_rad = 0.0;  // the torso's largest tilt from upright, torso_roll and pitch
   long refits = 0, failed_refits = 0;
 };
@@ -180,9 +192,9 @@ struct HumanoidPushResult {
   // The largest impulse of the ladder survived below the first fall (N s); -1 when it fell
   // with no push at all (the slippery floor alone).
   double largest_push_survived_ns = 0.0;
-  double first_fall_ns = 0.0;  // the rung it fell at; NaN: it survived the whole ladder
-  bool fell = false;           // it fell under the nominal push
-  PushEpisode nominal;         // that episode
+  double first_fall_ns = 0.0;         // the rung it fell at; NaN: it survived the whole ladder
+  bool fell = false;                  // it fell under the nominal push
+  PushEpisode nominal;                // that episode
   std::vector<PushEpisode> episodes;  // the ladder in order, the last one the fall
 };
 
