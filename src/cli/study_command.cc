@@ -810,7 +810,7 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
                            {"fit_s", model->fit_s},
                            {"exploration_falls", model->log.falls}});
     }
-    say("  humanoid_push:");
+    say("%s", "  humanoid_push:");
     for (sim::ContextArms a : push_arms) {
       sim::HumanoidPushResult r =
           sim::RunHumanoidPush(*humanoid, model ? &*model : nullptr, a, push);
@@ -820,7 +820,7 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
       push_results[controller].push_back(std::move(r));
     }
     push_s += SecondsSince(t0);
-    say("\n");
+    say("%s", "\n");
   }
 
   Json contexts_json = Json::object();
