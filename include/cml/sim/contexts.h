@@ -87,11 +87,11 @@ RampRun RunContext(const Plant& plant, const StudyModel& model, const RampContex
 // The context's knobs are set from the start (the change's values) on the ramp's slope; the
 // training stream and the held-out log are two explorations of it (the plant's own scheme:
 // random shoulder actions, the default LQR, from the ramp's start; seeds 1000 + seed and
-// 2000 + seed). Two learners of the model's shape and memory kAll (every sample, weight 1)
-// take the stream sample by sample: from scratch, and bootstrapped from the model's prior at
-// the study's prior weight. error: RMS over the held-out transitions and the ramp objective's
-// variables of y - f(z) (rad/s); reference_error that of a batch fit on the whole stream,
-// frozen_error that of the seed's frozen model.
+// 2000 + seed), each without the last fall_margin_s before each of its falls. Two learners of the
+// model's shape and memory kAll (every sample, weight 1) take the stream sample by sample: from
+// scratch, and bootstrapped from the model's prior at the study's prior weight. error: RMS over the
+// held-out transitions and the ramp objective's variables of y - f(z) (rad/s); reference_error that
+// of a batch fit on the whole stream, frozen_error that of the seed's frozen model.
 struct LearningCurve {
   std::vector<long> samples;                  // samples taken at each refit
   std::vector<double> scratch, bootstrapped;  // held-out error after it (NaN: no model yet)
