@@ -979,8 +979,9 @@ void AddStudyCommand(CLI::App& app) {
   cmd->add_option("--controllers", o->controllers,
                   "contexts only: the controllers, comma-separated (default: frozen, online, "
                   "bootstrapped, oracle, none; none: humanoid_push's arms held)");
-  cmd->add_option("--explore-seconds", o->explore_seconds,
-                  "contexts only: exploration per seed in s (default 240)");
+  cmd->add_option(
+      "--explore-seconds", o->explore_seconds,
+      "contexts only: exploration per seed in s (default 240 for the uBot, 60 for the humanoid)");
   cmd->add_option("--seconds", o->seconds, "contexts only: each ramp run in s (default 30)");
   cmd->add_option("--change-at", o->change_at,
                   "contexts only: the change's time in s (default 10)");
