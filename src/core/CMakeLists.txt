@@ -19,6 +19,7 @@ add_library(cml
   comparison.cc
   online_statistics.cc
   online_learner.cc
+  exploration.cc
 )
 add_library(cml::cml ALIAS cml)
 target_include_directories(cml PUBLIC

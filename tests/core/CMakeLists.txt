@@ -16,6 +16,8 @@ cml_add_test(comparison_test SOURCES comparison_test.cc LIBS cml::cml)
 # tsan preset's tests).
 cml_add_test(online_test SOURCES online_test.cc LIBS cml::cml)
 cml_add_test(online_thread_test SOURCES online_thread_test.cc LIBS cml::cml)
+# The exploration's safety filter and predictive variance on planted models.
+cml_add_test(exploration_test SOURCES exploration_test.cc LIBS cml::cml)
 # LARS-lasso path, information criteria, parity with scikit-learn's reference files, and
 # exact-arithmetic paths of wide designs.
 cml_add_test(lars_test SOURCES lars_test.cc LIBS cml::cml)
