@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -42,7 +43,52 @@ struct ExploreCommandOptions {
   std::optional<double> slope_deg, rate_hz, timestep_s, inner_rate_hz, max_speed;
   std::optional<int> min_hold, max_hold;
   std::optional<double> position_min, position_max;
+  // The strategy and the safety filter (docs/exploration.md).
+  std::string strategy = "random";
+  bool no_safety_filter = false;
+  double k_sd = 2.0;
+  int horizon = 5;
+  std::string band = "gaussian";
+  double fallback_scale = 0.25;
+  std::string bounds;
+  int candidates = 16;
+  int stages = 3;
+  int model_degree = 1;
+  double refit_hz = 1.0;
 };
+
+// --bound: "state=min:max,..." (either end may be inf or -inf). Throws cml::Error naming the
+// bad item.
+std::vector<sim::UserBound> ParseBounds(const std::string& text) {
+  std::vector<sim::UserBound> bounds;
+  std::size_t begin = 0;
+  while (begin < text.size()) {
+    std::size_t end = text.find(',', begin);
+    if (end == std::string::npos) end = text.size();
+    const std::string item = text.substr(begin, end - begin);
+    const std::size_t equals = item.find('=');
+    const std::size_t colon = item.find(':', equals == std::string::npos ? 0 : equals);
+    sim::UserBound b;
+    bool ok = equals != std::string::npos && equals > 0 && colon != std::string::npos;
+    if (ok) {
+      b.state = item.substr(0, equals);
+      const std::string low = item.substr(equals + 1, colon - equals - 1);
+      const std::string high = item.substr(colon + 1);
+      char* stop = nullptr;
+      b.min = std::strtod(low.c_str(), &stop);
+      ok = !low.empty() && *stop == '\0';
+      b.max = std::strtod(high.c_str(), &stop);
+      ok = ok && !high.empty() && *stop == '\0' && !std::isnan(b.min) && !std::isnan(b.max);
+    }
+    if (!ok) {
+      throw Error("--bound: expected state=min:max, got " + Quoted(item) + " (item " +
+                  std::to_string(bounds.size() + 1) + ")");
+    }
+    bounds.push_back(b);
+    begin = end + 1;
+  }
+  return bounds;
+}
 
 // A progress bar on stderr ("[#####     ]  50%  120/240 s") when it is a terminal, redrawn
 // only when it changes.
@@ -221,6 +267,17 @@ void RunExplore(const ExploreCommandOptions& o) {
   sim::PlantExplorationOptions options;
   options.seconds = o.seconds;
   options.seed = o.seed;
+  options.strategy = o.strategy;
+  options.safety_filter = !o.no_safety_filter;
+  options.filter.k_sd = o.k_sd;
+  options.filter.horizon = o.horizon;
+  options.filter.band = ParseFilterBand(o.band);
+  options.fallback_scale = o.fallback_scale;
+  options.bounds = ParseBounds(o.bounds);
+  options.strategy_options.active.candidates = o.candidates;
+  options.strategy_options.developmental.stages = o.stages;
+  options.model.degree = o.model_degree;
+  options.model.refit_hz = o.refit_hz;
   options.Validate();
   options.start = sim::ToPlantPose(sim::ParseNamedValues(o.start, "--start"));
   const std::vector<std::pair<std::string, double>> knobs = sim::ParseNamedValues(o.set, "--set");
@@ -238,6 +295,12 @@ void RunExplore(const ExploreCommandOptions& o) {
     run.Reset(options.start);
   } catch (const Error& e) {
     throw Error(std::string("--start: ") + e.what());
+  }
+  // The user's bounds name states of this plant.
+  try {
+    static_cast<void>(sim::ExplorationSafeSet(plant, options.bounds));
+  } catch (const Error& e) {
+    throw Error(std::string("--bound: ") + e.what());
   }
   std::vector<std::string> inputs;
   if (!o.plant.empty()) inputs.push_back(o.plant);
@@ -276,6 +339,19 @@ void RunExplore(const ExploreCommandOptions& o) {
     std::printf(
         "max |%s| %.3f; safety monitor active %d steps; %d actions cut at a position bound\n",
         safety.state.c_str(), log.safety_state_max_abs, log.safety_steps, log.limit_steps);
+  }
+  if (options.safety_filter || options.strategy != "random") {
+    std::printf(
+        "strategy %s; safety filter %s: %d actions changed (%d with no safe point), %d "
+        "fallback steps; %ld model fits\n",
+        options.strategy.c_str(), options.safety_filter ? "on" : "off", log.filter_changes,
+        log.least_unsafe, log.fallback_steps, log.model_refits);
+  }
+  if (log.stage_starts.size() > 1) {
+    std::printf("developmental stages began at t =");
+    for (std::size_t row : log.stage_starts)
+      std::printf(" %g", static_cast<double>(row) / action_rate);
+    std::printf(" s\n");
   }
   std::printf("wrote %s", o.out.c_str());
   if (o.video) std::printf(", %s", video_path.c_str());
@@ -323,9 +399,55 @@ void AddExploreCommand(CLI::App& app) {
                   "shoulders: -1 rad)");
   cmd->add_option("--arm-max", o->position_max,
                   "Upper position bound of every explored action with one (the uBot's: 1 rad)");
+  // The strategy and the safety filter (docs/exploration.md).
+  cmd->add_option("--strategy", o->strategy,
+                  "Who chooses the actions: random (the paper's random walk), active (largest "
+                  "predictive variance among safe candidates) or developmental (effectors a few "
+                  "at a time)")
+      ->capture_default_str();
+  cmd->add_flag("--no-safety-filter", o->no_safety_filter,
+                "Apply the strategy's actions unchecked (the paper's protocol); by default a "
+                "model learned while exploring checks each action a few steps ahead");
+  cmd->add_option("--k-sd", o->k_sd,
+                  "Standard deviations of the model's noise added per predicted step by the "
+                  "filter")
+      ->capture_default_str();
+  cmd->add_option("--horizon", o->horizon,
+                  "Steps the filter predicts ahead (1 to 50): the action, then the safe action")
+      ->capture_default_str();
+  cmd->add_option("--band", o->band,
+                  "The filter's band: gaussian (k standard deviations of the predicted state) or "
+                  "interval (a hard bound when each step's error is within k sd)")
+      ->capture_default_str();
+  cmd->add_option("--fallback-scale", o->fallback_scale,
+                  "Before a first model: the fraction of each proposed step from the hold value "
+                  "that is applied, (0, 1]")
+      ->capture_default_str();
+  cmd->add_option("--bound", o->bounds,
+                  "Bounds added to the safe set, state=min:max,... (the plant's safe bounds, "
+                  "tilt bound, safety monitor and position boxes are always in it)");
+  cmd->add_option("--candidates", o->candidates, "active: candidates scored per choice")
+      ->capture_default_str();
+  cmd->add_option("--stages", o->stages,
+                  "developmental: groups the explored actions are introduced in")
+      ->capture_default_str();
+  cmd->add_option("--model-degree", o->model_degree,
+                  "Degree of the model learned while exploring (filter, active, developmental)")
+      ->capture_default_str();
+  cmd->add_option("--refit-hz", o->refit_hz, "Refits of that model per second of samples")
+      ->capture_default_str();
   cmd->add_flag("--quiet,-q", o->quiet, "Print nothing on success (no progress bar)");
   // The options' field names in the messages of the library, and their flags.
-  const FlagNames names = {{"PlantExplorationOptions.seconds", "--seconds"}};
+  const FlagNames names = {{"PlantExplorationOptions.seconds", "--seconds"},
+                           {"PlantExplorationOptions.strategy", "--strategy"},
+                           {"PlantExplorationOptions.fallback_scale", "--fallback-scale"},
+                           {"PlantExplorationOptions.model.degree", "--model-degree"},
+                           {"PlantExplorationOptions.model.refit_hz", "--refit-hz"},
+                           {"safety_filter.k_sd", "--k-sd"},
+                           {"safety_filter.horizon", "--horizon"},
+                           {"safety_filter.band", "--band"},
+                           {"active.candidates", "--candidates"},
+                           {"developmental.stages", "--stages"}};
   cmd->callback([o, names] { RunInFlagNames(names, [&] { RunExplore(*o); }); });
 }
 

@@ -23,6 +23,7 @@ add_library(cml_sim
   plant.cc
   plant_file.cc
   plant_exploration.cc
+  exploration_strategy.cc
   plant_tools.cc
   paper_plant.cc
   runner.cc

@@ -43,6 +43,8 @@
 #include <vector>
 
 #include "cml/comparison.h"
+#include "cml/exploration.h"
+#include "cml/sim/exploration_strategy.h"
 #include "cml/sim/plant.h"
 
 namespace cml::sim {
@@ -59,6 +61,19 @@ struct ExplorationLog {
   int limit_steps = 0;                       // actions cut at a position bound
   std::vector<std::string> episode_endings;  // status name and message of each failed episode
   double safety_state_max_abs = 0.0;         // largest |safety state| logged (0 without one)
+
+  // Per row, who chose the action and what the safety filter did (FormatCsv's columns
+  // `strategy` and `filter`, docs/file-formats.md): indices into choosers and into
+  // kFilterColumnValues. Empty in a log made otherwise (then FormatCsv writes neither column).
+  std::vector<std::string> choosers;  // "random", "active", "developmental"
+  std::vector<std::uint8_t> row_chooser, row_filter;
+  // The safety filter's counts (ExplorePlant with safety_filter on).
+  int filter_changes = 0;  // actions it changed (every outcome but kept)
+  int least_unsafe = 0;    // of them, with nothing predicted safe (uncertified, least_unsafe)
+  int fallback_steps = 0;  // steps before a first model (the fallback's small steps)
+  long model_refits = 0;   // models the exploration fitted (with a filter or a strategy that
+                           // uses one)
+  std::vector<std::size_t> stage_starts;  // developmental: the row where each stage began
 
   std::size_t rows() const { return columns.empty() ? 0 : values.size() / columns.size(); }
   double at(std::size_t row, std::size_t column) const {
@@ -92,10 +107,49 @@ double BrakingSpeed(double room, double period, double max_rate);
 // The explored actions of a plant, in its action order, as the scheme above says.
 std::vector<ExploredAction> ExplorationPlan(const Plant& plant);
 
+// The filter column's values, by the index in ExplorationLog::row_filter: off (no filter),
+// then the FilterOutcome names (kept, shrunk, safe_action, box_end, uncertified, least_unsafe),
+// then fallback (before
+// a first model: the small steps) and monitor (the plant file's safety monitor had taken over;
+// the filter leaves its return action alone).
+inline constexpr const char* kFilterColumnValues[] = {"off",          "kept",     "shrunk",
+                                                      "safe_action",  "box_end",  "uncertified",
+                                                      "least_unsafe", "fallback", "monitor"};
+
+// A bound the user adds to the safe set: a state by name and its [min, max].
+struct UserBound {
+  std::string state;
+  double min = 0.0, max = 0.0;
+};
+
+// The model an exploration refits from its own samples when the filter or the strategy needs
+// one: an OnlineLearner (online_learner.h) on one thread, every plant state and action as
+// input, the next states as outputs, lasso + BIC on the polynomial library of `degree`,
+// memory kAll (every sample so far).
+struct ExplorationModelOptions {
+  int degree = 1;         // 1 to 3
+  double refit_hz = 1.0;  // refits per second of samples, (0, action rate]
+};
+
 struct PlantExplorationOptions {
   double seconds = 60.0;  // simulated time, (0, 1e6] s
   std::uint64_t seed = 1;
   PlantPose start;  // joint values over the plant's start pose, for every episode
+
+  // The strategy by name (ExplorationStrategyNames: random, active, developmental).
+  std::string strategy = "random";
+  StrategyOptions strategy_options;
+  // The safety filter (exploration.h; docs/exploration.md). Off by default in the library, so
+  // that its callers (reproduce, study, compare) keep the paper's protocol; `cml explore` turns
+  // it on by default.
+  bool safety_filter = false;
+  SafetyFilterOptions filter;
+  // Before a first model the filter's fallback: doublets about the hold values, each explored
+  // action at this fraction (0, 1] of its proposed offset from its hold value for one step, then
+  // at the opposite offset for the next, so that nothing the plant integrates drifts.
+  double fallback_scale = 0.25;
+  std::vector<UserBound> bounds;  // added to the plant's safe set
+  ExplorationModelOptions model;
 
   // Throws cml::Error naming the first bad field.
   void Validate() const;
@@ -104,10 +158,22 @@ struct PlantExplorationOptions {
 // Called after each reset and after every action step (for video frames).
 using PlantStepCallback = std::function<void(const PlantRun& run)>;
 
+// The safe set the filter checks predictions against: every state's safe bounds (with
+// failure.safe_bounds), the tilt bound on its tilt states, the safety monitor's
+// |state| <= max_abs, then the user's bounds. The explored actions' position boxes (the plant
+// file's joint limits for exploration) are not in it: the guards enforce them exactly and without
+// a model (the braking distance of a velocity reference is known), and a joint may rest on its
+// box's edge, where any band would leave it (a --bound on the joint adds a model-based check).
+// Indices are plant state indices. Throws cml::Error naming an unknown state or a bad bound of
+// the user's.
+std::vector<SafeBound> ExplorationSafeSet(const Plant& plant, const std::vector<UserBound>& user);
+
 // Explores with run (its knobs and inner-loop variant as the caller set them): resets it to
-// options.start, then logs rows of the plant's action period for options.seconds. Throws
-// cml::Error on bad options or start pose (before simulating); a failure is counted in
-// falls, not thrown.
+// options.start, then logs rows of the plant's action period for options.seconds. Each row:
+// the strategy proposes, the fallback scales (filter on, no model yet), the plant file's
+// guards edit, the filter checks (filter on, a model), the plant steps; a model, when the
+// filter or the strategy needs one, learns from every transition. Throws cml::Error on bad
+// options, bounds or start pose (before simulating); a failure is counted in falls, not thrown.
 ExplorationLog ExplorePlant(PlantRun& run, const PlantExplorationOptions& options,
                             const ProgressCallback& progress = {},
                             const PlantStepCallback& on_step = {});
