@@ -9,10 +9,12 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <iterator>
 #include <memory>
 #include <optional>
 #include <string>
@@ -51,10 +53,19 @@ py::dict LogDict(const sim::ExplorationLog& log) {
   const auto cols = static_cast<py::ssize_t>(log.columns.size());
   py::array_t<double> values({rows, cols});
   std::copy(log.values.begin(), log.values.end(), values.mutable_data());
+  // Per row, who chose the action and what the safety filter did (the CSV's last two columns).
+  std::vector<std::string> strategy, filter;
+  if (log.row_chooser.size() == log.rows() && log.row_filter.size() == log.rows()) {
+    for (std::size_t r = 0; r < log.rows(); ++r) {
+      strategy.push_back(log.choosers[log.row_chooser[r]]);
+      filter.push_back(sim::kFilterColumnValues[log.row_filter[r]]);
+    }
+  }
   return py::dict("columns"_a = log.columns, "values"_a = values, "episodes"_a = log.episodes,
                   "falls"_a = log.falls, "safety_steps"_a = log.safety_steps,
                   "limit_steps"_a = log.limit_steps, "episode_endings"_a = log.episode_endings,
-                  "safety_state_max_abs"_a = log.safety_state_max_abs);
+                  "safety_state_max_abs"_a = log.safety_state_max_abs, "strategy"_a = strategy,
+                  "filter"_a = filter);
 }
 
 // A log dict (columns and values) back as the C++ log, for its CSV.
@@ -74,6 +85,33 @@ sim::ExplorationLog LogFromDict(const py::dict& dict) {
   log.values.reserve(static_cast<std::size_t>(values.size()));
   for (Eigen::Index row = 0; row < values.rows(); ++row) {
     for (Eigen::Index c = 0; c < values.cols(); ++c) log.values.push_back(values(row, c));
+  }
+  // The strategy and filter columns, when the dict has them (one name per row each).
+  if (dict.contains("strategy") && dict.contains("filter")) {
+    const auto strategy = dict["strategy"].cast<std::vector<std::string>>();
+    const auto filter = dict["filter"].cast<std::vector<std::string>>();
+    if (!strategy.empty() || !filter.empty()) {
+      if (strategy.size() != log.rows() || filter.size() != log.rows()) {
+        throw Error(what + ": expected 'strategy' and 'filter' of one name per row (" +
+                    std::to_string(log.rows()) + "), got " + std::to_string(strategy.size()) +
+                    " and " + std::to_string(filter.size()));
+      }
+      log.choosers = sim::ExplorationStrategyNames();
+      const std::vector<std::string> values_of_filter(std::begin(sim::kFilterColumnValues),
+                                                      std::end(sim::kFilterColumnValues));
+      for (std::size_t r = 0; r < log.rows(); ++r) {
+        const auto c = std::find(log.choosers.begin(), log.choosers.end(), strategy[r]);
+        const auto f = std::find(values_of_filter.begin(), values_of_filter.end(), filter[r]);
+        if (c == log.choosers.end() || f == values_of_filter.end()) {
+          throw Error(what + ": row " + std::to_string(r) + ": expected a strategy of " +
+                      JoinNames(log.choosers) + " and a filter value of " +
+                      JoinNames(values_of_filter) + ", got " + Quoted(strategy[r]) + ", " +
+                      Quoted(filter[r]));
+        }
+        log.row_chooser.push_back(static_cast<std::uint8_t>(c - log.choosers.begin()));
+        log.row_filter.push_back(static_cast<std::uint8_t>(f - values_of_filter.begin()));
+      }
+    }
   }
   return log;
 }

@@ -74,7 +74,7 @@ def test_an_exploration_log_fits_the_papers_state():
 def test_explore_is_cml_explore_without_a_plant(cml_binary, tmp_path):
     out = tmp_path / "explore.csv"
     run_cli(cml_binary, "explore", "--seconds", "2", "--seed", "5", "--set", "slope_deg=5",
-            "--start", "shoulder_left=0.2", "--out", str(out), "--quiet")
+            "--start", "shoulder_left=0.2", "--no-safety-filter", "--out", str(out), "--quiet")
     log = cml.sim.explore(seconds=2.0, seed=5, knobs={"slope_deg": 5.0},
                           start={"shoulder_left": 0.2})
     assert cml.sim.format_log_csv(log) == out.read_text()
@@ -251,7 +251,8 @@ def test_explore_plant_writes_the_log_cml_explore_writes(cml_binary, pendulum, p
     # Without gravity random torques spin the pendulum past its safe bound: several episodes.
     out = tmp_path / "log.csv"
     run_cli(cml_binary, "explore", "--plant", pendulum_path, "--seconds", "8", "--seed", "3",
-            "--set", "gravity=0,strength=0.8", "--start", "hinge=0.2", "--out", str(out), "--quiet")
+            "--set", "gravity=0,strength=0.8", "--start", "hinge=0.2", "--no-safety-filter", "--out",
+            str(out), "--quiet")
     log = cml.sim.explore_plant(pendulum, seconds=8, seed=3, start={"hinge": 0.2},
                                 knobs={"gravity": 0.0, "strength": 0.8})
     assert cml.sim.format_log_csv(log) == out.read_text()
@@ -273,7 +274,7 @@ def test_explore_plant_writes_the_log_cml_explore_writes(cml_binary, pendulum, p
 def test_explore_plant_of_ubot5_is_cml_explores_log(cml_binary, tmp_path):
     out = tmp_path / "ubot5.csv"
     run_cli(cml_binary, "explore", "--plant", UBOT5, "--seconds", "4", "--seed", "2", "--out", str(out),
-            "--quiet")
+            "--no-safety-filter", "--quiet")
     log = cml.sim.explore_plant(cml.sim.Plant(UBOT5), seconds=4, seed=2)
     assert cml.sim.format_log_csv(log) == out.read_text()
     assert log["values"].shape == (100, 2 + 16 + 2)
@@ -283,7 +284,7 @@ def test_explore_plant_of_ubot5_is_cml_explores_log(cml_binary, tmp_path):
 def test_explore_plant_of_arm26_is_cml_explores_log(cml_binary, tmp_path):
     out = tmp_path / "arm26.csv"
     run_cli(cml_binary, "explore", "--plant", ARM26, "--seconds", "3", "--seed", "1", "--set",
-            "strength=0.8", "--out", str(out), "--quiet")
+            "strength=0.8", "--no-safety-filter", "--out", str(out), "--quiet")
     log = cml.sim.explore_plant(cml.sim.Plant(ARM26), seconds=3, seed=1, knobs={"strength": 0.8})
     assert cml.sim.format_log_csv(log) == out.read_text()
 

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "io_test_util.h"
@@ -122,7 +123,8 @@ TEST(ExplorePlantCommand, LogsThePlantsStatesAndActions) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(Has(r.out, "100 rows at 20 Hz (5 s), seed 3")) << r.out;
   const std::string log = ReadFile(dir.File("log.csv"));
-  EXPECT_EQ(log.substr(0, log.find('\n')), "t,episode,cart_x,angle,cart_v,angle_rate,cart_target");
+  EXPECT_EQ(log.substr(0, log.find('\n')),
+            "t,episode,cart_x,angle,cart_v,angle_rate,cart_target,strategy,filter");
   EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 101);
   // The same seed gives the same bytes.
   ASSERT_EQ(RunCml(dir, {"explore", "--plant", plant, "--seconds", "5", "--seed", "3", "-q",
@@ -133,13 +135,17 @@ TEST(ExplorePlantCommand, LogsThePlantsStatesAndActions) {
   // The flags that edit the plant file act on any plant.
   const RunResult edited =
       RunCml(dir, {"explore", "--plant", plant, "--rate", "50", "--seconds", "5", "--max-speed",
-                   "0.5", "--min-hold", "4", "--max-hold", "4", "--out", dir.File("edited.csv")});
+                   "0.5", "--min-hold", "4", "--max-hold", "4", "--no-safety-filter", "--out",
+                   dir.File("edited.csv")});
   ASSERT_EQ(edited.exit_code, 0) << edited.err;
   EXPECT_TRUE(Has(edited.out, "250 rows at 50 Hz (5 s)")) << edited.out;
   const std::string edited_log = ReadFile(dir.File("edited.csv"));
+  // The action is the last numeric column, before strategy and filter.
   const std::string first_row = edited_log.substr(edited_log.find('\n') + 1);
-  const double first_action =
-      std::stod(first_row.substr(first_row.rfind(',', first_row.find('\n')) + 1));
+  std::size_t end = first_row.find('\n');
+  for (int text_columns = 0; text_columns < 2; ++text_columns) end = first_row.rfind(',', end - 1);
+  const std::size_t begin = first_row.rfind(',', end - 1) + 1;
+  const double first_action = std::stod(first_row.substr(begin, end - begin));
   EXPECT_LE(std::abs(first_action), 0.5) << first_row;
   const RunResult no_slope =
       RunCml(dir, {"explore", "--plant", plant, "--slope", "5", "--out", dir.File("x.csv")});
@@ -392,6 +398,54 @@ TEST(RunCommand, WithoutAModelTheActionsHold) {
   EXPECT_LT(j["objective"]["end"].get<double>(), 1e-5);
   const std::string csv = ReadFile(dir.File("run/run.csv"));
   EXPECT_TRUE(Has(csv, ",0,none\n")) << csv.substr(0, 200);
+}
+
+// cml explore --strategy and the safety filter: the log's strategy and filter columns, which
+// cml fit reads past (they are not inputs unless named, and naming them is refused); bad
+// strategies, k and bounds refused before any work, nothing written.
+TEST(ExploreStrategyCli, FitReadsALogWithTheNewColumns) {
+  ScratchDir dir;
+  const std::string log = dir.File("log.csv");
+  const RunResult r = RunCml(
+      dir, {"explore", "--strategy", "active", "--seconds", "6", "--seed", "2", "--out", log});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(Has(r.out, "strategy active; safety filter on: ")) << r.out;
+  const std::string text = ReadFile(log);
+  const std::string header = text.substr(0, text.find('\n'));
+  EXPECT_TRUE(header.ends_with(",shoulder_left_vel_ref,shoulder_right_vel_ref,strategy,filter"))
+      << header;
+  EXPECT_TRUE(Has(text, ",random,fallback\n")) << "the first rows: the walk and the fallback";
+  EXPECT_TRUE(Has(text, ",active,")) << "after the first model";
+  const std::string model = dir.File("model.json");
+  const RunResult fit = RunCml(
+      dir, {"fit", "--data", log, "--state", "pitch,pitch_rate,wheel_left_vel,wheel_right_vel",
+            "--action", "shoulder_left_vel_ref,shoulder_right_vel_ref", "--degree", "1", "-q",
+            "--out", model});
+  ASSERT_EQ(fit.exit_code, 0) << fit.err;
+  const nlohmann::json m = nlohmann::json::parse(ReadFile(model));
+  EXPECT_EQ(m["basis"]["features"].size(), 6u);
+  EXPECT_FALSE(Has(m.dump(), "\"filter\"")) << "no input named filter";
+  const RunResult named = RunCml(dir, {"fit", "--data", log, "--state", "pitch", "--action",
+                                       "filter", "-q", "--out", dir.File("bad.json")});
+  EXPECT_EQ(named.exit_code, 1);
+  EXPECT_TRUE(Has(named.err, "filter")) << named.err;
+  // Refusals before any work: nothing written.
+  const std::string none = dir.File("none.csv");
+  for (const auto& [flags, message] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+           {{"--strategy", "greedy"},
+            "cml: error: --strategy: expected one of random, active, developmental, got 'greedy'"},
+           {{"--k-sd", "-1"}, "cml: error: --k-sd: expected a finite number"},
+           {{"--horizon", "0"}, "cml: error: --horizon: expected 1 to 50 steps, got 0"},
+           {{"--band", "box"}, "cml: error: --band: expected gaussian or interval, got 'box'"},
+           {{"--bound", "pitch=0.3"}, "cml: error: --bound: expected state=min:max"},
+           {{"--bound", "pich=-1:1"}, "cml: error: --bound: bound on 'pich': unknown state"}}) {
+    std::vector<std::string> args = {"explore", "--out", none};
+    args.insert(args.end(), flags.begin(), flags.end());
+    const RunResult bad = RunCml(dir, args);
+    EXPECT_EQ(bad.exit_code, 1) << flags[0];
+    EXPECT_EQ(bad.err.rfind(message, 0), 0u) << bad.err;
+    EXPECT_FALSE(std::filesystem::exists(none)) << flags[0];
+  }
 }
 
 }  // namespace

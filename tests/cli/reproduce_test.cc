@@ -139,7 +139,7 @@ TEST(ReproduceTest, PathStopRulesOnThePapersLog) {
   const fs::path out = TempFolder("path_stop");
   fs::create_directories(out);
   const std::string log = (out / "log.csv").string();
-  ASSERT_EQ(RunCml("explore --seconds 240 --seed 1 -q --out " + log), 0);
+  ASSERT_EQ(RunCml("explore --seconds 240 --seed 1 --no-safety-filter -q --out " + log), 0);
   std::map<std::string, nlohmann::json> models;
   for (const char* rule : {"full", "auto", "capped"}) {
     const fs::path model = out / (std::string(rule) + ".json");
