@@ -106,7 +106,7 @@ def main():
     out = a.out or tempfile.mkdtemp(prefix="cml_arm26_")
     os.makedirs(out, exist_ok=True)
     log, model = os.path.join(out, "log.csv"), os.path.join(out, "model.json")
-    run([a.cml, "explore", "--plant", PLANT, "--seconds", a.explore_seconds, "--seed", a.seed,
+    run([a.cml, "explore", "--no-safety-filter", "--plant", PLANT, "--seconds", a.explore_seconds, "--seed", a.seed,
          "--out", log, "-q"])
     run([a.cml, "fit", "--data", log, "--state", STATES, "--action", ACTIONS,
          "--action-kinds", "torque", "--out", model, "-q"])

@@ -264,7 +264,7 @@ def study_ubot(cml_binary, folder, degree4, results):
         run([cml_binary, "reproduce", "--out", os.path.join(folder, "reproduce"), "--force", "-q"])
     test_log = os.path.join(folder, "test_log.csv")
     if not os.path.exists(test_log):
-        run([cml_binary, "explore", "--seed", "2", "--out", test_log, "-q"])
+        run([cml_binary, "explore", "--no-safety-filter", "--seed", "2", "--out", test_log, "-q"])
     St, At, Xt, et = read_log(test_log)
     S, A, Y, _ = read_log(log)
     scale = Xt.var(axis=0)

@@ -10,7 +10,7 @@ features per target, like `cml fit` does.
 
 The same job in cml, on the same log:
 
-  build/cml explore --seconds 240 --seed 1 --out log.csv -q        # 6000 rows, 1 episode
+  build/cml explore --no-safety-filter --seconds 240 --seed 1 --out log.csv -q        # 6000 rows, 1 episode
   build/cml fit --data log.csv --state pitch,...,shoulder_right_vel \\
       --action shoulder_left_vel_ref,shoulder_right_vel_ref --criterion bic --out m.json -q
   /usr/bin/python3 scripts/bench_fit_vs_sklearn.py --data log.csv

@@ -77,7 +77,7 @@ def main():
     for seed in range(1, a.seeds + 1):
         log = os.path.join(out, f"log_{seed}.csv")
         if not (a.reuse and os.path.exists(log)):
-            done = subprocess.run([a.cml, "explore", "--plant", PLANT, "--seconds", a.seconds,
+            done = subprocess.run([a.cml, "explore", "--no-safety-filter", "--plant", PLANT, "--seconds", a.seconds,
                                    "--seed", str(seed), "--out", log, "-q"],
                                   capture_output=True, text=True)
             if done.returncode != 0:
