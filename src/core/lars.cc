@@ -424,10 +424,12 @@ class LarsSolver {
   void Reserve(int capacity) {
     const int m = static_cast<int>(active_.size());
     Eigen::MatrixXd chol = Eigen::MatrixXd::Zero(capacity, capacity);
-    chol.topLeftCorner(m, m) = chol_.topLeftCorner(m, m);
-    chol_.swap(chol);
     Eigen::MatrixXd cross(capacity, k_);
-    cross.topRows(m) = cross_gram_.topRows(m);
+    if (m > 0) {  // the first call finds the matrices empty (0 x 0)
+      chol.topLeftCorner(m, m) = chol_.topLeftCorner(m, m);
+      cross.topRows(m) = cross_gram_.topRows(m);
+    }
+    chol_.swap(chol);
     cross_gram_.swap(cross);
     capacity_ = capacity;
   }
