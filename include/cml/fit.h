@@ -69,11 +69,12 @@ struct FitOptions {
   std::string BasisSpec() const;
 };
 
-// About the most memory a fit of k features and n_y outputs holds at once, its statistics
+// The memory a fit of k features and n_y outputs holds whatever its paths do, its statistics
 // included: 4 k^2 doubles (the statistics' Gram, its standardized copy, the least squares'
-// factorization, the paths' working matrices) and the outputs' share. 565 MB at k = 4185
-// and 60 outputs, where the benchmark's process peaks at 566 MB with a 120 MB log in memory
-// (docs/benchmarks.md, "Large fits"): an upper estimate.
+// factorization) and the outputs' share; each thread's path adds up to 2 k |A| more (L and
+// G_{A,I}), 2 k^2 when a model is dense. A lower bound: 565 MB at k = 4185 and 60 outputs,
+// whose sparse models peak at 481 MB (docs/scale.md); 374 MB at k = 3402 on the humanoid,
+// whose dense models peak at 684 MB on two threads.
 std::uint64_t FitBytes(int num_features, int num_outputs);
 
 // An input set aside before fitting, and why ("constant").

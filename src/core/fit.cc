@@ -134,10 +134,10 @@ std::uint64_t FitBytes(int num_features, int num_outputs) {
 
 namespace {
 
-// "a fit of 4185 features and 60 outputs needs about 564.6 MB".
+// "a fit of 4185 features and 60 outputs needs at least 564.6 MB".
 std::string FitSize(int num_features, int num_outputs) {
   return "a fit of " + std::to_string(num_features) + " features and " +
-         std::to_string(num_outputs) + " outputs needs about " +
+         std::to_string(num_outputs) + " outputs needs at least " +
          ByteSize(FitBytes(num_features, num_outputs));
 }
 

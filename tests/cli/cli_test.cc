@@ -159,7 +159,7 @@ TEST(CliTest, AFitLargerThanTheMachinesMemoryIsRefusedBeforeReading) {
   args.insert(args.end(), {"--basis", "poly:16"});
   const RunResult r = RunCml(dir, args);
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.err.find("cml: error: fit: a fit of 74612 features and 4 outputs needs about "
+  EXPECT_NE(r.err.find("cml: error: fit: a fit of 74612 features and 4 outputs needs at least "
                        "178.1 GB, more than the memory limit of "),
             std::string::npos)
       << r.err;

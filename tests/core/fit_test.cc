@@ -213,7 +213,7 @@ TEST(Fit, AFitOverItsMemoryLimitSaysHowMuchItNeedsBeforeAllocating) {
   FitOptions options;
   options.memory_limit = 13823;
   const std::string e = testing::ErrorOf([&] { Builder(options); });
-  EXPECT_NE(e.find("fit: a fit of 20 features and 2 outputs needs about 13.8 kB, more than the "
+  EXPECT_NE(e.find("fit: a fit of 20 features and 2 outputs needs at least 13.8 kB, more than the "
                    "memory limit of 13.8 kB; use a smaller library"),
             std::string::npos)
       << e;
