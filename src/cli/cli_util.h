@@ -26,6 +26,15 @@ inline std::string Plural(long count, const std::string& noun) {
   return std::to_string(count) + " " + noun + (count == 1 ? "" : "s");
 }
 
+// printf to stdout, flushed at once, unless quiet: the progress lines of a long command.
+inline auto ProgressPrinter(bool quiet) {
+  return [quiet](const char* format, auto... args) {
+    if (quiet) return;
+    std::printf(format, args...);
+    std::fflush(stdout);
+  };
+}
+
 // For a comma-separated list option: trims the blanks around each item, so that
 // --state "q1, q2" names the columns q1 and q2.
 inline CLI::Validator TrimmedItems() {

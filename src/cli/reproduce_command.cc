@@ -221,11 +221,7 @@ void RunReproduce(const ReproduceCommandOptions& o, const std::string& command_l
   CreateOutputFolder(o.out);
   io::StagedFolder staged(o.out);
   const std::string& folder = staged.path();
-  auto say = [&](const char* format, auto... args) {
-    if (o.quiet) return;
-    std::printf(format, args...);
-    std::fflush(stdout);
-  };
+  const auto say = ProgressPrinter(o.quiet);
 
   // 1. Explore on flat ground under the default LQR (the plant file's exploration scheme).
   say("cml reproduce: exploring %g s at %g Hz (seed %llu)...\n", exploration.seconds, rate_hz,

@@ -228,11 +228,7 @@ void RunStudy(const StudyCommandOptions& o, const std::string& command_line) {
   CreateOutputFolder(o.out);
   io::StagedFolder staged(o.out);
   const std::string& folder = staged.path();
-  auto say = [&](const char* format, auto... args) {
-    if (o.quiet) return;
-    std::printf(format, args...);
-    std::fflush(stdout);
-  };
+  const auto say = ProgressPrinter(o.quiet);
 
   // Per seed: explore, fit once, every task under every controller.
   std::map<std::string, std::vector<sim::TaskResult>> results;  // by task and controller
@@ -744,11 +740,7 @@ void RunContextsStudy(const StudyCommandOptions& o, const std::string& command_l
   CreateOutputFolder(o.out);
   io::StagedFolder staged(o.out);
   const std::string& folder = staged.path();
-  auto say = [&](const char* format, auto... args) {
-    if (o.quiet) return;
-    std::printf(format, args...);
-    std::fflush(stdout);
-  };
+  const auto say = ProgressPrinter(o.quiet);
 
   std::map<std::string, std::vector<sim::RampRun>> results;  // by context and controller
   Json runs = Json::object(), curves = Json::object(), fit_runs = Json::array();
